@@ -1,4 +1,4 @@
-"""Torque limits: the flat URDF effort (default) or the motors' torque-speed line (nao_motor)."""
+"""Torque limits: the motors' torque-speed line (default) or the flat URDF effort (nao_urdf)."""
 import numpy as np
 import pytest
 
@@ -14,13 +14,13 @@ def world_with(robot: str) -> World:
 
 
 def test_urdf_limits_are_the_efforts():
-    with world_with("nao") as w:
+    with world_with("nao_urdf") as w:
         a = w.model.actuator("blue1/LKneePitch").id
         assert w.model.actuator_forcerange[a] == pytest.approx([-3.023, 3.023])
 
 
 def test_motor_limit_falls_with_speed_while_driving_and_keeps_the_peak_braking():
-    with world_with("nao_motor") as w:
+    with world_with("nao") as w:
         knee = "LKneePitch"
         a = w.model.actuator(f"blue1/{knee}").id
         peak = STALL_TORQUE_NM[knee] * w.robot_config.servo.gear_efficiency
@@ -40,7 +40,7 @@ def test_motor_limit_falls_with_speed_while_driving_and_keeps_the_peak_braking()
 
 
 def test_motor_model_stands_within_its_torque_limits():
-    with world_with("nao_motor") as w:
+    with world_with("nao") as w:
         w.step(200)
         assert w.torso_upright("blue1") > 0.98 and w.torso_height("blue1") > 0.3
         torque = np.abs(w.robots["blue1"].joint_torques_nm())
