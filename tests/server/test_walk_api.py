@@ -12,6 +12,7 @@ from server.app import create_app
 
 NS = f"t{uuid.uuid4().hex[:8]}"
 R = "/api/walk/blue1"
+DEFAULT_T_STEP_S = tomllib.loads(DEFAULT_WALK_CONFIG.read_text())["timing"]["tStep"]
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +104,7 @@ def test_save_as_save_over_with_backup_load_and_diff(walking, presets):
     r = c.post(f"{R}/save", json={"name": "carpet"})
     assert r.status_code == 200 and r.json()["source"] == "carpet"
     saved = tomllib.loads((presets / "carpet.toml").read_text())
-    assert saved["geometry"]["bodyHeight"] == 0.30 and saved["timing"]["tStep"] == 0.404
+    assert saved["geometry"]["bodyHeight"] == 0.30 and saved["timing"]["tStep"] == DEFAULT_T_STEP_S
     assert c.post(f"{R}/save", json={"name": "carpet"}).status_code == 409  # exists: not without overwrite
     assert c.post(f"{R}/params", json={"changes": {"geometry.bodyHeight": 0.29}}).json()["changed"] == ["geometry.bodyHeight"]
     d = c.get(f"{R}/diff").json()
@@ -152,7 +153,7 @@ def test_drive_metrics_samples_and_a_scripted_pattern(walking):
     step(c, 300)
     m = c.get(f"{R}/metrics").json()
     assert m["command"][0] == pytest.approx(0.15) and m["achieved"][0] > 0.05 and m["falls"] == 0
-    assert m["step_period_s"] == pytest.approx(0.404, abs=1e-6)
+    assert m["step_period_s"] == pytest.approx(DEFAULT_T_STEP_S, abs=1e-6)
     assert m["odometry"]["distance_m"] > 0.15 and m["odometry"]["error_m"] < 0.5 * m["odometry"]["distance_m"]
     s = c.get(f"{R}/samples").json()
     cols = s["columns"]
