@@ -146,7 +146,8 @@ def test_trial_verdict_and_exact_rerun(client, kdir):
     client.post("/api/sim/pause")
     first = wait_trial(client)
     v = first["verdict"]
-    assert v["upright_end"] and not v["fell"] and v["max_tilt_deg"] < 15 and v["duration_s"] == 1.0
+    assert v["upright_end"] and not v["fell"] and v["max_tilt_deg"] < 15
+    assert v["duration_s"] == pytest.approx(sum(f["duration_s"] for f in stand["frames"]))
     client.post("/api/keyframes/trial/rerun", json={})
     client.post("/api/sim/pause")
     second = wait_trial(client)
