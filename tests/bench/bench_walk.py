@@ -84,8 +84,10 @@ class Tracker:
         dist = float(np.hypot(*truth[:2]))
         err_m = float(np.hypot(*(odo[:2] - truth[:2])))
         return {"vx": truth[0] / seconds, "vy": truth[1] / seconds, "va_deg": math.degrees(self.heading) / seconds,
-                "odo_err_pct": 100.0 * err_m / dist if dist > 0.05 else float("nan"),
-                "odo_err_heading_deg": math.degrees(self.odo_heading - self.heading)}
+                # per cent of the distance only where the robot went somewhere (not turning on the spot)
+                "odo_err_pct": 100.0 * err_m / dist if dist > 0.5 else float("nan"), "odo_err_m": err_m,
+                "odo_err_heading_deg": math.degrees(self.odo_heading - self.heading),
+                "turned_deg": math.degrees(self.heading)}
 
 
 def run_pattern(vel, seconds: float) -> dict:
@@ -224,7 +226,8 @@ def run(seconds: float = 30.0, random_s: float = 300.0, pushes: bool = True, kic
         else:
             print(f"walk {name:9s} command ({vel[0]:.2f} m/s, {vel[1]:.2f} m/s, {math.degrees(vel[2]):.0f} deg/s): "
                   f"achieved vx={r['vx']:.3f} m/s vy={r['vy']:.3f} m/s turn={r['va_deg']:.1f} deg/s; falls 0; "
-                  f"odometry error {r['odo_err_pct']:.1f}% of distance, {r['odo_err_heading_deg']:.1f} deg heading")
+                  f"odometry error {r['odo_err_m']:.2f} m ({r['odo_err_pct']:.1f}% of distance), "
+                  f"heading {r['odo_err_heading_deg']:.1f} deg of {r['turned_deg']:.0f} deg turned")
     falls, walked = run_random(random_s)
     print(f"walk random commands every 2 s for {walked:.0f} s: falls {falls}")
     push_x = push_y = float("nan")
