@@ -72,7 +72,7 @@ class Limits(Strict):
     stanceLimitXFwd: float = _p(0.0, 0.2, "m", "limits", "swing foot x relative to the support foot, highest (UPenn stanceLimitX[2])")
     stanceLimitYMin: float = _p(0.06, 0.2, "m", "limits", "narrowest foot separation (UPenn stanceLimitY[1])")
     stanceLimitYMax: float = _p(0.08, 0.3, "m", "limits", "widest foot separation (UPenn stanceLimitY[2])")
-    stanceLimitA: float = _p(0.0, 60.0, "deg", "limits", "largest outward yaw between the feet; never inward (UPenn stanceLimitA[2], 40°); with tStep it caps turning at about stanceLimitA / (2·tStep)")
+    stanceLimitA: float = _p(0.0, 80.0, "deg", "limits", "largest outward yaw between the feet; never inward (UPenn stanceLimitA[2], 40°); with tStep it caps turning at about stanceLimitA / (2·tStep). The shared HipYawPitch motor makes this yaw (about 43° of it for 70°) and must sweep it every step: at 70° and tStep 0.34 it already runs at its no-load speed (4.16 rad/s), so more than 80° buys nothing")
     stanceLimitMarginY: float = _p(0.0, 0.05, "m", "limits", "width margin of the turning rule (UPenn stanceLimitMarginY)")
     footSizeX: float = _p(0.0, 0.12, "m", "limits", "toe/heel half-length in the turning width rule (UPenn footSizeX[2])")
 
