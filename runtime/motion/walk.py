@@ -111,6 +111,7 @@ class Walk:
         self.kick_step = 0
         self.kick_x_comp = 0.0
         self.lift = True
+        self.lift_lead_s = self.p.timing.tSwingLead
         self.zmp_now = np.zeros(2)
         self.zmp_coef = np.zeros((2, 2))  # (x, y) x (aP, aN)
         self.ramp_slopes = np.zeros((2, 2))  # (x, y) x (m1, m2)
@@ -282,9 +283,21 @@ class Walk:
         share_right = self.shift_factor if left_support else 1.0 - self.shift_factor
         self.u_torso2 = se2_interpolate(share_right, left_sp, right_sp)
         self._solve_zmp()
+        self.lift_lead_s = self._lift_lead_s(self.vel_current[0] if self.step_kind == "walk" else 0.0)
         self.lift = self.initial_steps == 0
         if self.initial_steps > 0:
             self.initial_steps -= 1
+
+    def _lift_lead_s(self, vx_m_s: float) -> float:
+        """Lead of the swing foot's lift: tSwingLead up to liftLeadVel0, blending linearly to
+        tLiftLead at liftLeadVel1 and above (long forward steps drag a foot that lifts late)."""
+        tm = self.p.timing
+        span = tm.liftLeadVel1 - tm.liftLeadVel0
+        if span <= 1e-6:
+            w = 1.0 if vx_m_s >= tm.liftLeadVel0 else 0.0
+        else:
+            w = float(np.clip((vx_m_s - tm.liftLeadVel0) / span, 0.0, 1.0))
+        return tm.tSwingLead + w * (tm.tLiftLead - tm.tSwingLead)
 
     def _lean_adjust(self) -> None:
         """Step adjustment from the torso lean of the step that just ended: a robot leaning
@@ -457,7 +470,9 @@ class Walk:
         _, _, s_single = self._foot_phase(ph)
         # the swing is timed by tSwingLead against the support leg, whose servos lag more under load
         # (shifted later when negative; what is left of the swing at the step's end is done at once)
-        xf, zf, _ = self._foot_phase(min(1.0, max(0.0, ph + p.timing.tSwingLead / self.t_step)))
+        xf, _, _ = self._foot_phase(min(1.0, max(0.0, ph + p.timing.tSwingLead / self.t_step)))
+        # fast forward steps lift earlier than they move, so the foot does not scuff the carpet
+        _, zf, _ = self._foot_phase(min(1.0, max(0.0, ph + self.lift_lead_s / self.t_step)))
         if not self.lift:
             zf = 0.0
         z = p.geometry.stepHeight * self.height_factor * zf

@@ -37,6 +37,9 @@ class Timing(Strict):
     phSingle1: float = _p(0.0, 0.45, "", "timing", "step phase where single support starts (UPenn phSingle[1])")
     phSingle2: float = _p(0.55, 1.0, "", "timing", "step phase where single support ends (UPenn phSingle[2])")
     tSwingLead: float = _p(-0.15, 0.15, "s", "timing", "swing-foot trajectory shifted this much ahead of (< 0: behind) the step plan, because the loaded support leg's servos lag more than the swing leg's (not in UPenn)")
+    tLiftLead: float = _p(-0.15, 0.15, "s", "timing", "for fast forward steps (see liftLeadVel0/1) the swing foot's lift (vertical trajectory) is shifted this much ahead of (< 0: behind) the step plan instead of tSwingLead; above tSwingLead the foot is off the carpet before it moves forward, so a long step does not scuff (not in UPenn)")
+    liftLeadVel0: float = _p(0.0, 0.6, "m/s", "timing", "forward speed (of the step being planned) up to which the lift keeps tSwingLead (not in UPenn)")
+    liftLeadVel1: float = _p(0.0, 0.6, "m/s", "timing", "forward speed from which the lift uses tLiftLead; between liftLeadVel0 and this the lead blends linearly (not in UPenn)")
     tStepWalkKick: float = _p(0.15, 1.0, "s", "timing", "step period of walk-kick steps (UPenn tStepWalkKick, = tStep there)")
     tStepSideKick: float = _p(0.15, 1.5, "s", "timing", "period of the side-kick step (UPenn tStepSideKick, 0.70 s)")
 

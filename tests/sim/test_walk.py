@@ -217,3 +217,31 @@ def test_odometry_follows_the_feet_midpoint_with_the_calibration_factors():
     mid = (walk.u_left + walk.u_right) / 2
     assert walk.odometry[0] == pytest.approx(1.2 * mid[0], rel=1e-6)
     assert mid[0] > 0.3
+
+
+def swing_lift_by_phase(p, vx_m_s: float, seconds: float = 4.0) -> np.ndarray:
+    """Mean planned swing-foot height in ten phase bins once the walk is at speed (planner only)."""
+    body = PlannerBody()
+    walk = Walk(body, None, p)
+    walk.start()
+    walk.set_velocity(vx_m_s, 0.0, 0.0)
+    z, n = np.zeros(10), np.zeros(10)
+    for i in range(round(seconds * 100)):
+        walk.update()
+        body.t += 0.01
+        if i > 200:
+            b = min(9, int(walk.ph * 10))
+            z[b] += max(walk.z_left, walk.z_right)
+            n[b] += 1
+    return z / np.maximum(n, 1)
+
+
+def test_fast_forward_steps_lift_the_swing_foot_earlier_and_slow_ones_do_not():
+    base = apply_changes(load_walk_params(), {"tSwingLead": -0.045, "tLiftLead": -0.045,
+                                              "liftLeadVel0": 0.1, "liftLeadVel1": 0.15, "velLimitXFwd": 0.2})
+    early = apply_changes(base, {"tLiftLead": 0.0})
+    fast_base, fast_early = swing_lift_by_phase(base, 0.2), swing_lift_by_phase(early, 0.2)
+    assert fast_early[2] > fast_base[2] + 0.002  # off the carpet sooner in the step
+    assert fast_early.max() == pytest.approx(fast_base.max(), abs=0.003)  # same lift height
+    slow_base, slow_early = swing_lift_by_phase(base, 0.05), swing_lift_by_phase(early, 0.05)
+    np.testing.assert_allclose(slow_early, slow_base)  # below liftLeadVel0 nothing changes
