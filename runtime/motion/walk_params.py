@@ -37,6 +37,9 @@ class Timing(Strict):
     phSingle1: float = _p(0.0, 0.45, "", "timing", "step phase where single support starts (UPenn phSingle[1])")
     phSingle2: float = _p(0.55, 1.0, "", "timing", "step phase where single support ends (UPenn phSingle[2])")
     tSwingLead: float = _p(-0.15, 0.15, "s", "timing", "swing-foot trajectory shifted this much ahead of (< 0: behind) the step plan, because the loaded support leg's servos lag more than the swing leg's (not in UPenn)")
+    tLiftLead: float = _p(-0.15, 0.15, "s", "timing", "for fast forward steps (see liftLeadVel0/1) the swing foot's lift (vertical trajectory) is shifted this much ahead of (< 0: behind) the step plan instead of tSwingLead; above tSwingLead the foot is off the carpet before it moves forward, so a long step does not scuff (not in UPenn)")
+    liftLeadVel0: float = _p(0.0, 0.6, "m/s", "timing", "forward speed (of the step being planned) up to which the lift keeps tSwingLead (not in UPenn)")
+    liftLeadVel1: float = _p(0.0, 0.6, "m/s", "timing", "forward speed from which the lift uses tLiftLead; between liftLeadVel0 and this the lead blends linearly (not in UPenn)")
     tStepWalkKick: float = _p(0.15, 1.0, "s", "timing", "step period of walk-kick steps (UPenn tStepWalkKick, = tStep there)")
     tStepSideKick: float = _p(0.15, 1.5, "s", "timing", "period of the side-kick step (UPenn tStepSideKick, 0.70 s)")
 
@@ -72,7 +75,7 @@ class Limits(Strict):
     stanceLimitXFwd: float = _p(0.0, 0.2, "m", "limits", "swing foot x relative to the support foot, highest (UPenn stanceLimitX[2])")
     stanceLimitYMin: float = _p(0.06, 0.2, "m", "limits", "narrowest foot separation (UPenn stanceLimitY[1])")
     stanceLimitYMax: float = _p(0.08, 0.3, "m", "limits", "widest foot separation (UPenn stanceLimitY[2])")
-    stanceLimitA: float = _p(0.0, 60.0, "deg", "limits", "largest outward yaw between the feet; never inward (UPenn stanceLimitA[2], 40°); with tStep it caps turning at about stanceLimitA / (2·tStep)")
+    stanceLimitA: float = _p(0.0, 80.0, "deg", "limits", "largest outward yaw between the feet; never inward (UPenn stanceLimitA[2], 40°); with tStep it caps turning at about stanceLimitA / (2·tStep). The shared HipYawPitch motor makes this yaw (about 43° of it for 70°) and must sweep it every step: at 70° and tStep 0.34 it already runs at its no-load speed (4.16 rad/s), so more than 80° buys nothing")
     stanceLimitMarginY: float = _p(0.0, 0.05, "m", "limits", "width margin of the turning rule (UPenn stanceLimitMarginY)")
     footSizeX: float = _p(0.0, 0.12, "m", "limits", "toe/heel half-length in the turning width rule (UPenn footSizeX[2])")
 
