@@ -292,11 +292,9 @@ class Walk:
         """Lead of the swing foot's lift: tSwingLead up to liftLeadVel0, blending linearly to
         tLiftLead at liftLeadVel1 and above (long forward steps drag a foot that lifts late)."""
         tm = self.p.timing
-        span = tm.liftLeadVel1 - tm.liftLeadVel0
-        if span <= 1e-6:
-            w = 1.0 if vx_m_s >= tm.liftLeadVel0 else 0.0
-        else:
-            w = float(np.clip((vx_m_s - tm.liftLeadVel0) / span, 0.0, 1.0))
+        # liftLeadVel1 <= liftLeadVel0 makes it a switch at liftLeadVel0
+        span = max(tm.liftLeadVel1 - tm.liftLeadVel0, 1e-6)
+        w = float(np.clip((vx_m_s - tm.liftLeadVel0) / span, 0.0, 1.0))
         return tm.tSwingLead + w * (tm.tLiftLead - tm.tSwingLead)
 
     def _lean_adjust(self) -> None:
