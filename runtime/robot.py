@@ -17,7 +17,7 @@ class Module(Protocol):
 
 
 class RobotRuntime:
-    def __init__(self, robot_id: str, body: Body, camera: Camera, blackboard: Blackboard):
+    def __init__(self, robot_id: str, body: Body, camera: Camera, blackboard: Blackboard | None = None):
         self.robot_id = robot_id
         self.body = body
         self.camera = camera

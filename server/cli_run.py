@@ -1,4 +1,8 @@
-"""`touchline run`: the scene headless, with a line per second of what happens."""
+"""`touchline run`: the scene headless, with a line per second of what happens.
+
+The robots run their software (sim.software, the same factory as `touchline serve`) and the
+world publishes its shared memory, so `touchline shm` can watch from another terminal.
+"""
 from __future__ import annotations
 
 import os
@@ -16,14 +20,17 @@ def run(
     ns: str = typer.Option(os.environ.get("TOUCHLINE_SHM_NS", "default"),
                            help="shared-memory namespace for `touchline shm` readers"),
 ) -> None:
+    from sim.publish import ShmPublisher
+    from sim.software import install_software
     from sim.world import TICK_S, World
 
     try:
-        world = World(scene, shm_namespace=ns)
+        world = World(scene)
     except ConfigError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None
-    with world:
+    with world, ShmPublisher(world, ns), install_software(world, ns):
+        faults_seen = 0
         typer.echo(f"scene {world.scene.scene.name!r}: {world.scene.scene.description}")
         typer.echo(f"robots: {', '.join(world.robot_ids)}; shared memory namespace {ns!r} "
                    f"(try `touchline shm ls` in another terminal)")
@@ -34,6 +41,9 @@ def run(
         try:
             while seconds == 0 or world.time_s < seconds - 1e-9:
                 world.step(1)
+                for t, rid, err, _ in world.faults[faults_seen:]:
+                    typer.echo(f"[{t:7.2f} s] {rid}'s software stopped: {err}", err=True)
+                faults_seen = len(world.faults)
                 for rid in world.robot_ids:
                     down = world.torso_upright(rid) < 0.5
                     if down and rid not in fallen:

@@ -61,7 +61,6 @@ class TrialRunner:
     def __init__(self, session):
         self.session = session
         self.trial: Trial | None = None
-        self._saved_controller = None
         self._player: KeyframePlayer | None = None
         self._settle_ticks = 0
         self._world: World | None = None
@@ -72,9 +71,7 @@ class TrialRunner:
             raise ValueError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
         if self.trial is not None and self.trial.robot_id != robot_id:
             self.stop(world)
-        if self.trial is None:
-            self._saved_controller = world.controllers.get(robot_id)
-        world.controllers.pop(robot_id, None)  # the robot's software would fight the motion
+        self._take(world, robot_id)  # the robot's software would fight the motion
         self._world = world
         self._attach(world)
         self.trial = Trial(robot_id, start, motion, hold_s)
@@ -96,7 +93,7 @@ class TrialRunner:
         if t is None or t.snapshot is None:
             raise LookupError("no trial to run again: start one first")
         world.restore(t.snapshot)
-        world.controllers.pop(t.robot_id, None)
+        self._take(world, t.robot_id)
         self._attach(world)
         self.trial = Trial(t.robot_id, t.start, motion or t.motion, t.hold_s, run=t.run + 1, snapshot=t.snapshot)
         self._settle_ticks = 0
@@ -117,10 +114,10 @@ class TrialRunner:
         if self._player is not None:
             self._player.stop()
             self._player = None
-        world.controllers.pop(t.robot_id, None)
-        if self._saved_controller is not None and t.robot_id in world.robots:
-            world.controllers[t.robot_id] = self._saved_controller
-        self._saved_controller = None
+        self._take(world, t.robot_id)
+        software = self.session.software
+        if software is not None and t.robot_id in software and self.session.world is world:
+            software.give_back(t.robot_id)
         self._detach(world)
         self.trial = None
         return t.status()
@@ -129,8 +126,18 @@ class TrialRunner:
         t = self.trial
         if t is not None and self.session.world is not self._world and t.state in ("settling", "playing"):
             t.state = "stopped"  # the scene was loaded again: that world (and its robot) is gone
-            self.trial, self._saved_controller, self._player = None, None, None
+            self.trial, self._player = None, None
         return t.status() if t else None
+
+    def _take(self, world: World, robot_id: str, controller=None) -> None:
+        """The trial drives the robot (`controller`, or nothing: the servos hold their commands)."""
+        software = self.session.software
+        if software is not None and robot_id in software:
+            software.take(robot_id, controller)
+        else:
+            world.controllers.pop(robot_id, None)
+            if controller is not None:
+                world.controllers[robot_id] = controller
 
     # ------------------------------------------------------------ per tick
     def _attach(self, world: World) -> None:
@@ -151,7 +158,7 @@ class TrialRunner:
             t.snapshot = world.snapshot()
         self._player = KeyframePlayer(robot)
         self._player.play(t.motion)
-        world.controllers[t.robot_id] = self._player.tick
+        self._take(world, t.robot_id, self._player.tick)
         t.state = "playing"
         t.t0 = world.time_s
         t.ticks_left = round((t.motion.duration_s + t.hold_s) / TICK_S)
@@ -171,7 +178,7 @@ class TrialRunner:
         t.times.append(world.time_s - t.t0)
         t.ticks_left -= 1
         if t.ticks_left <= 0:
-            world.controllers.pop(t.robot_id, None)  # the servos hold the last command
+            self._take(world, t.robot_id)  # the servos hold the last command
             faults = tuple(f"{f[1]}: {f[2]}" for f in world.faults[t.faults_before:])
             t.verdict = judge(t.motion, t.start, t.tilts, t.heights, t.times, faults)
             t.state = "done"

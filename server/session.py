@@ -23,7 +23,8 @@ from typing import Any, Callable
 import mujoco
 import numpy as np
 
-from sim.software import RobotSoftware, close_software, install_software
+from sim.publish import ShmPublisher
+from sim.software import InstalledSoftware, install_software
 from sim.world import TICK_S, World
 
 MAX_SPEED = 100.0
@@ -86,7 +87,8 @@ class Session:
         self._stop = threading.Event()
         self._ready = concurrent.futures.Future()
         self.world: World | None = None
-        self.software: dict[str, RobotSoftware] = {}
+        self.software: InstalledSoftware | None = None
+        self.publisher: ShmPublisher | None = None
         self._render_busy = threading.Event()  # set while the render thread works on a job
         self._render_job = None
         self._snapshot = None  # (generation, model, MjData copy) for the render thread
@@ -166,7 +168,7 @@ class Session:
             fut.set_exception(err)
 
     def _load(self, scene: str) -> None:
-        world = World(scene, shm_namespace=self.shm_namespace) if self.world is None else None
+        world = World(scene) if self.world is None else None
         if world is None:
             # build the new world before dropping the old one, so a bad scene changes nothing;
             # the shm namespace is per world, so the old one must close first
@@ -174,10 +176,15 @@ class Session:
 
             config = load_scene(scene)  # raises ConfigError before we touch the running world
             self._close_world()
-            world = World(config, shm_namespace=self.shm_namespace)
+            world = World(config)
         self.world = world
-        # every robot runs its software (motion state machine + walk) as its controller
-        self.software = install_software(world, self.shm_namespace)
+        try:
+            self.publisher = ShmPublisher(world, self.shm_namespace)
+            # every robot runs its software (motion state machine + walk) as its controller
+            self.software = install_software(world, self.shm_namespace)
+        except BaseException:
+            self._close_world()
+            raise
         self.scene_name = world.scene.scene.name
         self.bodies = self._moving_bodies(world.model)
         self._faults_seen = 0
@@ -187,8 +194,13 @@ class Session:
         self.emit("info", f"scene {self.scene_name!r} loaded: {len(world.robot_ids)} robots")
 
     def _close_world(self) -> None:
+        if self.software is not None:
+            self.software.close()
+            self.software = None
+        if self.publisher is not None:
+            self.publisher.close()
+            self.publisher = None
         if self.world is not None:
-            close_software(self.software)
             self.world.close()
             self.world = None
 

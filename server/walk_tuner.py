@@ -407,10 +407,7 @@ class Tuner:
                 walk.start()
         else:
             if walk.active() and m._stage != "stopping_walk":
-                fresh = Walk(self._world.robots[rid], sw.blackboard, params=self.requested(walk))
-                fresh.odometry = walk.odometry.copy()
-                m.walk = fresh
-                self.session.software[rid] = type(sw)(sw.runtime, m, fresh, sw.blackboard)
+                self.session.software.renew_walk(rid, self.requested(walk))
             m.request("walk")
 
     def pattern_status(self, rt: RobotTuner, t: float) -> dict[str, Any] | None:
@@ -451,15 +448,10 @@ class Tuner:
     def reset_standing(self, world, rid: str, to_start: bool = False) -> None:
         """Stand the robot up in the walk's stance (here, or at its scene start), with fresh motion
         and walk software that keeps the tuned parameters (as after a scene load)."""
-        from runtime.motion.motion import Motion
-        from sim.software import RobotSoftware
-
         rt = self.robot(world, rid)
         rt.pattern = None
-        old = self.software(rid)
-        walk = Walk(world.robots[rid], old.blackboard, params=self.requested(old.walk))
-        motion = Motion(world.robots[rid], old.blackboard, walk=walk)
-        q = walk.stance_pose_rad()
+        params = self.requested(self.software(rid).walk)
+        q = Walk(world.robots[rid], params=params).stance_pose_rad()
         if to_start:
             p = next(p for p in world.placements if p.robot_id == rid)
             x, y, yaw_deg = p.pose
@@ -468,10 +460,7 @@ class Tuner:
             yaw_deg = math.degrees(yaw)
         world.place_robot(rid, float(x), float(y), float(yaw_deg),
                           joints_deg={n: math.degrees(q[i]) for i, n in enumerate(JOINT_NAMES) if not n.startswith("Head")})
-        runtime = old.runtime
-        runtime.modules = [motion if m is old.motion else m for m in runtime.modules]
-        self.session.software[rid] = RobotSoftware(runtime, motion, walk, old.blackboard)
-        world.controllers[rid] = runtime.tick  # also revives software that had stopped on an error
+        self.session.software.restart(rid, params)  # also revives software that had stopped on an error
         rt.driving = False
         self._rebase(world, rt)
         self.session.emit("info", f"{rid} reset to standing", robot=rid)

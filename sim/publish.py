@@ -1,8 +1,12 @@
 """The simulator's side of the blackboard: it plays the NAO's DCM.
 
-After every tick it writes each robot's `dcm.sensor` and `dcm.actuator` tables (as UPenn's
-NaoQi module does every 10 ms) and the ground truth in `wcm.robot.gps*`, so that any process
-(`touchline shm`, the dashboard) can watch a running simulation.
+Attached to a world by its owner (`ShmPublisher(world, namespace)`), it writes each robot's
+`dcm.sensor` and `dcm.actuator` tables after every tick, reset and restore (as UPenn's NaoQi
+module does every 10 ms) and the ground truth in `wcm.robot.gps*`, so that any process
+(`touchline shm`, the dashboard, the robot's own software) can read a running simulation.
+
+Writes: dcm.sensor, dcm.actuator, wcm.robot (time, gpspose, gps_ball, battery_level).
+Reads: the world's `SensorState`, servo state, devices and ground truth.
 """
 from __future__ import annotations
 
@@ -12,6 +16,7 @@ import numpy as np
 
 from runtime.nao import NUM_JOINTS
 from runtime.shm import Blackboard
+from sim.robot import motor_current_a
 
 if TYPE_CHECKING:
     from sim.world import World
@@ -21,6 +26,8 @@ ECHOES = 10
 
 
 class ShmPublisher:
+    """The DCM tables of every robot of `world` in `namespace`, kept current until `close()`."""
+
     def __init__(self, world: "World", namespace: str):
         self.world = world
         self.namespace = namespace
@@ -31,34 +38,36 @@ class ShmPublisher:
         except BaseException:
             self.close()
             raise
+        world.state_listeners.append(self.publish)
+        self.publish(world)
 
-    def publish(self) -> None:
+    def publish(self, world: "World | None" = None) -> None:
         w = self.world
-        t = w.time_s
-        applied_q = w.servo.q_buffer[w.servo.delay_ticks]
-        applied_s = w.servo.s_buffer[w.servo.delay_ticks]
-        current = np.abs(w.torque) / w.effort * 0.5  # rough motor current, as in SimRobot's battery
+        sensed = w.sensors
+        t = sensed.time_s
+        applied_q, applied_s = w.servo.applied()
+        current = motor_current_a(sensed.torque)
         ball = w.ball_position()
         for k, (rid, board) in enumerate(zip(w.robot_ids, self.boards)):
             robot = w.robots[rid]
             left_bumper, right_bumper = robot.bumpers()
             charge, battery_current = robot.battery()
             us = np.full((2, ECHOES), w.robot_config.sonar.max_range_m)
-            us[:, 0] = w.sonar[k]
+            us[:, 0] = sensed.sonar[k]
             board["dcm.sensor"].write_many({
-                "time": t, "count": w.tick,
-                "position": w.q[k], "command": applied_q[k],
-                "imuAngle": w.angle[k], "imuAcc": w.acc[k], "imuGyr": w.gyro[k],
+                "time": t, "count": sensed.tick,
+                "position": sensed.q[k], "command": applied_q[k],
+                "imuAngle": sensed.angle[k], "imuAcc": sensed.acc[k], "imuGyr": sensed.gyro[k],
                 "hardness": applied_s[k], "current": current[k],
                 "button": float(robot.chest_button()),
                 "bumperLeft": left_bumper.astype(float), "bumperRight": right_bumper.astype(float),
-                "fsrLeft": w.fsr[k, 0], "fsrRight": w.fsr[k, 1],
+                "fsrLeft": sensed.fsr[k, 0], "fsrRight": sensed.fsr[k, 1],
                 "usLeft": us[0], "usRight": us[1],
                 "batteryCharge": charge, "batteryCurrent": -battery_current,
             })
             leds = robot.leds
             board["dcm.actuator"].write_many({
-                "time": t, "count": w.tick,
+                "time": t, "count": sensed.tick,
                 "position": applied_q[k], "hardness": w.servo.stiffness[k],
                 "command": w.servo.command[k], "velocity": np.zeros(NUM_JOINTS),
                 "ledChest": leds["chest"], "ledFootLeft": leds["foot_left"], "ledFootRight": leds["foot_right"],
@@ -74,6 +83,14 @@ class ShmPublisher:
             })
 
     def close(self) -> None:
+        if self.publish in self.world.state_listeners:
+            self.world.state_listeners.remove(self.publish)
         for board in self.boards:
             board.close()
         self.boards = []
+
+    def __enter__(self) -> "ShmPublisher":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,23 +1,22 @@
-"""A simulated NAO: the runtime's `Body` and `Camera` ports on top of the MuJoCo world.
+"""A simulated NAO: the runtime's `Body` and `Camera` ports on top of the simulated hardware.
 
-Sensor values are computed once per tick for all robots by `World._sense`; this class hands
-out copies of its robot's row. Buttons and bumpers are not simulated mechanically: tests and
-the dashboard press them through `press_chest_button` / `set_bumpers`.
+The robot knows no world: it reads its row of the tick's `SensorState` (computed once per tick
+for all robots by `World`), commands its joints through the `ServoBank`, and renders its cameras
+through a function the world hands it. Buttons and bumpers are not simulated mechanically: tests
+and the dashboard press them through `press_chest_button` / `set_bumpers`.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import Protocol
 
-import mujoco
 import numpy as np
 
-from runtime.nao import NUM_JOINTS
+from runtime.nao import JOINTS, NUM_JOINTS
 from runtime.ports import Body, Camera, CameraInfo, Imu
 from sim.camera import rgb_to_yuyv
-
-if TYPE_CHECKING:
-    from sim.scene import RobotPlacement
-    from sim.world import World
+from sim.robot_config import Battery as BatteryConfig
+from sim.sensors import SensorState
 
 LED_SIZES = {"chest": 3, "foot_left": 3, "foot_right": 3, "face_left": 24, "face_right": 24,
              "ears_left": 10, "ears_right": 10}
@@ -25,15 +24,37 @@ LED_SIZES = {"chest": 3, "foot_left": 3, "foot_right": 3, "face_left": 24, "face
 # makes the battery drain with effort.
 NOMINAL_JOINT_CURRENT_A = 0.5
 TYPICAL_MOTOR_CURRENT_A = 2.0
+EFFORT_NM = np.array([j.effort_nm for j in JOINTS])
+
+
+class Servos(Protocol):
+    """What a robot needs of the servos (sim.servo.ServoBank): per-robot commands and stiffness."""
+
+    command: np.ndarray  # (R, 22)
+    stiffness: np.ndarray  # (R, 22)
+
+    def set_command(self, robot: int, q: np.ndarray, mask: np.ndarray | None = None) -> None: ...
+    def set_stiffness(self, robot: int, s: np.ndarray | float, mask: np.ndarray | None = None) -> None: ...
+
+
+def motor_current_a(torque_nm: np.ndarray) -> np.ndarray:
+    """Rough motor current per joint from its torque (what the DCM reports and the battery drains)."""
+    return NOMINAL_JOINT_CURRENT_A * np.abs(torque_nm) / EFFORT_NM
 
 
 class SimRobot(Body, Camera):
-    def __init__(self, world: "World", index: int, placement: "RobotPlacement"):
-        self.world = world
+    def __init__(self, index: int, robot_id: str, team: str, number: int, *,
+                 sensors: Callable[[], SensorState], servos: Servos,
+                 cameras: dict[str, CameraInfo], render: Callable[[str], np.ndarray], battery: BatteryConfig):
         self.index = index
-        self.robot_id = placement.robot_id
-        self.team = placement.team
-        self.number = placement.number
+        self.robot_id = robot_id
+        self.team = team
+        self.number = number
+        self._sensors = sensors
+        self._servos = servos
+        self._cameras = cameras
+        self._render = render
+        self._battery_config = battery
         self.reset_devices()
 
     def reset_devices(self) -> None:
@@ -56,43 +77,43 @@ class SimRobot(Body, Camera):
 
     # ---------------------------------------------------------------- Body: joints
     def time_s(self) -> float:
-        return self.world.time_s
+        return self._sensors().time_s
 
     def joint_positions_rad(self) -> np.ndarray:
-        return self.world.q[self.index].copy()
+        return self._sensors().q[self.index].copy()
 
     def joint_velocities_rad_s(self) -> np.ndarray:
-        return self.world.dq[self.index].copy()
+        return self._sensors().dq[self.index].copy()
 
     def joint_torques_nm(self) -> np.ndarray:
-        return self.world.torque[self.index].copy()
+        return self._sensors().torque[self.index].copy()
 
     def joint_commands_rad(self) -> np.ndarray:
-        return self.world.servo.command[self.index].copy()
+        return self._servos.command[self.index].copy()
 
     def set_joint_commands_rad(self, q: np.ndarray, mask: np.ndarray | None = None) -> None:
         q = np.asarray(q, dtype=float)
         if q.shape != (NUM_JOINTS,):
             raise ValueError(f"expected {NUM_JOINTS} joint commands, got shape {q.shape}")
-        self.world.servo.set_command(self.index, q, mask)
+        self._servos.set_command(self.index, q, mask)
 
     def stiffness(self) -> np.ndarray:
-        return self.world.servo.stiffness[self.index].copy()
+        return self._servos.stiffness[self.index].copy()
 
     def set_stiffness(self, s: np.ndarray | float, mask: np.ndarray | None = None) -> None:
-        self.world.servo.set_stiffness(self.index, s, mask)
+        self._servos.set_stiffness(self.index, s, mask)
 
     # ---------------------------------------------------------------- Body: sensors
     def imu(self) -> Imu:
-        w, k = self.world, self.index
-        return Imu(gyro_rad_s=w.gyro[k].copy(), acc_m_s2=w.acc[k].copy(), angle_rad=w.angle[k].copy())
+        s, k = self._sensors(), self.index
+        return Imu(gyro_rad_s=s.gyro[k].copy(), acc_m_s2=s.acc[k].copy(), angle_rad=s.angle[k].copy())
 
     def fsr_kg(self) -> tuple[np.ndarray, np.ndarray]:
-        f = self.world.fsr[self.index]
+        f = self._sensors().fsr[self.index]
         return f[0].copy(), f[1].copy()
 
     def sonar_m(self) -> tuple[float, float]:
-        left, right = self.world.sonar[self.index]
+        left, right = self._sensors().sonar[self.index]
         return float(left), float(right)
 
     def chest_button(self) -> bool:
@@ -111,9 +132,9 @@ class SimRobot(Body, Camera):
         return self.battery_charge, self.battery_current_a
 
     def update_battery(self, dt_s: float) -> None:
-        cfg = self.world.robot_config.battery
-        torque = np.abs(self.world.torque[self.index])
-        self.battery_current_a = cfg.idle_current_a + NOMINAL_JOINT_CURRENT_A * float((torque / self.world.effort).sum())
+        """Drain the battery by this tick's motor currents (called by the world after sensing)."""
+        cfg = self._battery_config
+        self.battery_current_a = cfg.idle_current_a + float(motor_current_a(self._sensors().torque[self.index]).sum())
         capacity_as = cfg.runtime_min * 60.0 * (cfg.idle_current_a + TYPICAL_MOTOR_CURRENT_A)
         self.battery_charge = max(0.0, self.battery_charge - self.battery_current_a * dt_s / capacity_as)
 
@@ -125,26 +146,13 @@ class SimRobot(Body, Camera):
 
     # ---------------------------------------------------------------- Camera
     def info(self, name: str) -> CameraInfo:
-        w = self.world
-        cams = w.robot_config.cameras
-        width, height = (cams.top_width, cams.top_height) if name == "top" else (cams.bottom_width, cams.bottom_height)
-        cam_id = w.camera_ids[(self.robot_id, name)]
-        fov_y = np.deg2rad(w.model.cam_fovy[cam_id])
-        focal = (height / 2) / np.tan(fov_y / 2)
-        fov_x = 2 * np.arctan((width / 2) / focal)
-        pose = np.eye(4)
-        # camera body frame (x forward, z up) relative to the HeadPitch frame
-        mj_rot = np.zeros(9)
-        mujoco.mju_quat2Mat(mj_rot, w.model.cam_quat[cam_id])
-        r = mj_rot.reshape(3, 3)  # columns: camera x (right), y (up), z (backward) in the head frame
-        pose[:3, 0] = -r[:, 2]
-        pose[:3, 1] = -r[:, 0]
-        pose[:3, 2] = r[:, 1]
-        pose[:3, 3] = w.model.cam_pos[cam_id]
-        return CameraInfo(name, width, height, float(fov_x), float(fov_y), float(focal), pose)
+        try:
+            return self._cameras[name]
+        except KeyError:
+            raise KeyError(f"unknown camera {name!r}; cameras are {', '.join(self._cameras)}") from None
 
     def image_rgb(self, name: str) -> np.ndarray:
-        return self.world.render_camera(self.robot_id, name)
+        return self._render(name)
 
     def image_yuyv(self, name: str) -> np.ndarray:
         return rgb_to_yuyv(self.image_rgb(name))

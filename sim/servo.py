@@ -58,14 +58,28 @@ class ServoBank:
         else:
             self.stiffness[robot, mask] = np.asarray(s)[mask] if np.ndim(s) else s
 
+    def applied(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R, 22) positions and stiffnesses the motors apply now (the end of the delay line)."""
+        return self.q_buffer[self.delay_ticks], self.s_buffer[self.delay_ticks]
+
+    _STATE = ("q_buffer", "s_buffer", "command", "stiffness")
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Copies of everything that changes while running (delay lines, commands): picklable."""
+        return {k: getattr(self, k).copy() for k in self._STATE}
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        for k in self._STATE:
+            getattr(self, k)[...] = state[k]
+
     def advance(self) -> None:
         """Start a tick: push this tick's (clamped, slew-limited) commands into the delay line."""
         target = np.clip(self.command, JOINT_MIN_RAD, JOINT_MAX_RAD)
         target[:, JOINT_INDEX["RHipYawPitch"]] = target[:, JOINT_INDEX["LHipYawPitch"]]
         previous = self.q_buffer[0]
         slewed = previous + np.clip(target - previous, -self.max_step, self.max_step)
-        self.q_buffer = np.roll(self.q_buffer, 1, axis=0)
-        self.s_buffer = np.roll(self.s_buffer, 1, axis=0)
+        self.q_buffer[1:] = self.q_buffer[:-1].copy()
+        self.s_buffer[1:] = self.s_buffer[:-1].copy()
         self.q_buffer[0] = slewed
         self.s_buffer[0] = self.stiffness
 

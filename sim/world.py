@@ -3,12 +3,15 @@
     world = World("default")          # a scene name from configs/scenes, a path, or a SceneConfig
     robot = world.robots["blue2"]     # a SimRobot: the runtime's Body and Camera ports
     robot.set_stiffness(1.0); robot.set_joint_commands_rad(q)
-    world.step(100)                   # one second: servos, physics substeps, sensors, shm
+    world.step(100)                   # one second: controllers, servos, physics substeps, sensors
 
-Each tick: commands enter the servo delay line, physics runs `substeps` steps (split where a
-delayed command takes effect), then every robot's sensors are computed at once (vectorised
-over robots) and, if a blackboard namespace was given, published to shared memory.
-Robot ids are `<team><number>`, e.g. `blue1`; MuJoCo names are prefixed `<id>/`.
+Each tick: every robot's controller (its software) runs, commands enter the servo delay line,
+physics runs `substeps` steps (split where a delayed command takes effect), then every robot's
+sensors are computed at once (vectorised over robots) into a new `SensorState` (`world.sensors`)
+and the observers are told. The world publishes nothing itself: its owner attaches a
+`sim.publish.ShmPublisher` for shared memory and installs the robots' software
+(`sim.software.install_software`). Robot ids are `<team><number>`, e.g. `blue1`; MuJoCo names are
+prefixed `<id>/`.
 """
 from __future__ import annotations
 
@@ -22,9 +25,11 @@ import numpy as np
 from runtime.nao import JOINT_INDEX, JOINT_NAMES, JOINTS, NUM_JOINTS, STALL_TORQUE_NM
 from sim.camera import Renderers
 from sim.field import add_ball, add_field, load_field, set_render_quality
+from runtime.ports import CameraInfo
 from sim.robot import SimRobot
 from sim.robot_config import load_robot_config
 from sim.scene import RobotPlacement, SceneConfig, load_scene
+from sim.sensors import SensorState
 from sim.servo import ACTUATED, ServoBank
 
 NAO_XML = Path(__file__).resolve().parent / "models" / "nao.xml"
@@ -34,7 +39,7 @@ WORLD_BIT = 1  # field, goals and ball; robot k owns bit k + 1
 
 
 class World:
-    def __init__(self, scene: SceneConfig | str | Path = "default", *, shm_namespace: str | None = None):
+    def __init__(self, scene: SceneConfig | str | Path = "default"):
         self.scene = scene if isinstance(scene, SceneConfig) else load_scene(scene)
         self.field = load_field(self.scene.field_path())
         self.robot_config = load_robot_config(self.scene.robot_path())
@@ -51,21 +56,17 @@ class World:
                                cfg.velocity_limit_scale, TICK_S, self.substeps, cfg.delay_ms / 1000.0,
                                np.zeros(NUM_JOINTS))
         self.rngs = [np.random.default_rng([self.scene.scene.seed, k]) for k in range(len(self.robot_ids))]
-        self.robots: dict[str, SimRobot] = {
-            rid: SimRobot(self, k, p) for k, (rid, p) in enumerate(zip(self.robot_ids, self.placements))
-        }
+        self.sensors = SensorState.zeros(len(self.robot_ids))
         self.renderers = Renderers(self.model)
+        self.robots: dict[str, SimRobot] = {p.robot_id: self._make_robot(k, p) for k, p in enumerate(self.placements)}
         self._push_until_tick = -1
         self.tick_listeners: list[Callable[[World], None]] = []  # after each tick (observers)
+        # after each tick, reset and restore: whoever mirrors the world's state (shm publishing)
+        self.state_listeners: list[Callable[[World], None]] = []
         # robot id -> callable run at the start of every tick, before the servos take the
         # commands: the robot's main loop (e.g. RobotRuntime.tick)
         self.controllers: dict[str, Callable[[], None]] = {}
         self.faults: list[tuple[float, str, str, str]] = []  # (time, robot, error, traceback)
-        self.blackboards = None
-        if shm_namespace is not None:
-            from sim.publish import ShmPublisher
-
-            self.blackboards = ShmPublisher(self, shm_namespace)
         self.reset()
 
     # ---------------------------------------------------------------- building
@@ -150,7 +151,6 @@ class World:
         self.ball_qadr = m.joint("ball").qposadr[0]
         self.ball_dadr = m.joint("ball").dofadr[0]
         self.ball_body = m.body("ball").id
-        self.effort = np.array([j.effort_nm for j in JOINTS])
 
     def _init_torque_limits(self) -> None:
         """Peak torque per actuator (R·21,) and, for the motor model, the no-load speed."""
@@ -184,6 +184,30 @@ class World:
                 kp[JOINT_INDEX[name]] = s.kp_arms_nm_per_rad
         return kp
 
+    def _make_robot(self, k: int, p: RobotPlacement) -> SimRobot:
+        return SimRobot(k, p.robot_id, p.team, p.number, sensors=lambda: self.sensors, servos=self.servo,
+                        cameras={cam: self._camera_info(p.robot_id, cam) for cam in ("top", "bottom")},
+                        render=lambda cam, rid=p.robot_id: self.render_camera(rid, cam),
+                        battery=self.robot_config.battery)
+
+    def _camera_info(self, robot_id: str, name: str) -> CameraInfo:
+        cams = self.robot_config.cameras
+        width, height = (cams.top_width, cams.top_height) if name == "top" else (cams.bottom_width, cams.bottom_height)
+        cam_id = self.camera_ids[(robot_id, name)]
+        fov_y = np.deg2rad(self.model.cam_fovy[cam_id])
+        focal = (height / 2) / np.tan(fov_y / 2)
+        fov_x = 2 * np.arctan((width / 2) / focal)
+        pose = np.eye(4)
+        # camera body frame (x forward, z up) relative to the HeadPitch frame
+        mj_rot = np.zeros(9)
+        mujoco.mju_quat2Mat(mj_rot, self.model.cam_quat[cam_id])
+        r = mj_rot.reshape(3, 3)  # columns: camera x (right), y (up), z (backward) in the head frame
+        pose[:3, 0] = -r[:, 2]
+        pose[:3, 1] = -r[:, 0]
+        pose[:3, 2] = r[:, 1]
+        pose[:3, 3] = self.model.cam_pos[cam_id]
+        return CameraInfo(name, width, height, float(fov_x), float(fov_y), float(focal), pose)
+
     # ---------------------------------------------------------------- state
     @property
     def time_s(self) -> float:
@@ -203,8 +227,7 @@ class World:
         self.move_ball(bx, by)
         mujoco.mj_forward(self.model, self.data)
         self._sense()
-        if self.blackboards is not None:
-            self.blackboards.publish()
+        self._notify_state()
 
     def place_robot(self, robot_id: str, x: float, y: float, yaw_deg: float = 0.0,
                     posture: str = "stand", joints_deg: dict[str, float] | None = None,
@@ -286,8 +309,6 @@ class World:
         self._push_until_tick = self.tick + 1
 
     # ---------------------------------------------------------------- snapshots
-    _SENSOR_ARRAYS = ("q", "dq", "gyro", "acc", "angle", "sonar", "fsr", "torque")
-
     def snapshot(self) -> dict:
         """Everything needed to continue exactly from now: MuJoCo integration state, servo delay
         lines, sensor readings, random generators and the simulated devices (picklable)."""
@@ -296,8 +317,8 @@ class World:
         servo = self.servo
         return {
             "tick": self.tick, "physics": state, "push_until_tick": self._push_until_tick,
-            "servo": {k: getattr(servo, k).copy() for k in ("q_buffer", "s_buffer", "command", "stiffness")},
-            "sensors": {k: getattr(self, k).copy() for k in self._SENSOR_ARRAYS},
+            "servo": servo.state(),
+            "sensors": self.sensors.copy(),
             "rngs": [rng.bit_generator.state for rng in self.rngs],
             "devices": [robot.device_state() for robot in self.robots.values()],
         }
@@ -308,16 +329,13 @@ class World:
         mujoco.mj_forward(self.model, self.data)
         self.tick = snap["tick"]
         self._push_until_tick = snap["push_until_tick"]
-        for k, v in snap["servo"].items():
-            setattr(self.servo, k, v.copy())
-        for k, v in snap["sensors"].items():
-            setattr(self, k, v.copy())
+        self.servo.restore(snap["servo"])
+        self.sensors = snap["sensors"].copy()
         for rng, st in zip(self.rngs, snap["rngs"]):
             rng.bit_generator.state = st
         for robot, st in zip(self.robots.values(), snap["devices"]):
             robot.restore_device_state(st)
-        if self.blackboards is not None:
-            self.blackboards.publish()
+        self._notify_state()
 
     def _robot_index(self, robot_id: str) -> int:
         try:
@@ -345,10 +363,13 @@ class World:
                 d.xfrc_applied[:] = 0.0
                 self._push_until_tick = -1
             self._sense()
-            if self.blackboards is not None:
-                self.blackboards.publish()
+            self._notify_state()
             for listener in self.tick_listeners:
                 listener(self)
+
+    def _notify_state(self) -> None:
+        for listener in self.state_listeners:
+            listener(self)
 
     def _run_controllers(self) -> None:
         """Tick every robot's software; a robot whose software raises is stopped (its servos
@@ -366,27 +387,26 @@ class World:
         """Compute every robot's sensor readings for this tick (vectorised over robots)."""
         m, d = self.model, self.data
         n = len(self.robot_ids)
-        self.q = d.qpos[self.joint_qadr].copy()
-        self.dq = d.qvel[self.joint_dadr].copy()
         i3 = np.arange(3)
-        self.gyro = d.sensordata[self.gyro_adr[:, None] + i3].copy()
-        self.acc = d.sensordata[self.acc_adr[:, None] + i3].copy()
+        gyro = d.sensordata[self.gyro_adr[:, None] + i3].copy()
+        acc = d.sensordata[self.acc_adr[:, None] + i3].copy()
         noise = self.robot_config.imu
         for k in range(n):
             rng = self.rngs[k]
-            self.gyro[k] += rng.normal(0.0, noise.gyro_noise_rad_s, 3)
-            self.acc[k] += rng.normal(0.0, noise.acc_noise_m_s2, 3)
+            gyro[k] += rng.normal(0.0, noise.gyro_noise_rad_s, 3)
+            acc[k] += rng.normal(0.0, noise.acc_noise_m_s2, 3)
         rot = d.xmat[self.torso_ids].reshape(n, 3, 3)
         roll = np.arctan2(rot[:, 2, 1], rot[:, 2, 2])
         pitch = np.arctan2(-rot[:, 2, 0], np.hypot(rot[:, 2, 1], rot[:, 2, 2]))
-        self.angle = np.stack([roll, pitch], axis=1)
         cfg = self.robot_config.sonar
         rays = d.sensordata[self.sonar_adr]  # -1 where a ray hits nothing
         rays = np.where(rays < 0, np.inf, rays).min(axis=2)
-        self.sonar = np.clip(rays, cfg.min_range_m, cfg.max_range_m)
-        self.fsr = self._fsr_kg()
-        self.torque = np.zeros((n, NUM_JOINTS))
-        self.torque[:, ACTUATED] = d.actuator_force[self.actuator_ids].reshape(n, -1)
+        torque = np.zeros((n, NUM_JOINTS))
+        torque[:, ACTUATED] = d.actuator_force[self.actuator_ids].reshape(n, -1)
+        self.sensors = SensorState(
+            tick=self.tick, time_s=self.time_s, q=d.qpos[self.joint_qadr].copy(), dq=d.qvel[self.joint_dadr].copy(),
+            torque=torque, gyro=gyro, acc=acc, angle=np.stack([roll, pitch], axis=1),
+            sonar=np.clip(rays, cfg.min_range_m, cfg.max_range_m), fsr=self._fsr_kg())
         for robot in self.robots.values():
             robot.update_battery(TICK_S)
 
@@ -438,9 +458,6 @@ class World:
 
     def close(self) -> None:
         self.renderers.close()
-        if self.blackboards is not None:
-            self.blackboards.close()
-            self.blackboards = None
 
     def __enter__(self) -> "World":
         return self

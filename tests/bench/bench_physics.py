@@ -10,6 +10,7 @@ import time
 import uuid
 from pathlib import Path
 
+from sim.publish import ShmPublisher
 from sim.world import TICK_S, World
 
 READER = """
@@ -22,12 +23,15 @@ while True:
 
 
 def measure(scene: str, seconds: float, namespace: str | None = None) -> tuple[float, float, int]:
-    with World(scene, shm_namespace=namespace) as world:
+    with World(scene) as world:
+        publisher = ShmPublisher(world, namespace) if namespace else None
         world.step(10)  # warm up
         ticks = round(seconds / TICK_S)
         t0 = time.perf_counter()
         world.step(ticks)
         wall = time.perf_counter() - t0
+        if publisher is not None:
+            publisher.close()
         return ticks * world.substeps / wall, ticks * TICK_S / wall, len(world.robots)
 
 
@@ -45,7 +49,8 @@ def run(seconds: float = 10.0) -> str:
     reader = None
     try:
         ns2 = f"bench{uuid.uuid4().hex[:6]}"
-        world = World("default", shm_namespace=ns2)
+        world = World("default")
+        publisher = ShmPublisher(world, ns2)
         world.step(10)
         reader = subprocess.Popen([sys.executable, "-c", READER, ns2], env=env)
         time.sleep(0.5)
@@ -53,6 +58,7 @@ def run(seconds: float = 10.0) -> str:
         t0 = time.perf_counter()
         world.step(ticks)
         rtf_read = ticks * TICK_S / (time.perf_counter() - t0)
+        publisher.close()
         world.close()
     finally:
         if reader is not None:

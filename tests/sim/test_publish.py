@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from runtime.shm import attach, list_segments
+from sim.publish import ShmPublisher
 from sim.world import World
 
 
@@ -17,7 +18,7 @@ def namespace():
 
 
 def test_world_publishes_sensor_actuator_and_ground_truth(namespace):
-    with World("single", shm_namespace=namespace) as w:
+    with World("single") as w, ShmPublisher(w, namespace):
         w.step(50)
         sensor = attach("blue1", "dcm.sensor", namespace).read()
         assert sensor["time"] == pytest.approx(0.5)
@@ -47,7 +48,7 @@ def test_another_process_reads_while_the_world_runs(namespace):
         "print(times[0], times[-1])\n"
     )
     env = dict(os.environ, PYTHONPATH=os.getcwd())
-    with World("single", shm_namespace=namespace) as w:
+    with World("single") as w, ShmPublisher(w, namespace):
         w.step(1)
         proc = subprocess.Popen([sys.executable, "-c", reader, namespace], stdout=subprocess.PIPE, text=True, env=env)
         while proc.poll() is None:
@@ -62,8 +63,8 @@ def test_a_killed_simulation_leaves_nothing_stale_after_the_next_start(namespace
     import signal
     import time
 
-    runner = ("import sys\nfrom sim.world import World\n"
-              "w = World('single', shm_namespace=sys.argv[1])\nprint('up', flush=True)\n"
+    runner = ("import sys\nfrom sim.world import World\nfrom sim.publish import ShmPublisher\n"
+              "w = World('single')\np = ShmPublisher(w, sys.argv[1])\nprint('up', flush=True)\n"
               "while True:\n    w.step(10)\n")
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     proc = subprocess.Popen([sys.executable, "-c", runner, namespace], stdout=subprocess.PIPE, text=True, env=env)
@@ -76,7 +77,7 @@ def test_a_killed_simulation_leaves_nothing_stale_after_the_next_start(namespace
         proc.wait()
     time.sleep(0.1)
     assert all(not s.alive for s in list_segments(namespace))  # a SIGKILL cannot clean up ...
-    with World("single", shm_namespace=namespace) as w:  # ... but the next start reclaims them
+    with World("single") as w, ShmPublisher(w, namespace):  # ... but the next start reclaims them
         w.step(1)
         after = list_segments(namespace)
         assert len(after) == 3 and all(s.alive and s.owner_pid == os.getpid() for s in after)

@@ -4,18 +4,17 @@ import uuid
 import numpy as np
 import pytest
 
-from sim.software import close_software, install_software
+from sim.publish import ShmPublisher
+from sim.software import install_software
 from sim.world import World
 
 
 @pytest.fixture
 def walker():
     ns = f"t{uuid.uuid4().hex[:8]}"
-    with World("single", shm_namespace=ns) as world:
+    with World("single") as world, ShmPublisher(world, ns), install_software(world, ns) as software:
         world.move_ball(3.0, 3.0)
-        software = install_software(world, ns)
         yield world, software["blue1"]
-        close_software(software)
 
 
 def test_walks_again_after_standing_in_between(walker):
@@ -54,3 +53,28 @@ def test_walks_again_after_a_fall_and_get_up(walker):
     heading = start[2]
     moved = (world.torso_pose("blue1")[:2] - start[:2]) @ np.array([np.cos(heading), np.sin(heading)])
     assert robot.motion.state == "walk" and moved > 0.2
+
+
+def test_a_trial_takes_the_robot_and_gives_it_back_and_restart_revives_a_fault():
+    with World("single") as world, install_software(world) as software:
+        sw = software["blue1"]
+        assert software.running("blue1") and sw.blackboard is None
+        ticks = []
+        software.take("blue1", lambda: ticks.append(world.tick))
+        world.step(3)
+        assert ticks == [0, 1, 2] and not software.running("blue1")
+        software.give_back("blue1")
+        world.step(1)
+        assert software.running("blue1") and len(ticks) == 3
+
+        def broken():
+            raise RuntimeError("injected")
+
+        sw.runtime.modules.insert(0, type("Broken", (), {"tick": staticmethod(broken)})())
+        world.step(2)
+        assert not software.running("blue1") and world.faults[-1][1] == "blue1"
+        fresh = software.restart("blue1")
+        assert fresh is software["blue1"] and fresh.motion is not sw.motion and software.running("blue1")
+        world.step(5)
+        assert len(world.faults) == 1
+    assert world.controllers == {}
