@@ -1,6 +1,8 @@
 """The `touchline` command. Each subcommand group lives next to the code it drives."""
 from __future__ import annotations
 
+import sys
+
 import typer
 
 app = typer.Typer(
@@ -11,11 +13,14 @@ app = typer.Typer(
 )
 
 
-def _register() -> None:
+def _register(argv: list[str]) -> None:
     from runtime.shm.cli import app as shm_app
-    from server.cli_bench import app as bench_app
+    from server.cli_bench import app as bench_app, register_all
     from server.cli_run import run
     from server.cli_serve import serve
+
+    if argv[1:2] == ["bench"]:
+        register_all()  # imports the benchmarks and MuJoCo: only when they are asked for
 
     app.add_typer(shm_app, name="shm", help="Inspect the shared-memory blackboard of running robots.")
     app.add_typer(bench_app, name="bench", help="Run a benchmark from tests/bench and print its figures.")
@@ -24,7 +29,7 @@ def _register() -> None:
 
 
 def main() -> None:
-    _register()
+    _register(sys.argv)
     app()
 
 

@@ -73,8 +73,13 @@ def _register(name: str) -> None:
     app.command(name)(command)
 
 
-for _name in available():
-    _register(_name)
+def register_all() -> None:
+    """Add a command per benchmark. This loads the benchmark modules (and so MuJoCo): the
+    `touchline` command calls it only for `touchline bench ...`."""
+    if not getattr(app, "registered_benchmarks", False):
+        for name in available():
+            _register(name)
+        app.registered_benchmarks = True
 
 
 @app.command("all")
