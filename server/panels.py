@@ -1,8 +1,8 @@
 """The panel catalog the web app builds its layout and "add panel" menu from.
 
 A panel is a folder in web/src/panels/<id>/ that registers a component under the same id
-(web/src/panels/index.ts). Listing it here lets the server say which panels exist (and lets
-later panels, such as a keyframe editor, come with their own router).
+(web/src/panels/index.ts). Listing it here lets the server say which panels exist
+(GET /api/panels); a panel with a server side has its own router in server/routers/.
 """
 PANELS = [
     {"id": "scene3d", "title": "3D view", "description": "meshcat view of the field, ball and robots"},

@@ -1,4 +1,8 @@
-"""The keyframe editor's API: list, load, validate and save motions, and try one in physics.
+"""Motion trials: play a keyframe motion in physics from a start state and judge the result.
+
+Used by the keyframe editor (its file functions are re-exported here for it), the kick
+benchmark and the tests; the editor's live trial on the dashboard's world
+(server/keyframe_trial.py) shares `judge`.
 
     v = play_trial("getup_front", start="front")        # a fresh single-robot world
     v.upright_end, v.time_to_upright_s, v.max_tilt_deg
