@@ -22,6 +22,8 @@ if TYPE_CHECKING:
     from sim.world import World
 
 SIM_TABLES = ("dcm.sensor", "dcm.actuator", "wcm.robot")
+READS: tuple[str, ...] = ()
+WRITES = SIM_TABLES
 ECHOES = 10
 
 

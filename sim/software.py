@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from runtime.motion import motion as motion_module, walk as walk_module
 from runtime.motion.motion import Motion
 from runtime.motion.walk import Walk
 from runtime.motion.walk_params import WalkParams
@@ -29,7 +30,8 @@ from runtime.shm import Blackboard
 from sim.robot import SimRobot
 from sim.world import World
 
-SOFTWARE_TABLES = ("mcm.motion", "mcm.walk", "gcm.fsm")
+# the tables the robot's modules declare they write, created on its blackboard
+SOFTWARE_TABLES = tuple(dict.fromkeys(motion_module.WRITES + walk_module.WRITES))
 
 
 @dataclass

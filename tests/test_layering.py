@@ -41,3 +41,30 @@ def test_touchline_shm_starts_without_mujoco():
     loaded = _loaded(code)
     assert "runtime" in loaded
     assert not loaded & {"mujoco", "sim", "fastapi", "uvicorn"}, sorted(loaded & {"mujoco", "sim", "fastapi"})
+
+
+def _modules(package: str):
+    import importlib
+    import pkgutil
+
+    pkg = importlib.import_module(package)
+    for info in pkgutil.walk_packages(pkg.__path__, package + "."):
+        if not info.name.startswith("runtime.shm"):  # the blackboard itself
+            yield importlib.import_module(info.name)
+
+
+@pytest.mark.parametrize("package, at_least", [("runtime", 3), ("sim", 1)])
+def test_every_module_that_names_a_table_declares_what_it_reads_and_writes(package, at_least):
+    import inspect
+    import re
+
+    from runtime.shm.tables import TABLES
+
+    checked = 0
+    for module in _modules(package):
+        named = set(re.findall(r"[\"']([a-z]cm\.[a-z_]+)[\"']", inspect.getsource(module)))
+        declared = set(getattr(module, "READS", ())) | set(getattr(module, "WRITES", ()))
+        assert named <= declared, f"{module.__name__} uses {sorted(named - declared)} without declaring them in READS/WRITES"
+        assert declared <= set(TABLES), f"{module.__name__} declares unknown tables {sorted(declared - set(TABLES))}"
+        checked += bool(declared)
+    assert checked >= at_least  # motion, walk, player (runtime) / publish (sim) really were looked at

@@ -97,6 +97,10 @@ def load_motion_params(path: str | Path = DEFAULT_MOTION_CONFIG) -> MotionParams
     return load_config(path, MotionParams)
 
 
+# Blackboard tables: behaviour may clear mcm.motion.fall_check; the rest is written here
+READS = ("mcm.motion",)
+WRITES = ("mcm.motion", "gcm.fsm")
+
 class Motion:
     """The robot's motion module; `tick()` once per 10 ms after behaviour."""
 

@@ -15,6 +15,10 @@ import numpy as np
 from runtime.motion.keyframes import KeyframeMotion, blend
 from runtime.ports import Body
 
+# Blackboard tables (through the writer its owner gives `publish`)
+READS: tuple[str, ...] = ()
+WRITES = ("mcm.motion",)
+
 
 class KeyframePlayer:
     def __init__(self, body: Body):

@@ -66,12 +66,13 @@ def dead_zone(value: float, deadband: float, limit: float) -> float:
     """UPenn procFunc: shrink toward 0 by `deadband`, then saturate at `limit`."""
     return math.copysign(min(max(0.0, abs(value) - deadband), limit), value)
 
+# Blackboard tables (besides the Body port: time, IMU, joint commands and stiffness of legs and arms)
+READS: tuple[str, ...] = ()
+WRITES = ("mcm.walk",)
+
 
 class Walk:
     """The walk engine (implements runtime.motion.walk_interface.WalkEngine)."""
-
-    READS = ("Body.time_s", "Body.imu", "configs/walk/*.toml")
-    WRITES = ("Body joint commands and stiffness: legs and arms", "mcm.walk")
 
     def __init__(self, body: Body, blackboard=None, params: WalkParams | None = None):
         self.body = body
