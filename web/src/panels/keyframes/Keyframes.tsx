@@ -2,14 +2,15 @@
 // the 3D view, and tests in physics. Files: keyframes/*.toml (format: runtime/motion/keyframes.py),
 // through /api/keyframes (server/routers/keyframes.py). Shortcuts: space play/pause, ←/→ frames,
 // Ctrl+Z undo, Ctrl+Shift+Z / Ctrl+Y redo, Ctrl+S save, Delete removes the selected frame.
-import { useCallback, useEffect, useMemo, useRef, useState } from "react";
+import { useCallback, useEffect, useMemo, useReducer, useRef, useState } from "react";
 import { useStore } from "../../store";
 import { ApiError, kfApi, type Problem } from "./api";
 import { Ghost, type GhostBase } from "./ghost";
+import { editReducer } from "./history";
 import {
-  clone, frameAt, frameStarts, history, mirrorFrame, mirrorLimbOnto, ordered, poseAt, push, redo, round,
-  stiffnessFields, stiffnessFrom, STIFF_KEYS, targets, totalTime, undo,
-  type Frame, type GroupInfo, type History, type JointTable, type Motion, type Pose,
+  clone, frameAt, frameStarts, mirrorFrame, mirrorLimbOnto, normalise, ordered, poseAt, round,
+  stiffnessFields, stiffnessFrom, STIFF_KEYS, targets, totalTime,
+  type Frame, type GroupInfo, type JointTable, type Motion, type Pose,
 } from "./model";
 import "./keyframes.css";
 
@@ -22,24 +23,6 @@ type TrialStatus = {
 
 const NAME_RE = /^[A-Za-z0-9_-]{1,64}$/;
 const DRAFT_KEY = "touchline.keyframes.draft";
-
-/** A motion as the editor needs it, from a file that may be broken (its problems are shown, not hidden). */
-function normalise(raw: any, name: string): Motion {
-  const m: any = raw && typeof raw === "object" ? { ...raw } : {};
-  if (typeof m.name !== "string") m.name = name;
-  if (typeof m.description !== "string") m.description = "";
-  const frames = Array.isArray(m.frames) ? m.frames : [];
-  m.frames = frames.map((f: any) => {
-    const g: any = f && typeof f === "object" ? { ...f } : {};
-    if (typeof g.duration_s !== "number") g.duration_s = 1.0;
-    if (g.interpolation !== "linear" && g.interpolation !== "cosine") g.interpolation = "linear";
-    const a = g.angles_deg && typeof g.angles_deg === "object" ? g.angles_deg : {};
-    g.angles_deg = Object.fromEntries(Object.entries(a).filter(([, v]) => typeof v === "number"));
-    return g;
-  });
-  if (!m.frames.length) m.frames = [{ duration_s: 1.0, interpolation: "cosine", angles_deg: {} }];
-  return m as Motion;
-}
 
 function askName(message: string, suggestion: string): string | null {
   const n = window.prompt(message, suggestion);
@@ -58,7 +41,7 @@ export default function Keyframes() {
   const [table, setTable] = useState<JointTable | null>(null);
   const [stand, setStand] = useState<Pose | null>(null);
   const [library, setLibrary] = useState<Summary[]>([]);
-  const [hist, setHist] = useState<History | null>(null);
+  const [hist, dispatch] = useReducer(editReducer, null);
   const [saved, setSaved] = useState<string>(""); // JSON of the motion as on disk ("" = never saved)
   const [isNew, setIsNew] = useState(false);
   const [sel, setSel] = useState(0);
@@ -89,7 +72,7 @@ export default function Keyframes() {
     if (!d) return;
     try {
       const { motion: m, saved: sv, isNew: n, sel: k } = JSON.parse(d);
-      setHist(history(m));
+      dispatch({ type: "load", motion: m });
       setSaved(sv);
       setIsNew(n);
       setSel(Math.min(k ?? 0, m.frames.length - 1));
@@ -118,7 +101,7 @@ export default function Keyframes() {
   const confirmDiscard = () => !dirty || window.confirm(`"${motion?.name}" has unsaved changes. Discard them?`);
 
   const openMotion = (m: Motion, fresh: boolean) => {
-    setHist(history(m));
+    dispatch({ type: "load", motion: m });
     setSaved(fresh ? "" : JSON.stringify(m));
     setIsNew(fresh);
     setSel(0);
@@ -160,7 +143,7 @@ export default function Keyframes() {
       if (kind === "delete") {
         if (!window.confirm(`Delete the motion "${name}"? (its last version stays as ${name}.toml.bak)`)) return;
         await kfApi("DELETE", `/api/keyframes/${name}`);
-        if (motion?.name === name) setHist(null);
+        if (motion?.name === name) dispatch({ type: "load", motion: null });
         info(`deleted ${name}`);
       } else {
         if (kind === "rename" && motion?.name === name && dirty) {
@@ -173,7 +156,7 @@ export default function Keyframes() {
         info(`${kind === "rename" ? "renamed" : "copied"} ${name} → ${n}`);
         if (kind === "rename" && motion?.name === name) {
           const m = { ...motion, name: n };
-          setHist(history(m));
+          dispatch({ type: "load", motion: m });
           setSaved(JSON.stringify(m));
         }
       }
@@ -184,14 +167,9 @@ export default function Keyframes() {
   };
 
   // ------------------------------------------------------------ editing
-  const edit = useCallback((fn: (m: Motion) => Motion | void, key = "") => {
-    setHist((h) => {
-      if (!h) return h;
-      const draft = clone(h.present);
-      const out = fn(draft) ?? draft;
-      return push(h, out, key);
-    });
-  }, []);
+  // the time of the edit comes with it: the reducer coalesces same-key edits less than a second apart
+  const edit = useCallback((fn: (m: Motion) => Motion | void, key = "") =>
+    dispatch({ type: "edit", motion: fn, coalesceKey: key, at: Date.now() }), []);
 
   const nFrames = motion?.frames.length ?? 0;
   const starts = motion ? frameStarts(motion) : [];
@@ -469,10 +447,10 @@ export default function Keyframes() {
       setTimeout(() => saveRef.current(), 0);
     } else if (mod && !typing && ((k === "z" && e.shiftKey) || k === "y")) {
       e.preventDefault();
-      setHist((h) => (h ? redo(h) : h));
+      dispatch({ type: "redo" });
     } else if (mod && !typing && k === "z") {
       e.preventDefault();
-      setHist((h) => (h ? undo(h) : h));
+      dispatch({ type: "undo" });
     } else if (typing || mod || field) {
       return;
     } else if (e.key === " ") {
@@ -563,8 +541,8 @@ export default function Keyframes() {
           <div className="kf-toolbar">
             <strong data-testid="kf-title">{motion.name}{dirty && <span className="kf-dirty" title="unsaved changes"> ●</span>}</strong>
             <button onClick={save} data-testid="kf-save" title="save (Ctrl+S)" className={dirty ? "primary" : ""}>Save</button>
-            <button onClick={() => setHist((h) => h && undo(h))} disabled={!hist?.past.length} title="undo (Ctrl+Z)" data-testid="kf-undo">↶</button>
-            <button onClick={() => setHist((h) => h && redo(h))} disabled={!hist?.future.length} title="redo (Ctrl+Shift+Z)">↷</button>
+            <button onClick={() => dispatch({ type: "undo" })} disabled={!hist?.past.length} title="undo (Ctrl+Z)" data-testid="kf-undo">↶</button>
+            <button onClick={() => dispatch({ type: "redo" })} disabled={!hist?.future.length} title="redo (Ctrl+Shift+Z)">↷</button>
             <span className="sep" />
             <button onClick={() => { if (t >= total - 1e-6) setT(0); setPlaying(!playing); }} data-testid="kf-play" title="play / pause (space)">{playing ? "❚❚" : "▶"}</button>
             <label title="loop the preview"><input type="checkbox" checked={loop} onChange={(e) => setLoop(e.target.checked)} /> loop</label>

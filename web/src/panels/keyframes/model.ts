@@ -1,6 +1,7 @@
 // Pure helpers of the keyframe editor: the motion data (as in keyframes/*.toml), the pose at a
 // time (the same blend as runtime/motion/keyframes.py blend() and the player), mirroring by the
-// server's mirror table (GET /api/keyframes/joints, one table shared with Python), undo history.
+// server's mirror table (GET /api/keyframes/joints, one table shared with Python), stiffness
+// fields. The undo history is in history.ts.
 
 export type Interp = "linear" | "cosine";
 export type Stiffness = number | Record<string, number>;
@@ -18,6 +19,24 @@ export type JointTable = { joints: JointInfo[]; groups: GroupInfo[]; starts: str
 export type Pose = Record<string, number>;
 
 export const clone = <T,>(x: T): T => JSON.parse(JSON.stringify(x));
+
+/** A motion as the editor needs it, from a file that may be broken (its problems are shown, not hidden). */
+export function normalise(raw: any, name: string): Motion {
+  const m: any = raw && typeof raw === "object" ? { ...raw } : {};
+  if (typeof m.name !== "string") m.name = name;
+  if (typeof m.description !== "string") m.description = "";
+  const frames = Array.isArray(m.frames) ? m.frames : [];
+  m.frames = frames.map((f: any) => {
+    const g: any = f && typeof f === "object" ? { ...f } : {};
+    if (typeof g.duration_s !== "number") g.duration_s = 1.0;
+    if (g.interpolation !== "linear" && g.interpolation !== "cosine") g.interpolation = "linear";
+    const a = g.angles_deg && typeof g.angles_deg === "object" ? g.angles_deg : {};
+    g.angles_deg = Object.fromEntries(Object.entries(a).filter(([, v]) => typeof v === "number"));
+    return g;
+  });
+  if (!m.frames.length) m.frames = [{ duration_s: 1.0, interpolation: "cosine", angles_deg: {} }];
+  return m as Motion;
+}
 
 /** Fraction of the way from the previous target at phase h (0..1): as runtime blend(). */
 export function blend(h: number, interp: Interp): number {
@@ -106,28 +125,6 @@ export function ordered(a: Record<string, number>, table: JointTable): Record<st
   const out: Record<string, number> = {};
   for (const j of table.joints) if (j.name in a) out[j.name] = a[j.name];
   return out;
-}
-
-// ------------------------------------------------------------------ undo
-export type History = { past: Motion[]; present: Motion; future: Motion[]; key: string; at: number };
-
-export const history = (m: Motion): History => ({ past: [], present: m, future: [], key: "", at: 0 });
-
-/** A new state; edits with the same `key` within a second (one slider drag) are one undo step. */
-export function push(h: History, next: Motion, key = "", now = Date.now()): History {
-  if (key && key === h.key && now - h.at < 1000 && h.past.length)
-    return { ...h, present: next, future: [], at: now };
-  return { past: [...h.past, h.present].slice(-200), present: next, future: [], key, at: now };
-}
-
-export function undo(h: History): History {
-  if (!h.past.length) return h;
-  return { past: h.past.slice(0, -1), present: h.past[h.past.length - 1], future: [h.present, ...h.future], key: "", at: 0 };
-}
-
-export function redo(h: History): History {
-  if (!h.future.length) return h;
-  return { past: [...h.past, h.present], present: h.future[0], future: h.future.slice(1), key: "", at: 0 };
 }
 
 // ------------------------------------------------------------------ stiffness fields
