@@ -1,3 +1,4 @@
+/// <reference types="vitest/config" />
 import { defineConfig } from "vite";
 import react from "@vitejs/plugin-react";
 
@@ -13,4 +14,7 @@ export default defineConfig({
     },
   },
   build: { outDir: "dist", emptyOutDir: true, chunkSizeWarningLimit: 1500 },
+  // `npm test`: unit tests of the pure logic, next to it (src/**/*.test.ts; no DOM). The build never
+  // bundles them: nothing the app imports imports a test.
+  test: { include: ["src/**/*.test.ts"], environment: "node" },
 });
