@@ -34,6 +34,7 @@ run: setup
 	$(VENV)/bin/touchline serve
 
 test: setup
+	cd web && npm test
 	$(PY) -m pytest -q
 
 bench: setup
