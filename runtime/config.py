@@ -11,10 +11,11 @@ from __future__ import annotations
 import os
 import tempfile
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Tag, ValidationError
 from pydantic.fields import FieldInfo
 
 M = TypeVar("M", bound=BaseModel)
@@ -55,73 +56,135 @@ def range_of(field: FieldInfo) -> str:
     return f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
 
 
-def _field_at(model: type[BaseModel], loc: tuple[Any, ...]) -> FieldInfo | None:
-    """Follow a pydantic error location through nested models to the field it names."""
-    current: Any = model
-    field = None
+@dataclass(frozen=True)
+class Problem:
+    """One validation problem: the user-facing line and where it is."""
+
+    message: str            # "<source>: <where>: <what is wrong> (got ...) — allowed range ...; unit ..."
+    loc: tuple[Any, ...]    # pydantic's location (0-based list indices, union tags included)
+    where: str              # the location as printed: "timing.tStep", "frame 3: joint LKneePitch"
+    type: str               # pydantic's error type ("missing", "extra_forbidden", "less_than_equal", ...)
+
+
+def _scan(tp: Any) -> tuple[list[type[BaseModel]], dict[str, tuple[Any, FieldInfo | None]]]:
+    """The models inside an annotation (through list/dict/Optional/Union/Annotated) and its
+    tagged-union branches (tag -> (type, the branch's Field, if it has one))."""
+    models: list[type[BaseModel]] = []
+    tags: dict[str, tuple[Any, FieldInfo | None]] = {}
+
+    def walk(t: Any) -> None:
+        if get_origin(t) is Annotated:
+            inner, *meta = get_args(t)
+            for m in meta:
+                if isinstance(m, Tag):
+                    tags[m.tag] = (inner, next((i for i in meta if isinstance(i, FieldInfo)), None))
+            walk(inner)
+        elif isinstance(t, type) and issubclass(t, BaseModel):
+            models.append(t)
+        else:
+            for a in get_args(t):
+                walk(a)
+
+    walk(tp)
+    return models, tags
+
+
+@dataclass
+class _Location:
+    where: str
+    field: FieldInfo | None      # the field the location names (None: a key no model knows)
+    branch: FieldInfo | None     # the Field of the union branch taken inside it, if any
+    allowed: list[str]           # the keys of the table that holds the last part
+    noun: str                    # what the last part is: "key", or a field's item label ("joint")
+
+
+def _locate(model: type[BaseModel], loc: tuple[Any, ...]) -> _Location:
+    """Follow a pydantic error location through nested models to the field it names.
+
+    Printed dotted ("timing.tStep"), except below a field whose `json_schema_extra` has an
+    `item` label: its list items print 1-based ("frame 3" for frames.2) and its keys with the
+    label ("joint LKneePitch" for angles_deg.LKneePitch), each its own ": "-separated segment.
+    Union tags (discriminated unions) are not printed.
+    """
+    segments: list[str] = []
+    dotted: list[str] = []
+    models, tags = [model], {}
+    field = branch = None
+    label = None
+    name_dotted = False  # the labelled field's name is the last of `dotted`
+    allowed: list[str] = []
+    noun = "key"
     for part in loc:
+        labelled = label is not None and not (isinstance(part, str) and part in tags)
+        if labelled:
+            if name_dotted:
+                dotted.pop()  # the field's own name: its item says it ("frame 3", "joint X")
+            if dotted:
+                segments.append(".".join(dotted))
+                dotted = []
+            segments.append(f"{label} {part + 1 if isinstance(part, int) else part}")
+            noun, label = label, None
+        else:
+            noun = "key"
         if isinstance(part, int):
+            if not labelled:
+                dotted.append(str(part))
             continue
-        if not (isinstance(current, type) and issubclass(current, BaseModel)):
-            return field
-        field = current.model_fields.get(str(part))
-        if field is None:
-            return None
-        current = field.annotation
-        # unwrap list[Model] / dict[str, Model] / Optional[Model]
-        for arg in getattr(current, "__args__", ()) or ():
-            if isinstance(arg, type) and issubclass(arg, BaseModel):
-                current = arg
-    return field
+        allowed = [name for m in models for name in m.model_fields]
+        owner = next((m for m in models if part in m.model_fields), None)
+        if owner is not None:
+            field, branch = owner.model_fields[part], None
+            extra = field.json_schema_extra
+            label = extra.get("item") if isinstance(extra, dict) else None
+            name_dotted = not labelled
+            models, tags = _scan(field.annotation)
+        elif part in tags:
+            inner, branch = tags[part]
+            models, tags = _scan(inner)
+            continue
+        elif models:
+            field = branch = None  # a key the model does not have
+        if not labelled:
+            dotted.append(str(part))
+    if dotted:
+        segments.append(".".join(dotted))
+    return _Location(": ".join(segments) or "(top level)", field, branch, allowed, noun)
 
 
-def describe_errors(err: ValidationError, model: type[BaseModel], source: str) -> str:
-    lines = []
+def problems_of(err: ValidationError, model: type[BaseModel], source: str) -> list[Problem]:
+    """Every problem of a validation error, each one line naming the source, where and the allowed range."""
+    out = []
     for e in err.errors():
-        key = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        field = _field_at(model, tuple(e["loc"]))
+        loc = tuple(e["loc"])
+        at = _locate(model, loc)
         detail = e["msg"].removeprefix("Value error, ")
         if e["type"] == "missing":
-            last = e["loc"][-1] if e["loc"] else None
+            last = loc[-1] if loc else None
             detail = f"missing item {last + 1} of the list" if isinstance(last, int) else "missing key"
         elif e["type"] == "extra_forbidden":
-            allowed = _allowed_keys(model, tuple(e["loc"])[:-1])
-            detail = "unknown key" + (f"; allowed keys: {', '.join(allowed)}" if allowed else "")
+            detail = f"unknown {at.noun}" + (f"; allowed {at.noun}s: {', '.join(at.allowed)}" if at.allowed else "")
+        elif e["type"] in ("model_type", "dict_type"):
+            detail = "must be a table"
         value = e.get("input")
         shown = e["type"] not in ("missing", "extra_forbidden") and not isinstance(value, (dict, list))
         got = f" (got {value!r})" if shown else ""
-        hint = ""
-        if field is not None:
-            bits = []
-            rng = range_of(field)
-            if rng:
-                bits.append(f"allowed range {rng}")
-            unit = unit_of(field)
-            if unit:
-                bits.append(f"unit {unit}")
-            if field.description:
-                bits.append(field.description)
-            if bits:
-                hint = " — " + "; ".join(bits)
-        lines.append(f"{source}: {key}: {detail}{got}{hint}")
-    return "\n".join(lines)
+        bits = []
+        rng = (range_of(at.branch) if at.branch is not None else "") or \
+              (range_of(at.field) if at.field is not None else "")
+        if rng:
+            bits.append(f"allowed range {rng}")
+        unit = unit_of(at.field) if at.field is not None else ""
+        if unit:
+            bits.append(f"unit {unit}")
+        if at.field is not None and at.field.description:
+            bits.append(at.field.description)
+        hint = " — " + "; ".join(bits) if bits else ""
+        out.append(Problem(f"{source}: {at.where}: {detail}{got}{hint}", loc, at.where, e["type"]))
+    return out
 
 
-def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
-    current: Any = model
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        f = current.model_fields.get(str(part)) if isinstance(current, type) and issubclass(current, BaseModel) else None
-        if f is None:
-            return []
-        current = f.annotation
-        for arg in getattr(current, "__args__", ()) or ():
-            if isinstance(arg, type) and issubclass(arg, BaseModel):
-                current = arg
-    if isinstance(current, type) and issubclass(current, BaseModel):
-        return list(current.model_fields)
-    return []
+def describe_errors(err: ValidationError, model: type[BaseModel], source: str) -> str:
+    return "\n".join(p.message for p in problems_of(err, model, source))
 
 
 def validate_data(model: type[M], data: dict[str, Any], source: str) -> M:
@@ -181,18 +244,20 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str, keep_backup: b
         os.close(dir_fd)
 
 
-def joint_angles_model(name: str = "JointAnglesDeg") -> type[Strict]:
+def joint_angles_model(name: str = "JointAnglesDeg", strict: bool = False) -> type[Strict]:
     """A model with one optional float per NAO joint (degrees), bounded by the joint limits.
 
     Unknown joint names are rejected and an out-of-limit angle names the joint and its range.
+    With `strict`, an angle must be a finite number (no "10" strings, no true/false, no nan).
     """
     from pydantic import Field, create_model
 
     from runtime.nao import JOINTS
 
+    number = {"strict": True, "allow_inf_nan": False} if strict else {}
     fields = {
         j.name: (float | None, Field(None, ge=j.min_deg, le=j.max_deg, description=f"{j.name} angle",
-                                     json_schema_extra={"unit": "deg"}))
+                                     json_schema_extra={"unit": "deg"}, **number))
         for j in JOINTS
     }
     return create_model(name, __base__=Strict, **fields)

@@ -20,9 +20,16 @@ position measured when the motion starts). Stiffness keys are `all`, the limb gr
 `runtime.nao.GROUPS` (head, larm, lleg, rleg, rarm) or joint names; a joint beats its group and
 a group beats `all`. A frame without stiffness keeps the previous frame's.
 
-`load_motion`/`save_motion` validate; every problem is one line naming the file, the frame
-(1-based, as the editor shows it) and the joint or key. `dumps_motion` writes a canonical
-layout, so loading and saving a file written by Touchline gives the same bytes.
+`load_motion`/`save_motion` validate through the pydantic models below (`MotionSchema`, a list of
+`FrameSchema`) and `runtime.config.problems_of`, the path of every other parameter file: every
+problem is one line naming the file, the frame (1-based, as the editor shows it), the joint or
+key and the allowed range, e.g.
+
+    wave.toml: frame 2: joint RKneePitch: Input should be less than or equal to 121.04 (got 150.0)
+        — allowed range [-5.29, 121.04]; unit deg; RKneePitch angle
+
+`dumps_motion` writes a canonical layout, so loading and saving a file written by Touchline gives
+the same bytes.
 """
 from __future__ import annotations
 
@@ -30,28 +37,36 @@ import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, Union, get_args
 
 import numpy as np
+from pydantic import Discriminator, Field, Tag, ValidationError, create_model
 
-from runtime.config import write_atomic
-from runtime.nao import GROUPS, JOINT_INDEX, JOINT_NAMES, JOINTS, NUM_JOINTS
+from runtime.config import ConfigError, Strict, joint_angles_model, problems_of, set_fields, write_atomic
+from runtime.nao import GROUPS, JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent.parent
 KEYFRAMES_DIR = PROJECT_ROOT / "keyframes"
-INTERPOLATIONS = ("linear", "cosine")
+Interpolation = Literal["linear", "cosine"]
+INTERPOLATIONS: tuple[str, ...] = get_args(Interpolation)
 STIFFNESS_KEYS = ("all", *GROUPS)
 MAX_DURATION_S = 60.0
 _NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
-class KeyframeError(ValueError):
-    """A motion file or motion dict is invalid; `str()` lists every problem, one per line."""
+class KeyframeError(ConfigError):
+    """A motion file or motion dict is invalid; `str()` lists every problem, one per line.
 
-    def __init__(self, problems: list[str]):
+    `problems` are those lines; `details` the same problems for the editor, each a dict with the
+    `message`, the `frame` (1-based, or None), the `joint` and the frame's `key` it concerns.
+    """
+
+    def __init__(self, problems: list[str], details: list[dict[str, Any]] | None = None):
         self.problems = problems
+        self.details = details if details is not None else [
+            {"message": p, "frame": None, "joint": None, "key": None} for p in problems]
         super().__init__("\n".join(problems))
 
 
@@ -139,117 +154,80 @@ def blend(h: float, interpolation: str) -> float:
     return h
 
 
-# ---------------------------------------------------------------- validation
-_LIMITS = {j.name: (j.min_deg, j.max_deg) for j in JOINTS}
-_TOP_KEYS = ("name", "description", "stiffness", "frames")
-_FRAME_KEYS = ("duration_s", "interpolation", "note", "stiffness", "angles_deg")
+# ---------------------------------------------------------------- validation (the file's schema)
+_GROUP_TITLES = {"head": "the head", "larm": "the left arm", "lleg": "the left leg", "rleg": "the right leg",
+                 "rarm": "the right arm"}
+_UNIT_INTERVAL = {"ge": 0, "le": 1, "strict": True, "allow_inf_nan": False}
+
+AnglesDeg = joint_angles_model("AnglesDeg", strict=True)
+
+StiffnessTable = create_model(
+    "StiffnessTable", __base__=Strict, __doc__="A frame's stiffness by all / limb group / joint (joint beats group beats all).",
+    **{key: (float | None, Field(None, **_UNIT_INTERVAL, description=f"stiffness of {title}"))
+       for key, title in [("all", "every joint"), *_GROUP_TITLES.items(), *((j, j) for j in JOINT_NAMES)]})
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _check_stiffness(value: Any, where: str, problems: list[str]) -> float | dict[str, float] | None:
-    if _is_number(value):
-        if not 0.0 <= value <= 1.0:
-            problems.append(f"{where}: stiffness {value} outside [0, 1]")
-            return None
-        return float(value)
-    if isinstance(value, dict):
-        out = {}
-        for key, v in value.items():
-            if key not in STIFFNESS_KEYS and key not in JOINT_INDEX:
-                problems.append(f"{where}: stiffness: unknown joint or group {key!r}; use all, "
-                                f"{', '.join(GROUPS)} or a joint name")
-            elif not _is_number(v) or not 0.0 <= v <= 1.0:
-                problems.append(f"{where}: stiffness of {key}: {v!r} is not a number in [0, 1]")
-            else:
-                out[key] = float(v)
-        return out
-    problems.append(f"{where}: stiffness must be a number in [0, 1] or a table of them, got {value!r}")
+def _stiffness_kind(value: Any) -> str | None:
+    if isinstance(value, (dict, StiffnessTable)):
+        return "table"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return "number"
     return None
+
+
+FrameStiffness = Annotated[
+    Union[Annotated[float, Field(**_UNIT_INTERVAL), Tag("number")], Annotated[StiffnessTable, Tag("table")]],
+    Discriminator(_stiffness_kind, custom_error_type="stiffness_type",
+                  custom_error_message="Input should be a number in [0, 1] or a table of them")]
+
+
+class FrameSchema(Strict):
+    """One [[frames]] table."""
+
+    duration_s: float = Field(..., gt=0.0, le=MAX_DURATION_S, strict=True, allow_inf_nan=False,
+                              description="seconds to reach this frame from the previous one",
+                              json_schema_extra={"unit": "s"})
+    interpolation: Interpolation = Field("linear", description="linear, or cosine (smooth start and stop)")
+    note: str = Field("", strict=True, description="free text, kept on save")
+    stiffness: FrameStiffness | None = Field(
+        None, description="a number in [0, 1], or a table by all / head, larm, lleg, rleg, rarm / joint name; "
+                          "left out: the previous frame's")
+    angles_deg: AnglesDeg = Field(..., description="a table of joint: degrees; joints left out keep their target",
+                                  json_schema_extra={"item": "joint"})
+
+
+class MotionSchema(Strict):
+    """A motion file (or the editor's JSON)."""
+
+    name: str = Field(..., pattern=_NAME.pattern, strict=True,
+                      description="1-64 letters, digits, _ or - (the file name without .toml)")
+    description: str = Field("", strict=True, description="what the motion does, shown in the editor")
+    stiffness: float | None = Field(None, **_UNIT_INTERVAL,
+                                    description="default stiffness until a frame sets its own (1 if left out)")
+    frames: list[FrameSchema] = Field(..., min_length=1, description="the [[frames]] tables, in order",
+                                      json_schema_extra={"item": "frame"})
+
+
+def _details(problem) -> dict[str, Any]:
+    """Where a problem is, for the editor: the frame (1-based), the frame's key and the joint."""
+    loc = problem.loc
+    frame = loc[1] + 1 if len(loc) > 1 and loc[0] == "frames" and isinstance(loc[1], int) else None
+    key = loc[2] if frame is not None and len(loc) > 2 and loc[2] in FrameSchema.model_fields else None
+    joint = next((p for p in reversed(loc[3:]) if p in JOINT_INDEX), None) if key else None
+    return {"message": problem.message, "frame": frame, "joint": joint, "key": key}
 
 
 def motion_from_dict(data: dict[str, Any], source: str = "<motion>") -> KeyframeMotion:
     """Validate a motion given as plain data (a parsed file, or the editor's JSON)."""
-    problems: list[str] = []
-    if not isinstance(data, dict):
-        raise KeyframeError([f"{source}: a motion must be a table, got {type(data).__name__}"])
-    for key in data:
-        if key not in _TOP_KEYS:
-            problems.append(f"{source}: unknown key {key!r}; allowed keys: {', '.join(_TOP_KEYS)}")
-    name = data.get("name")
-    if name is None:
-        problems.append(f"{source}: missing key 'name'")
-    elif not isinstance(name, str) or not _NAME.match(name):
-        problems.append(f"{source}: name {name!r} must be 1-64 letters, digits, _ or -")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        problems.append(f"{source}: description must be text")
-        description = ""
-    default_s = None
-    if "stiffness" in data:
-        if not _is_number(data["stiffness"]) or not 0 <= data["stiffness"] <= 1:
-            problems.append(f"{source}: stiffness {data['stiffness']!r} must be a number in [0, 1]")
-        else:
-            default_s = float(data["stiffness"])
-    raw_frames = data.get("frames")
-    frames: list[Frame] = []
-    if raw_frames is None:
-        problems.append(f"{source}: missing key 'frames' (a list of [[frames]] tables)")
-        raw_frames = []
-    elif not isinstance(raw_frames, list) or not raw_frames:
-        problems.append(f"{source}: frames must be a non-empty list of [[frames]] tables")
-        raw_frames = []
-    for k, raw in enumerate(raw_frames, start=1):
-        where = f"{source}: frame {k}"
-        if not isinstance(raw, dict):
-            problems.append(f"{where}: must be a table")
-            continue
-        for key in raw:
-            if key not in _FRAME_KEYS:
-                problems.append(f"{where}: unknown key {key!r}; allowed keys: {', '.join(_FRAME_KEYS)}")
-        duration = raw.get("duration_s")
-        if duration is None:
-            problems.append(f"{where}: missing key 'duration_s' (seconds to reach this frame)")
-            duration = 0.0
-        elif not _is_number(duration) or not 0.0 < duration <= MAX_DURATION_S:
-            problems.append(f"{where}: duration_s {duration!r} must be a number in (0, {MAX_DURATION_S}] s")
-            duration = 0.0
-        interp = raw.get("interpolation", "linear")
-        if interp not in INTERPOLATIONS:
-            problems.append(f"{where}: interpolation {interp!r} must be one of {', '.join(INTERPOLATIONS)}")
-        note = raw.get("note", "")
-        if not isinstance(note, str):
-            problems.append(f"{where}: note must be text")
-            note = ""
-        stiffness = _check_stiffness(raw["stiffness"], where, problems) if "stiffness" in raw else None
-        angles = raw.get("angles_deg")
-        checked: dict[str, float] = {}
-        if angles is None:
-            problems.append(f"{where}: missing key 'angles_deg' (a table of joint: degrees)")
-        elif not isinstance(angles, dict):
-            problems.append(f"{where}: angles_deg must be a table of joint: degrees")
-        else:
-            for joint, deg in angles.items():
-                if joint not in _LIMITS:
-                    problems.append(f"{where}: unknown joint {joint!r}; joints are: {', '.join(JOINT_NAMES)}")
-                    continue
-                lo, hi = _LIMITS[joint]
-                if not _is_number(deg):
-                    problems.append(f"{where}: joint {joint}: angle {deg!r} is not a number (degrees)")
-                elif not lo <= deg <= hi:
-                    problems.append(f"{where}: joint {joint}: angle {deg} deg outside the joint limits "
-                                    f"[{lo}, {hi}] deg")
-                else:
-                    checked[joint] = float(deg)
-            # canonical joint order, so saved files diff cleanly
-            checked = {n: checked[n] for n in JOINT_NAMES if n in checked}
-        frames.append(Frame(float(duration), checked, interp if interp in INTERPOLATIONS else "linear",
-                            stiffness, note))
-    if problems:
-        raise KeyframeError(problems)
-    return KeyframeMotion(name, frames, description, default_s)
+    try:
+        m = MotionSchema.model_validate(data)
+    except ValidationError as err:
+        problems = problems_of(err, MotionSchema, source)
+        raise KeyframeError([p.message for p in problems], [_details(p) for p in problems]) from None
+    frames = [Frame(f.duration_s, set_fields(f.angles_deg), f.interpolation,
+                    f.stiffness if f.stiffness is None or isinstance(f.stiffness, float) else set_fields(f.stiffness),
+                    f.note) for f in m.frames]
+    return KeyframeMotion(m.name, frames, m.description, m.stiffness)
 
 
 # ---------------------------------------------------------------- files

@@ -78,35 +78,12 @@ def _existing(directory: Path, name: str) -> Path:
     return p
 
 
-_WHERE = re.compile(r"frame (\d+)(?::\s*joint (\w+))?")
-_STIFF = re.compile(r"stiffness of (\w+)")
-
-
-def structured(problems: list[str]) -> list[dict[str, Any]]:
-    """Each problem line with the frame (1-based) and joint it concerns, for the editor to show there."""
-    out = []
-    for text in problems:
-        m = _WHERE.search(text)
-        frame = int(m.group(1)) if m else None
-        joint = m.group(2) if m and m.group(2) in JOINT_INDEX else None
-        key = None
-        if frame is not None:
-            for k in ("duration_s", "interpolation", "stiffness", "note", "angles_deg"):
-                if k in text:
-                    key = k
-                    break
-        s = _STIFF.search(text)
-        if s and s.group(1) in JOINT_INDEX:
-            joint = s.group(1)
-        out.append({"message": text, "frame": frame, "joint": joint, "key": key})
-    return out
-
-
 def _validate(data: Any, source: str):
+    """(the motion, []) or (None, its problems: message with the frame (1-based), joint and key they concern)."""
     try:
         return motion_from_dict(data, source), []
     except KeyframeError as err:
-        return None, err.problems
+        return None, err.details
 
 
 def _summary(directory: Path, name: str) -> dict[str, Any]:
@@ -119,7 +96,8 @@ def _summary(directory: Path, name: str) -> dict[str, Any]:
     if m is None:
         frames = data.get("frames") if isinstance(data, dict) else None
         return {"name": name, "description": str(data.get("description", "")) if isinstance(data, dict) else "",
-                "frames": len(frames) if isinstance(frames, list) else 0, "duration_s": 0.0, "problems": problems}
+                "frames": len(frames) if isinstance(frames, list) else 0, "duration_s": 0.0,
+                "problems": [p["message"] for p in problems]}
     return {"name": name, "description": m.description, "frames": len(m.frames),
             "duration_s": round(m.duration_s, 6), "problems": []}
 
@@ -224,7 +202,7 @@ def new_motion(name: str, source: Literal["stand", "current"] = "stand", robot: 
 @router.post("/validate", summary="Every problem of a motion, each with the frame and joint it concerns")
 def validate(body: MotionBody):
     _, problems = _validate(body.motion, "motion")
-    return {"ok": not problems, "problems": structured(problems)}
+    return {"ok": not problems, "problems": problems}
 
 
 @router.get("/{name}", summary="One motion as data (with its problems, if the file has any)")
@@ -235,7 +213,7 @@ def get_motion(name: str, request: Request):
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise HTTPException(422, f"{p.name}: not valid TOML: {err}") from None
     m, problems = _validate(data, p.name)
-    return {"name": name, "motion": m.to_dict() if m else data, "problems": structured(problems)}
+    return {"name": name, "motion": m.to_dict() if m else data, "problems": problems}
 
 
 @router.put("/{name}", summary="Validate and save a motion (atomic write; the previous file is kept as .bak)")
@@ -249,7 +227,7 @@ def save(name: str, body: SaveBody, request: Request):
     m, problems = _validate(body.motion, p.name)
     if m is None:
         raise HTTPException(422, {"message": f"{p.name} not saved: {len(problems)} problem(s)",
-                                  "problems": structured(problems)})
+                                  "problems": problems})
     save_motion(m, path=p)
     return {"name": name, "saved": True, "frames": len(m.frames), "duration_s": m.duration_s,
             "text": dumps_motion(m)}
@@ -268,7 +246,7 @@ def _copy(d: Path, name: str, new_name: str, keep_old: bool) -> dict:
     m, problems = _validate(data, src.name)
     if m is None:
         raise HTTPException(422, {"message": f"{src.name} has problems; fix them first",
-                                  "problems": structured(problems)})
+                                  "problems": problems})
     save_motion(m, path=dst)
     if not keep_old:
         src.unlink()
@@ -315,7 +293,7 @@ def _motion_or_422(data: dict, source: str = "motion"):
     m, problems = _validate(data, source)
     if m is None:
         raise HTTPException(422, {"message": f"the motion has {len(problems)} problem(s)",
-                                  "problems": structured(problems)})
+                                  "problems": problems})
     return m
 
 

@@ -9,6 +9,7 @@ import pytest
 from runtime.motion.keyframes import (KEYFRAMES_DIR, KeyframeError, blend, dumps_motion, list_motions,
                                       load_motion, mirror_motion, motion_from_dict, save_motion,
                                       stiffness_vector)
+from runtime.config import ConfigError
 from runtime.nao import GROUPS, JOINT_INDEX, NUM_JOINTS
 
 LIBRARY = ("stand", "sit", "getup_front", "getup_back", "kick_front_left", "kick_front_right",
@@ -59,16 +60,29 @@ def test_round_trip_of_a_hand_written_file(tmp_path):
 
 
 @pytest.mark.parametrize("edit, expected", [
-    (("LShoulderPitch = 10.0", "LShoulderPith = 10.0"), ["frame 1", "unknown joint 'LShoulderPith'"]),
-    (("LElbowRoll = -60.0", "LElbowRoll = 10.0"), ["frame 1", "joint LElbowRoll", "10.0 deg outside the joint limits [-88.5, -2.0]"]),
-    (("duration_s = 0.25", "duration_s = 0.0"), ["frame 2", "duration_s 0.0"]),
-    (("duration_s = 0.25", "duration_s = -1"), ["frame 2", "duration_s -1"]),
-    (("duration_s = 0.25\n", ""), ["frame 2", "missing key 'duration_s'"]),
-    (('name = "wave"\n', ""), ["missing key 'name'"]),
-    (('interpolation = "linear"', 'interpolation = "spline"'), ["frame 2", "interpolation 'spline'"]),
-    (("larm = 0.5", "larm = 1.5"), ["frame 1", "stiffness of larm"]),
-    (("larm = 0.5", "lfoot = 0.5"), ["frame 1", "unknown joint or group 'lfoot'"]),
-    (("duration_s = 0.5", "duration_s = 0.5\nspeed = 2"), ["frame 1", "unknown key 'speed'"]),
+    (("LShoulderPitch = 10.0", "LShoulderPith = 10.0"),
+     ["frame 1: joint LShoulderPith: unknown joint; allowed joints: HeadYaw"]),
+    (("LElbowRoll = -60.0", "LElbowRoll = 10.0"),
+     ["frame 1: joint LElbowRoll:", "(got 10.0)", "allowed range [-88.5, -2.0]; unit deg"]),
+    (("duration_s = 0.25", "duration_s = 0.0"),
+     ["frame 2: duration_s: Input should be greater than 0 (got 0.0)", "allowed range (0.0, 60.0]; unit s"]),
+    (("duration_s = 0.25", "duration_s = -1"), ["frame 2: duration_s:", "(got -1)"]),
+    (("duration_s = 0.25\n", ""), ["frame 2: duration_s: missing key"]),
+    (('name = "wave"\n', ""), ["name: missing key"]),
+    (('interpolation = "linear"', 'interpolation = "spline"'),
+     ["frame 2: interpolation: Input should be 'linear' or 'cosine' (got 'spline')"]),
+    (("larm = 0.5", "larm = 1.5"), ["frame 1: stiffness.larm:", "(got 1.5)", "allowed range [0, 1]"]),
+    (("larm = 0.5", "lfoot = 0.5"), ["frame 1: stiffness.lfoot: unknown key; allowed keys: all, head, larm"]),
+    (("duration_s = 0.5", "duration_s = 0.5\nspeed = 2"),
+     ["frame 1: speed: unknown key; allowed keys: duration_s, interpolation, note, stiffness, angles_deg"]),
+    (("LShoulderPitch = 10.0", 'LShoulderPitch = "10"'),
+     ["frame 1: joint LShoulderPitch: Input should be a valid number (got '10')"]),
+    (("LShoulderPitch = 10.0", "LShoulderPitch = nan"), ["frame 1: joint LShoulderPitch: Input should be a finite number"]),
+    (("stiffness = { all = 0.8, larm = 0.5, LElbowRoll = 0.2 }", 'stiffness = "high"'),
+     ["frame 1: stiffness: Input should be a number in [0, 1] or a table of them (got 'high')"]),
+    (('interpolation = "cosine"', 'interpolation = "cosine"\nnote = 3'),
+     ["frame 1: note: Input should be a valid string (got 3)"]),
+    (('name = "wave"', 'name = "wave"\nstiffness = 2'), ["stiffness: Input should be less than or equal to 1 (got 2)"]),
 ])
 def test_invalid_files_are_rejected_naming_file_frame_and_joint(tmp_path, edit, expected):
     old, new = edit
@@ -90,6 +104,50 @@ def test_every_problem_is_reported_once_per_line(tmp_path):
     assert all(str(tmp_path) in line for line in str(err.value).splitlines())
 
 
+def test_a_bad_angle_names_file_frame_joint_and_the_allowed_range_in_degrees(tmp_path):
+    p = write(tmp_path, GOOD.replace("LShoulderPitch = 90.0", "LShoulderPitch = 150.0"))
+    with pytest.raises(KeyframeError) as err:
+        load_motion(p)
+    assert err.value.problems == [
+        f"{p}: frame 2: joint LShoulderPitch: Input should be less than or equal to 119.5 (got 150.0) — "
+        "allowed range [-119.5, 119.5]; unit deg; LShoulderPitch angle"]
+    assert err.value.details == [{"message": err.value.problems[0], "frame": 2, "joint": "LShoulderPitch",
+                                  "key": "angles_deg"}]
+
+
+def test_unknown_key_and_wrong_type_in_a_frame(tmp_path):
+    data = {"name": "x", "frames": [{"duration_s": 1.0, "angles_deg": {}},
+                                    {"duration_s": "1 s", "speed": 2, "angles_deg": {"HeadYaw": True}}]}
+    with pytest.raises(KeyframeError) as err:
+        motion_from_dict(data, "x.toml")
+    lines = err.value.problems
+    assert len(lines) == 3, lines
+    assert any(line.startswith("x.toml: frame 2: duration_s: Input should be a valid number (got '1 s')")
+               and "allowed range (0.0, 60.0]; unit s" in line for line in lines)
+    assert any(line.startswith("x.toml: frame 2: speed: unknown key; allowed keys: duration_s,") for line in lines)
+    assert any(line.startswith("x.toml: frame 2: joint HeadYaw: Input should be a valid number (got True)")
+               for line in lines)
+    where = {(d["frame"], d["key"], d["joint"]) for d in err.value.details}
+    assert where == {(2, "duration_s", None), (2, None, None), (2, "angles_deg", "HeadYaw")}
+
+
+@pytest.mark.parametrize("path", sorted(KEYFRAMES_DIR.glob("*.toml")), ids=lambda p: p.name)
+def test_every_shipped_motion_loads(path):
+    motion = load_motion(path)
+    assert motion.name == path.stem and motion.frames and motion.duration_s > 0
+
+
+def test_stiffness_numbers_and_tables_load_as_floats_in_canonical_order():
+    m = motion_from_dict({"name": "x", "stiffness": 1, "frames": [
+        {"duration_s": 1, "stiffness": {"LElbowRoll": 0, "all": 1}, "angles_deg": {"RKneePitch": 10, "HeadYaw": 0}},
+        {"duration_s": 1, "stiffness": 0, "angles_deg": {}}]})
+    assert m.stiffness == 1.0 and isinstance(m.stiffness, float)
+    assert list(m.frames[0].stiffness.items()) == [("all", 1.0), ("LElbowRoll", 0.0)]
+    assert list(m.frames[0].angles_deg) == ["HeadYaw", "RKneePitch"]
+    assert m.frames[1].stiffness == 0.0 and isinstance(m.frames[1].stiffness, float)
+    assert m.frames[0].duration_s == 1.0 and m.frames[0].interpolation == "linear"
+
+
 def test_file_name_must_match_motion_name(tmp_path):
     with pytest.raises(KeyframeError, match="differs from the file name"):
         load_motion(write(tmp_path, GOOD, name="other"))
@@ -100,6 +158,8 @@ def test_saving_an_invalid_motion_is_refused_and_leaves_the_file(tmp_path):
     data = load_motion(p).to_dict()
     data["frames"][1]["angles_deg"]["RKneePitch"] = 150.0
     with pytest.raises(KeyframeError, match="frame 2: joint RKneePitch"):
+        save_motion(data, tmp_path)
+    with pytest.raises(ConfigError):  # a keyframe file is a parameter file like the others
         save_motion(data, tmp_path)
     assert p.read_text() == GOOD
 

@@ -33,8 +33,8 @@ def test_block_stays_upright_and_a_bad_motion_falls_on_a_given_world():
 def test_validation_for_the_editor_lists_every_problem():
     problems = validate_motion({"name": "x", "frames": [{"duration_s": 0, "angles_deg": {"Knee": 1.0}}]},
                                "editor")
-    assert any("frame 1: duration_s 0" in p for p in problems)
-    assert any("frame 1: unknown joint 'Knee'" in p for p in problems)
+    assert any("frame 1: duration_s: Input should be greater than 0 (got 0)" in p for p in problems)
+    assert any("frame 1: joint Knee: unknown joint" in p for p in problems)
     assert "getup_front" in list_motions()
     with pytest.raises(ValueError, match="start must be one of"):
         play_trial("stand", "upside_down")
