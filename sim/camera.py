@@ -7,46 +7,43 @@ from __future__ import annotations
 
 import threading
 
+import cv2
 import mujoco
 import numpy as np
-
-# RGB -> YUV, BT.601 full range (as JPEG and V4L2 webcams use), rows Y, U, V.
-_RGB_TO_YUV = np.array([[0.299, 0.587, 0.114],
-                        [-0.168736, -0.331264, 0.5],
-                        [0.5, -0.418688, -0.081312]], dtype=np.float32)
-_YUV_TO_RGB = np.linalg.inv(_RGB_TO_YUV.astype(np.float64)).astype(np.float32)
 
 
 def rgb_to_yuyv(rgb: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 RGB -> (H, 2W) uint8 YUYV: Y0 U Y1 V per horizontal pixel pair.
 
-    Fixed-point BT.601 (coefficients × 256), chroma from the pair's mean colour; integer maths
-    is ~2.5× faster than float here and within 1 of the exact value.
+    BT.601 full range (as JPEG and V4L2 webcams use: Y = 0.299 R + 0.587 G + 0.114 B, U and V
+    centred on 128), chroma from the pair's mean colour; within 1 of the exact value. OpenCV
+    does the arithmetic: luma per pixel (RGB2GRAY has the BT.601 weights), the pair means by a
+    2:1 linear resize (exactly the rounded mean of the two pixels), their chroma by RGB2YCrCb,
+    and `merge` packs the four planes. (OpenCV's own RGB2YUV_YUYV packs in one call but in
+    studio range, Y 16..235, which would change every pixel value.)
     """
-    h, w, _ = rgb.shape
+    h, w = rgb.shape[:2]
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"rgb_to_yuyv needs an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
     if w % 2:
         raise ValueError(f"YUYV needs an even image width, got {w}")
-    c = rgb.reshape(h, w // 2, 2, 3).astype(np.int32)
-    out = np.empty((h, w // 2, 4), dtype=np.int32)
-    for k in (0, 1):
-        out[..., 2 * k] = (77 * c[:, :, k, 0] + 150 * c[:, :, k, 1] + 29 * c[:, :, k, 2] + 128) >> 8
-    pair = c[:, :, 0] + c[:, :, 1]  # twice the mean colour
-    out[..., 1] = (-43 * pair[..., 0] - 85 * pair[..., 1] + 128 * pair[..., 2] + (128 << 9) + 256) >> 9
-    out[..., 3] = (128 * pair[..., 0] - 107 * pair[..., 1] - 21 * pair[..., 2] + (128 << 9) + 256) >> 9
-    return np.clip(out, 0, 255).astype(np.uint8).reshape(h, w * 2)
+    rgb = np.ascontiguousarray(rgb)
+    y0, y1 = cv2.split(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).reshape(h, w // 2, 2))
+    pair = cv2.resize(rgb, (w // 2, h), interpolation=cv2.INTER_LINEAR)  # mean colour of each pair
+    _, cr, cb = cv2.split(cv2.cvtColor(pair, cv2.COLOR_RGB2YCrCb))
+    return cv2.merge([y0, cb, y1, cr]).reshape(h, 2 * w)
 
 
 def yuyv_to_rgb(yuyv: np.ndarray) -> np.ndarray:
-    """(H, 2W) YUYV -> (H, W, 3) RGB, for looking at camera images."""
+    """(H, 2W) YUYV -> (H, W, 3) RGB, for looking at camera images (the inverse of `rgb_to_yuyv`,
+    BT.601 full range; OpenCV's YUV2RGB_YUYV would read it as studio range)."""
     h, w2 = yuyv.shape
-    q = yuyv.reshape(h, w2 // 4, 4).astype(np.float32)
-    yuv = np.empty((h, w2 // 4, 2, 3), dtype=np.float32)
-    yuv[:, :, 0, 0] = q[..., 0]
-    yuv[:, :, 1, 0] = q[..., 2]
-    yuv[:, :, :, 1] = (q[..., 1] - 128.0)[..., None]
-    yuv[:, :, :, 2] = (q[..., 3] - 128.0)[..., None]
-    rgb = yuv.reshape(h, w2 // 2, 3) @ _YUV_TO_RGB.T
-    return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+    w = w2 // 2
+    y0, u, y1, v = cv2.split(np.ascontiguousarray(yuyv).reshape(h, w // 2, 4))
+    y = cv2.merge([y0, y1]).reshape(h, w)
+    cr = cv2.resize(v, (w, h), interpolation=cv2.INTER_NEAREST)  # each pair's chroma on both pixels
+    cb = cv2.resize(u, (w, h), interpolation=cv2.INTER_NEAREST)
+    return cv2.cvtColor(cv2.merge([y, cr, cb]), cv2.COLOR_YCrCb2RGB)
 
 
 class Renderers:

@@ -1,13 +1,49 @@
 """Camera rendering: ms per frame for the top (640x480) and bottom (320x240) cameras,
-RGB only and RGB + conversion to YUYV, in the 10-robot default scene."""
+RGB only and RGB + conversion to YUYV, in the 10-robot default scene.
+
+The conversion is timed three ways on the same rendered frame: `sim.camera.rgb_to_yuyv`
+(OpenCV, what the robots get), the fixed-point numpy version it replaced (kept here as the
+reference, "before"), and OpenCV's one-call RGB2YUV_YUYV, which is studio range (Y 16..235)
+and so not used, shown for scale.
+"""
 import time
+
+import cv2
+import numpy as np
 
 from sim.camera import rgb_to_yuyv
 from sim.world import World
 
 
+def rgb_to_yuyv_numpy(rgb: np.ndarray) -> np.ndarray:
+    """The numpy conversion sim/camera.py had before OpenCV: fixed-point BT.601 full range
+    (coefficients x 256), chroma from the pair's mean colour, within 1 of the exact value."""
+    h, w, _ = rgb.shape
+    c = rgb.reshape(h, w // 2, 2, 3).astype(np.int32)
+    out = np.empty((h, w // 2, 4), dtype=np.int32)
+    for k in (0, 1):
+        out[..., 2 * k] = (77 * c[:, :, k, 0] + 150 * c[:, :, k, 1] + 29 * c[:, :, k, 2] + 128) >> 8
+    pair = c[:, :, 0] + c[:, :, 1]  # twice the mean colour
+    out[..., 1] = (-43 * pair[..., 0] - 85 * pair[..., 1] + 128 * pair[..., 2] + (128 << 9) + 256) >> 9
+    out[..., 3] = (128 * pair[..., 0] - 107 * pair[..., 1] - 21 * pair[..., 2] + (128 << 9) + 256) >> 9
+    return np.clip(out, 0, 255).astype(np.uint8).reshape(h, w * 2)
+
+
+def rgb_to_yuyv_opencv_studio(rgb: np.ndarray) -> np.ndarray:
+    h, w, _ = rgb.shape
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV_YUYV).reshape(h, 2 * w)
+
+
+def _ms_per_call(fn, arg, frames: int) -> float:
+    fn(arg)  # warm up (allocations, OpenCV dispatch) outside the timing
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        fn(arg)
+    return (time.perf_counter() - t0) / frames * 1000
+
+
 def run(frames: int = 100) -> str:
-    """Milliseconds per frame for the top and bottom cameras."""
+    """Milliseconds per frame for the top and bottom cameras (RGB, and the conversion to YUYV)."""
     figures = {}
     with World("default") as world:
         world.step(10)
@@ -17,14 +53,18 @@ def run(frames: int = 100) -> str:
             for _ in range(frames):
                 rgb = world.render_camera("blue2", cam)
             rgb_ms = (time.perf_counter() - t0) / frames * 1000
-            t0 = time.perf_counter()
-            for _ in range(frames):
-                rgb_to_yuyv(rgb)
-            yuyv_ms = (time.perf_counter() - t0) / frames * 1000
+            yuyv_ms = _ms_per_call(rgb_to_yuyv, rgb, frames)
+            numpy_ms = _ms_per_call(rgb_to_yuyv_numpy, rgb, frames)
+            studio_ms = _ms_per_call(rgb_to_yuyv_opencv_studio, rgb, frames)
+            diff = int(np.abs(rgb_to_yuyv(rgb).astype(int) - rgb_to_yuyv_numpy(rgb)).max())
             h, w, _ = rgb.shape
-            print(f"render {cam:6s} {w}x{h}: {rgb_ms:6.2f} ms/frame RGB, +{yuyv_ms:5.2f} ms to YUYV")
-            figures[cam] = rgb_ms + yuyv_ms
-    return f"render render_top_ms={figures['top']:.2f} render_bottom_ms={figures['bottom']:.2f}"
+            print(f"render {cam:6s} {w}x{h}: {rgb_ms:6.2f} ms/frame RGB, +{yuyv_ms:5.2f} ms to YUYV "
+                  f"(OpenCV; numpy before: {numpy_ms:5.2f} ms, {numpy_ms / yuyv_ms:4.1f}x; max difference {diff}; "
+                  f"OpenCV one-call studio range: {studio_ms:4.2f} ms)")
+            figures[cam] = (rgb_ms + yuyv_ms, yuyv_ms, numpy_ms)
+    return (f"render render_top_ms={figures['top'][0]:.2f} render_bottom_ms={figures['bottom'][0]:.2f} "
+            f"yuyv_top_ms={figures['top'][1]:.2f} yuyv_bottom_ms={figures['bottom'][1]:.2f} "
+            f"yuyv_numpy_top_ms={figures['top'][2]:.2f} yuyv_numpy_bottom_ms={figures['bottom'][2]:.2f}")
 
 
 if __name__ == "__main__":
