@@ -3,8 +3,10 @@
 Every parameter set is a pydantic model whose fields carry a description, a unit
 (`json_schema_extra={"unit": ...}`) and, where it has one, a range (`ge`/`le`/`gt`/`lt`).
 `load_config` turns any validation failure into a `ConfigError` that names the file, the
-dotted key and the allowed range. `write_atomic` replaces a file via temp file + rename and
-keeps the previous version as `<name>.bak`.
+dotted key and the allowed range (`problems_of` gives the same lines with their locations). A
+field with `json_schema_extra={"item": "frame"}` names its list items 1-based ("frame 3") or
+its keys with the label ("joint LKneePitch") instead of the dotted path. `write_atomic`
+replaces a file via temp file + rename and keeps the previous version as `<name>.bak`.
 """
 from __future__ import annotations
 

@@ -44,7 +44,8 @@ from typing import Annotated, Any, Literal, Union, get_args
 import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError, create_model
 
-from runtime.config import ConfigError, Strict, joint_angles_model, problems_of, set_fields, write_atomic
+from runtime.config import (ConfigError, Problem, Strict, joint_angles_model, problems_of, set_fields,
+                            write_atomic)
 from runtime.nao import GROUPS, JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent.parent
@@ -162,7 +163,8 @@ _UNIT_INTERVAL = {"ge": 0, "le": 1, "strict": True, "allow_inf_nan": False}
 AnglesDeg = joint_angles_model("AnglesDeg", strict=True)
 
 StiffnessTable = create_model(
-    "StiffnessTable", __base__=Strict, __doc__="A frame's stiffness by all / limb group / joint (joint beats group beats all).",
+    "StiffnessTable", __base__=Strict,
+    __doc__="A frame's stiffness by all / limb group / joint (a joint beats its group, a group beats all).",
     **{key: (float | None, Field(None, **_UNIT_INTERVAL, description=f"stiffness of {title}"))
        for key, title in [("all", "every joint"), *_GROUP_TITLES.items(), *((j, j) for j in JOINT_NAMES)]})
 
@@ -208,7 +210,7 @@ class MotionSchema(Strict):
                                       json_schema_extra={"item": "frame"})
 
 
-def _details(problem) -> dict[str, Any]:
+def _details(problem: Problem) -> dict[str, Any]:
     """Where a problem is, for the editor: the frame (1-based), the frame's key and the joint."""
     loc = problem.loc
     frame = loc[1] + 1 if len(loc) > 1 and loc[0] == "frames" and isinstance(loc[1], int) else None
