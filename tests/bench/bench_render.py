@@ -34,12 +34,17 @@ def rgb_to_yuyv_opencv_studio(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV_YUYV).reshape(h, 2 * w)
 
 
-def _ms_per_call(fn, arg, frames: int) -> float:
-    fn(arg)  # warm up (allocations, OpenCV dispatch) outside the timing
-    t0 = time.perf_counter()
+def _ms_per_call(fns, arg, frames: int) -> list[float]:
+    """Mean ms per call of each function, the calls interleaved so that all see the same load."""
+    for fn in fns:
+        fn(arg)  # warm up (allocations, OpenCV dispatch) outside the timing
+    total = [0.0] * len(fns)
     for _ in range(frames):
-        fn(arg)
-    return (time.perf_counter() - t0) / frames * 1000
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn(arg)
+            total[k] += time.perf_counter() - t0
+    return [t / frames * 1000 for t in total]
 
 
 def run(frames: int = 100) -> str:
@@ -53,9 +58,8 @@ def run(frames: int = 100) -> str:
             for _ in range(frames):
                 rgb = world.render_camera("blue2", cam)
             rgb_ms = (time.perf_counter() - t0) / frames * 1000
-            yuyv_ms = _ms_per_call(rgb_to_yuyv, rgb, frames)
-            numpy_ms = _ms_per_call(rgb_to_yuyv_numpy, rgb, frames)
-            studio_ms = _ms_per_call(rgb_to_yuyv_opencv_studio, rgb, frames)
+            yuyv_ms, numpy_ms, studio_ms = _ms_per_call(
+                (rgb_to_yuyv, rgb_to_yuyv_numpy, rgb_to_yuyv_opencv_studio), rgb, frames)
             diff = int(np.abs(rgb_to_yuyv(rgb).astype(int) - rgb_to_yuyv_numpy(rgb)).max())
             h, w, _ = rgb.shape
             print(f"render {cam:6s} {w}x{h}: {rgb_ms:6.2f} ms/frame RGB, +{yuyv_ms:5.2f} ms to YUYV "
