@@ -1,7 +1,7 @@
 """/api/walk: the walk tuner. Parameter schema, a robot's live parameters and where they came from,
 changes (validated; applied at the robot's next step), presets in configs/walk/ (by name only),
 diff against the file on disk, A/B between two presets, driving, scripted patterns, pushes, reset
-to standing, metrics from ground truth and plot samples. State lives in server/walk_tuner.py.
+to standing, metrics from ground truth and plot samples. State lives in server/walk_tuner/.
 """
 from __future__ import annotations
 

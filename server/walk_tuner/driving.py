@@ -1,0 +1,178 @@
+"""Driving one robot from the walk tuner: a velocity command (the joystick), scripted velocity
+patterns, stopping, pushes, and a reset to standing.
+
+Reads:  the robot's software through sim.software.InstalledSoftware (Motion state and stage, the
+        Walk's limits and parameters), the World's torso pose and the scene's start placements.
+Writes: Motion requests (walk, stance) and velocity commands, Walk.start for a stop left over from
+        before; on a push an impulse on the torso (World.push); on a reset the robot's pose and joints
+        (World.place_robot) and fresh software with the tuned parameters (InstalledSoftware.restart).
+
+Runs on the simulation thread: the REST handlers call in through `session.call`, and the tuner's
+tick listener calls `Driver.tick` every tick to run a pattern or keep a driven robot walking.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from runtime.motion.walk import Walk
+from runtime.nao import JOINT_NAMES
+from server.walk_tuner.metrics import FALL_STATES
+from server.walk_tuner.params import requested
+
+PATTERNS = ("forward", "backward", "sideways", "turn", "random")
+
+
+@dataclass
+class Pattern:
+    name: str
+    t0_s: float
+    seconds: float
+    scale: float
+    segments: list[tuple[float, tuple[float, float, float]]]  # (start offset s, velocity)
+    current: int = -1
+
+
+def pattern_segments(name: str, seconds: float, scale: float, seed: int, limits) -> list[tuple[float, tuple]]:
+    """The velocity commands of a pattern: (start offset s, (vx, vy, va)), a fraction `scale` of the limits."""
+    if name not in PATTERNS:
+        raise ValueError(f"unknown pattern {name!r}; patterns: {', '.join(PATTERNS)}")
+    lim = limits
+    fx, bx, y, a = lim.velLimitXFwd * scale, lim.velLimitXBack * scale, lim.velLimitY * scale, lim.velLimitA * scale
+    half = seconds / 2
+    if name == "forward":
+        return [(0.0, (fx, 0.0, 0.0))]
+    if name == "backward":
+        return [(0.0, (bx, 0.0, 0.0))]
+    if name == "sideways":
+        return [(0.0, (0.0, y, 0.0)), (half, (0.0, -y, 0.0))]
+    if name == "turn":
+        return [(0.0, (0.0, 0.0, a)), (half, (0.0, 0.0, -a))]
+    # the walk benchmark's random-command run: uniform within the limits, a new command every 2 s
+    rng = np.random.default_rng(seed)
+    return [(2.0 * i, (float(rng.uniform(bx, fx)), float(rng.uniform(-y, y)), float(rng.uniform(-a, a))))
+            for i in range(max(1, math.ceil(seconds / 2.0)))]
+
+
+def walk_on(software, rid: str) -> None:
+    """Have the motion state machine walk. A walk interrupted by a fall still holds the step
+    plan and timing of before the fall: it is replaced by a fresh one (same parameters, the
+    odometry carried on), as the walk benchmark does after each fall."""
+    sw = software[rid]
+    m, walk = sw.motion, sw.walk
+    if m.state in FALL_STATES:
+        m.request("walk")  # waits until the get-up is over
+    elif m.state == "walk":
+        if m._stage == "" and not walk.active():
+            walk.start()
+    else:
+        if walk.active() and m._stage != "stopping_walk":
+            software.renew_walk(rid, requested(walk))
+        m.request("walk")
+
+
+@dataclass
+class Driver:
+    """How the tuner drives one robot: a pattern running, or a driven walk kept going."""
+
+    robot: str
+    pattern: Pattern | None = None
+    driving: bool = False                        # driven from the tuner (keeps the walk going)
+    pattern_falls: int = 0
+
+    def drive(self, software, vel: tuple[float, float, float], keep_pattern: bool = False) -> list[float]:
+        """Walk with this velocity command (clamped to the walk's limits); returns the command."""
+        if not keep_pattern:
+            self.pattern = None
+        self.driving = True
+        walk_on(software, self.robot)
+        sw = software[self.robot]
+        sw.motion.set_velocity(*vel)
+        return [float(v) for v in sw.walk.vel_command]
+
+    def stop(self, software) -> None:
+        self.pattern = None
+        self.driving = False
+        sw = software[self.robot]
+        sw.motion.set_velocity(0.0, 0.0, 0.0)
+        if sw.motion.state == "walk":
+            sw.motion.request("stance")
+
+    def start_pattern(self, software, name: str, seconds: float, scale: float, seed: int, t: float) -> str | None:
+        """Run a pattern from simulated time `t`; returns `tick`'s message if it is over at once."""
+        segments = pattern_segments(name, seconds, scale, seed, software[self.robot].walk.p.limits)
+        self.pattern = Pattern(name, t, seconds, scale, segments)
+        self.pattern_falls = 0
+        return self.tick(software, t)
+
+    def status(self, t: float) -> dict[str, Any] | None:
+        p = self.pattern
+        if p is None:
+            return None
+        return {"name": p.name, "elapsed_s": t - p.t0_s, "seconds": p.seconds, "falls": self.pattern_falls,
+                "command": list(p.segments[max(p.current, 0)][1])}
+
+    def fell(self) -> None:
+        """The robot fell: a fallen robot walks on by itself only in a pattern (as in the walk benchmark)."""
+        self.driving = False
+        if self.pattern is not None:
+            self.pattern_falls += 1
+
+    def tick(self, software, t: float) -> str | None:
+        """Every tick: the pattern's command, or keep a driven walk going; a message when a pattern ends."""
+        sw = software[self.robot]
+        if self.pattern is not None:
+            return self._run_pattern(software, t)
+        m = sw.motion
+        if self.driving and m.state == "walk" and m._stage == "" and not sw.walk.active():
+            sw.walk.start()  # a stop left over from before (the walk was stopping when asked to walk again)
+        return None
+
+    def _run_pattern(self, software, t: float) -> str | None:
+        sw = software[self.robot]
+        pat = self.pattern
+        elapsed = t - pat.t0_s
+        if elapsed >= pat.seconds:
+            sw.motion.set_velocity(0.0, 0.0, 0.0)
+            self.pattern = None
+            return f"{self.robot}: pattern {pat.name} done ({self.pattern_falls} falls)"
+        i = max(k for k, (start, _) in enumerate(pat.segments) if start <= elapsed + 1e-9)
+        if i != pat.current:
+            pat.current = i
+            sw.motion.set_velocity(*pat.segments[i][1])
+        # after a fall and get-up the robot stands: walk on (once the stand motion is over)
+        m = sw.motion
+        if (m.state == "stance" and m._stage == "" and not m.player.playing) or (
+                m.state == "walk" and m._stage == "" and not sw.walk.active()):
+            walk_on(software, self.robot)
+        return None
+
+    def reset_standing(self, world, software, to_start: bool = False) -> None:
+        """Stand the robot up in the walk's stance (here, or at its scene start), with fresh motion
+        and walk software that keeps the tuned parameters (as after a scene load)."""
+        rid = self.robot
+        self.pattern = None
+        params = requested(software[rid].walk)
+        q = Walk(world.robots[rid], params=params).stance_pose_rad()
+        if to_start:
+            p = next(p for p in world.placements if p.robot_id == rid)
+            x, y, yaw_deg = p.pose
+        else:
+            x, y, yaw = world.torso_pose(rid)
+            yaw_deg = math.degrees(yaw)
+        world.place_robot(rid, float(x), float(y), float(yaw_deg),
+                          joints_deg={n: math.degrees(q[i]) for i, n in enumerate(JOINT_NAMES) if not n.startswith("Head")})
+        software.restart(rid, params)  # also revives software that had stopped on an error
+        self.driving = False
+
+
+def push(world, rid: str, impulse_n_s: float, direction_deg: float) -> list[float]:
+    """Push the torso: `direction_deg` relative to the robot's heading (0 from behind, i.e.
+    towards its front; 90 towards its left). Returns the impulse vector (N·s, world frame)."""
+    yaw = world.torso_pose(rid)[2] + math.radians(direction_deg)
+    vec = [impulse_n_s * math.cos(yaw), impulse_n_s * math.sin(yaw), 0.0]
+    world.push(rid, vec)
+    return vec
