@@ -1,7 +1,7 @@
 """The walk tuner's server side: the `Tuner` facade that server/routers/walk.py calls.
 
     params.py   parameters as flat {"group.name": value} dicts, slider rows    reads the schema
-    presets.py  preset files on disk: names, load, save, diff                  reads/writes configs/walk/
+    presets.py  preset files on disk: names, load, save (tomlkit), diff        reads/writes configs/walk/
     metrics.py  metrics and plot samples of one robot, from ground truth       reads world and software
     driving.py  drive, stop, patterns, push, reset to standing                 writes motion requests, world
 

@@ -2,8 +2,10 @@
 
 Reads:  <folder>/<name>.toml, validated through the schema (runtime.motion.walk_params.load_walk_params).
 Writes: <folder>/<name>.toml, atomically with runtime.config.write_atomic, which keeps the previous
-        version as <name>.toml.bak. Saving over a file replaces the values of its `key = value` lines
-        and keeps its comments and layout; a new file gets a header comment and the groups in schema order.
+        version as <name>.toml.bak. Saving over a file edits it as a tomlkit document: only the values
+        that changed are replaced (keys the schema lacks are dropped, keys the file lacks are added), so
+        its comments (block and inline), key order and layout stay. A new file gets a header comment and
+        the groups in schema order.
 """
 from __future__ import annotations
 
@@ -13,10 +15,11 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-import tomli_w
+import tomlkit
+from tomlkit.exceptions import TOMLKitError
 
 from runtime.config import write_atomic
-from runtime.motion.walk_params import DEFAULT_WALK_CONFIG, WalkParams, load_walk_params
+from runtime.motion.walk_params import DEFAULT_WALK_CONFIG, GROUPS, WalkParams, load_walk_params
 
 PRESETS_DIR = DEFAULT_WALK_CONFIG.parent
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
@@ -63,53 +66,73 @@ class Presets:
 
     def save(self, name: str, params: WalkParams, overwrite: bool, note: str = "") -> Path:
         """Write `params` as <folder>/<name>.toml atomically (the previous file stays as .bak).
-        Over an existing file, its comments and layout are kept and only the values change."""
+        Over an existing file, its comments and layout are kept and only the changed values are rewritten."""
         p = self.path(name)
         if p.exists() and not overwrite:
             raise PresetError(f"preset {name!r} exists; save over it, or choose another name", 409)
-        values = params.model_dump()
-        text = None
-        if p.exists():
-            text = _replace_values(p.read_text("utf-8"), values)
+        values = _values(params)
+        text = edited(p.read_text("utf-8"), values) if p.exists() else None
         if text is None:
-            text = f"# {HEADER}" + (f" {note}" if note else "") + ".\n\n" + tomli_w.dumps(values)
+            text = fresh(values, note)
         write_atomic(p, text)
         return p
 
 
-_LINE = re.compile(r"^(\s*)([A-Za-z_][A-Za-z0-9_]*)(\s*=\s*)([^#\n]*?)(\s*(#.*)?)$")
-_SECTION = re.compile(r"^\s*\[([A-Za-z_][A-Za-z0-9_]*)\]\s*(#.*)?$")
+def _values(params: WalkParams) -> dict[str, dict[str, Any]]:
+    """The parameters by group, floats as floats (a float field holding 1 is written `1.0`)."""
+    data = params.model_dump()
+    return {g: {k: v if isinstance(v, bool) else float(v) for k, v in data[g].items()} for g in GROUPS}
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return repr(float(v))
+def fresh(values: dict[str, dict[str, Any]], note: str = "") -> str:
+    """A new preset file: a header comment, then one table per group in schema order."""
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment(HEADER + (f" {note}" if note else "") + "."))
+    doc.add(tomlkit.nl())
+    for group, fields in values.items():
+        table = tomlkit.table()
+        for key, v in fields.items():
+            table.add(key, v)
+        doc.add(group, table)
+    return tomlkit.dumps(doc)
 
 
-def _replace_values(text: str, values: dict[str, dict[str, Any]]) -> str | None:
-    """`text` with each `key = value` replaced by values[section][key], comments kept; None if the
-    result would not hold exactly `values` (an unusual layout: then the file is written afresh)."""
-    section = None
-    out = []
-    for line in text.splitlines(keepends=True):
-        body = line.rstrip("\n")
-        m = _SECTION.match(body)
-        if m:
-            section = m.group(1)
-        else:
-            m = _LINE.match(body)
-            if m and section in values and m.group(2) in values[section]:
-                v = _toml_value(values[section][m.group(2)])
-                line = f"{m.group(1)}{m.group(2)}{m.group(3)}{v}{m.group(5)}" + ("\n" if line.endswith("\n") else "")
-        out.append(line)
-    result = "".join(out)
+def edited(text: str, values: dict[str, dict[str, Any]]) -> str | None:
+    """`text` with its values set to `values` in place (comments, order and layout kept); None if
+    it is not TOML or the result would not hold exactly `values` (then the file is written afresh)."""
     try:
+        doc = tomlkit.parse(text)
+        old = tomllib.loads(text)
+    except (TOMLKitError, tomllib.TOMLDecodeError):
+        return None
+    try:
+        for key in [k for k in doc if k not in values]:
+            del doc[key]
+        for group, fields in values.items():
+            if group not in doc:
+                doc[group] = tomlkit.table()  # appended after the file's last table
+                before = {}
+            else:
+                before = old.get(group)
+                if not isinstance(before, dict):
+                    return None
+            table = doc[group]
+            for key in [k for k in table if k not in fields]:
+                del table[key]
+            for key, v in fields.items():
+                if key not in before or not _identical(before[key], v):
+                    table[key] = v  # tomlkit keeps the line's indent and inline comment
+        result = doc.as_string()
         if tomllib.loads(result) != values:
             return None
-    except tomllib.TOMLDecodeError:
+    except (TOMLKitError, tomllib.TOMLDecodeError, TypeError, KeyError):
         return None
     return result
+
+
+def _identical(a: Any, b: Any) -> bool:
+    """The file's value already is `b` (0 for 0.0 counts: the file keeps its spelling)."""
+    return isinstance(a, bool) == isinstance(b, bool) and a == b
 
 
 # ---------------------------------------------------------------- comparing flat parameter dicts
