@@ -57,11 +57,10 @@ def pattern_segments(name: str, seconds: float, scale: float, seed: int, limits)
             for i in range(max(1, math.ceil(seconds / 2.0)))]
 
 
-def walk_on(software, rid: str) -> None:
-    """Have the motion state machine walk. A walk interrupted by a fall still holds the step
-    plan and timing of before the fall: it is replaced by a fresh one (same parameters, the
-    odometry carried on), as the walk benchmark does after each fall."""
-    sw = software[rid]
+def walk_on(sw) -> None:
+    """Have the robot's motion state machine walk: after a get-up, from standing, or on from a stop.
+    (Motion resets the walk's step plan when a fall or another motion takes the legs, so a later
+    walk starts afresh.)"""
     m, walk = sw.motion, sw.walk
     if m.state in FALL_STATES:
         m.request("walk")  # waits until the get-up is over
@@ -69,8 +68,6 @@ def walk_on(software, rid: str) -> None:
         if m._stage == "" and not walk.active():
             walk.start()
     else:
-        if walk.active() and m._stage != "stopping_walk":
-            software.renew_walk(rid, requested(walk))
         m.request("walk")
 
 
@@ -88,8 +85,8 @@ class Driver:
         if not keep_pattern:
             self.pattern = None
         self.driving = True
-        walk_on(software, self.robot)
         sw = software[self.robot]
+        walk_on(sw)
         sw.motion.set_velocity(*vel)
         return [float(v) for v in sw.walk.vel_command]
 
@@ -125,14 +122,13 @@ class Driver:
         """Every tick: the pattern's command, or keep a driven walk going; a message when a pattern ends."""
         sw = software[self.robot]
         if self.pattern is not None:
-            return self._run_pattern(software, t)
+            return self._run_pattern(sw, t)
         m = sw.motion
         if self.driving and m.state == "walk" and m._stage == "" and not sw.walk.active():
             sw.walk.start()  # a stop left over from before (the walk was stopping when asked to walk again)
         return None
 
-    def _run_pattern(self, software, t: float) -> str | None:
-        sw = software[self.robot]
+    def _run_pattern(self, sw, t: float) -> str | None:
         pat = self.pattern
         elapsed = t - pat.t0_s
         if elapsed >= pat.seconds:
@@ -147,7 +143,7 @@ class Driver:
         m = sw.motion
         if (m.state == "stance" and m._stage == "" and not m.player.playing) or (
                 m.state == "walk" and m._stage == "" and not sw.walk.active()):
-            walk_on(software, self.robot)
+            walk_on(sw)
         return None
 
     def reset_standing(self, world, software, to_start: bool = False) -> None:
