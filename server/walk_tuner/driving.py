@@ -139,11 +139,13 @@ class Driver:
         if i != pat.current:
             pat.current = i
             sw.motion.set_velocity(*pat.segments[i][1])
-        # after a fall and get-up the robot stands: walk on (once the stand motion is over)
+        # after a fall and get-up the robot stands: walk on (once the stand motion is over) at the
+        # pattern's command again (the fall reset the walk, its velocity command with it)
         m = sw.motion
         if (m.state == "stance" and m._stage == "" and not m.player.playing) or (
                 m.state == "walk" and m._stage == "" and not sw.walk.active()):
             walk_on(sw)
+            m.set_velocity(*pat.segments[i][1])
         return None
 
     def reset_standing(self, world, software, to_start: bool = False) -> None:
