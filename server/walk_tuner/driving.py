@@ -58,13 +58,19 @@ def pattern_segments(name: str, seconds: float, scale: float, seed: int, limits)
 
 
 def walk_on(sw) -> None:
-    """Have the robot's motion state machine walk: after a get-up, from standing, or on from a stop.
-    (Motion resets the walk's step plan when a fall or another motion takes the legs, so a later
-    walk starts afresh.)"""
+    """Have the robot's motion state machine walk: after a get-up, from standing, or on from a stop
+    (the walk finishes its stop with the feet together, then `Driver.tick` starts it again). Motion
+    resets the walk's step plan when a fall or another motion takes the legs, so a later walk
+    starts afresh."""
     m, walk = sw.motion, sw.walk
     if m.state in FALL_STATES:
         m.request("walk")  # waits until the get-up is over
     elif m.state == "walk":
+        if m._pending is not None and m._pending[0] != "walk":
+            # the latest request wins: a stance asked for by a stop (waiting for the walk's
+            # feet-together stop) is dropped; Motion.request("walk") would re-enter the walk
+            # through the stance pose instead
+            m._pending = None
         if m._stage == "" and not walk.active():
             walk.start()
     else:

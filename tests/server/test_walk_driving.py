@@ -1,5 +1,5 @@
 """Driving from the walk tuner (server/walk_tuner/driving.py) against the real app: the robot walks
-at the command it is given, also after a fall in a pattern."""
+at the command it is given, also after a fall in a pattern and after a stop with a drive at once."""
 import shutil
 import uuid
 
@@ -49,3 +49,18 @@ def test_a_pattern_walks_on_at_its_command_after_a_fall(client):
     c.post(f"{R}/stop")
     step(c, 200)
 
+
+def test_stop_and_drive_at_once_walks_at_the_command(client):
+    c = client
+    c.post(f"{R}/reset", json={})
+    c.post(f"{R}/drive", json={"vx_m_s": 0.12})
+    step(c, 600)  # the stand motion, then the walk
+    assert metrics(c)["achieved"][0] > 0.06
+    c.post(f"{R}/stop")
+    step(c, 5)  # the walk is finishing its step with the feet together
+    c.post(f"{R}/drive", json={"vx_m_s": 0.12})
+    step(c, 400)
+    m = metrics(c)
+    assert m["state"] == "walk" and m["walking"] and m["command"][0] == pytest.approx(0.12)
+    assert m["achieved"][0] > 0.06, m  # walks on, not in place
+    c.post(f"{R}/stop")
