@@ -17,6 +17,7 @@ States:
 
 Behaviour and the dashboard call `request(state, ...)` (or `event(name)`, FSM style); requests
 made while a kick, dive, fall or get-up is running wait until it is over (`relax` acts at once).
+`walk` while walking acts at once: it drops a queued request and a stopping walk walks on.
 
 Reads:  Body (time, joints, IMU), `mcm.motion.fall_check` (behaviour may clear it).
 Writes: Body joint commands and stiffness; `mcm.motion` (state, keyframe progress, fall flags);
@@ -157,6 +158,13 @@ class Motion:
             m = arg.get("motion")
             arg = {"motion": m if isinstance(m, KeyframeMotion) else self._motion(str(m))}
         self._last_request = state
+        if state == "walk" and self.state == "walk" and self._stage != "to_stance":
+            # already walking: the latest request wins over a queued one (e.g. the stance of a
+            # stop), and a walk that is stopping or stopped walks on without leaving the state
+            self._pending = None
+            if self.walk is not None:
+                self.walk.start()
+            return
         self._pending = (state, arg)
 
     def event(self, name: str) -> None:

@@ -128,7 +128,10 @@ class Walk:
 
     # ---------------------------------------------------------------- WalkEngine API
     def start(self) -> None:
-        if not self._active:
+        """Start walking; a walk that was stopping walks on instead (its stop is cancelled)."""
+        if self._active:
+            self.stop_request = 0
+        else:
             self._active = True
             self._started = False
             self.stop_request = 0

@@ -59,22 +59,10 @@ def pattern_segments(name: str, seconds: float, scale: float, seed: int, limits)
 
 def walk_on(sw) -> None:
     """Have the robot's motion state machine walk: after a get-up, from standing, or on from a stop
-    (the walk finishes its stop with the feet together, then `Driver.tick` starts it again). Motion
-    resets the walk's step plan when a fall or another motion takes the legs, so a later walk
-    starts afresh."""
-    m, walk = sw.motion, sw.walk
-    if m.state in FALL_STATES:
-        m.request("walk")  # waits until the get-up is over
-    elif m.state == "walk":
-        if m._pending is not None and m._pending[0] != "walk":
-            # the latest request wins: a stance asked for by a stop (waiting for the walk's
-            # feet-together stop) is dropped; Motion.request("walk") would re-enter the walk
-            # through the stance pose instead
-            m._pending = None
-        if m._stage == "" and not walk.active():
-            walk.start()
-    else:
-        m.request("walk")
+    (Motion: a walk request while walking drops a queued stance and cancels the walk's stop).
+    Motion resets the walk's step plan when a fall or another motion takes the legs, so a later
+    walk starts afresh."""
+    sw.motion.request("walk")
 
 
 @dataclass
@@ -129,9 +117,6 @@ class Driver:
         sw = software[self.robot]
         if self.pattern is not None:
             return self._run_pattern(sw, t)
-        m = sw.motion
-        if self.driving and m.state == "walk" and m._stage == "" and not sw.walk.active():
-            sw.walk.start()  # a stop left over from before (the walk was stopping when asked to walk again)
         return None
 
     def _run_pattern(self, sw, t: float) -> str | None:
