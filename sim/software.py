@@ -119,15 +119,6 @@ class InstalledSoftware:
         self.world.controllers[rid] = new.runtime.tick
         return new
 
-    def renew_walk(self, rid: str, walk_params: WalkParams | None = None) -> Walk:
-        """A fresh walk (no step plan) plugged into the robot's motion, its odometry carried on."""
-        sw = self._robots[rid]
-        fresh = Walk(self.world.robots[rid], sw.blackboard, params=walk_params)
-        fresh.odometry = sw.walk.odometry.copy()
-        sw.motion.walk = fresh
-        sw.walk = fresh
-        return fresh
-
     def close(self) -> None:
         for rid, s in self._robots.items():
             if self.world.controllers.get(rid) == s.runtime.tick:
