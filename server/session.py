@@ -48,8 +48,9 @@ class CameraImage:
     camera: str
     tick: int
     time_s: float
-    wall_s: float
+    wall_s: float          # time.time() when rendering finished
     rgb: np.ndarray
+    tick_wall_s: float = 0.0  # time.time() when the rendered tick finished (its Frame's wall_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -241,7 +242,9 @@ class Session:
         if self._snapshot is None or self._snapshot[0] != self.generation:
             self._snapshot = (self.generation, w.model, mujoco.MjData(w.model))
         mujoco.mj_copyData(self._snapshot[2], w.model, w.data)  # ~0.1 ms; physics goes on meanwhile
-        self._render_job = (self.generation, w.tick, w.time_s, due,
+        f = self.frame
+        tick_wall_s = f.wall_s if f is not None and f.tick == w.tick else time.time()
+        self._render_job = (self.generation, w.tick, w.time_s, tick_wall_s, due,
                             {key: w.camera_ids[key] for key in due}, self._camera_sizes(w))
         self._render_busy.set()
 
@@ -260,7 +263,7 @@ class Session:
         while not self._stop.is_set():
             if not self._render_busy.wait(timeout=0.1):
                 continue
-            generation, tick, time_s, due, camera_ids, sizes = self._render_job
+            generation, tick, time_s, tick_wall_s, due, camera_ids, sizes = self._render_job
             gen, snap_model, snap = self._snapshot
             try:
                 if snap_model is not model:
@@ -271,7 +274,7 @@ class Session:
                 for key in due:
                     w_px, h_px = sizes[key[1]]
                     rgb = renderers.render(snap, camera_ids[key], w_px, h_px)
-                    images[key] = CameraImage(key[0], key[1], tick, time_s, time.time(), rgb)
+                    images[key] = CameraImage(key[0], key[1], tick, time_s, time.time(), rgb, tick_wall_s)
                 if generation == self.generation:
                     self.images = images
                     for key in due:

@@ -8,6 +8,8 @@ Server -> client:
     JSON text {"channel": ..., "type": ..., ...} for status, shm, events, replies and errors;
     binary    [u32 LE header length][header JSON][payload] for camera JPEGs and the 3D scene
               (payload = meshcat msgpack commands, each prefixed by its u32 LE length).
+    `wall_s` (time.time()) is when the tick finished for status, shm and scene3d messages, and
+    when rendering finished for camera images, whose `tick_wall_s` is when the rendered tick did.
 
 Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`.
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
@@ -220,7 +222,7 @@ class Subscription:
                         jpeg = await hub.jpeg(self.key, image)
                         client.offer(self.channel, binary_frame(
                             {"channel": self.channel, "type": "jpeg", "tick": image.tick,
-                             "sim_time_s": image.time_s, "wall_s": image.wall_s,
+                             "sim_time_s": image.time_s, "wall_s": image.wall_s, "tick_wall_s": image.tick_wall_s,
                              "width": int(image.rgb.shape[1]), "height": int(image.rgb.shape[0])}, jpeg))
                 elif self.kind == "scene3d":
                     if frame.generation != last_gen:

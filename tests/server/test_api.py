@@ -251,6 +251,7 @@ def test_websocket_streams_state_images_and_3d_to_several_tabs(client):
             assert later["values"]["time"] > first["values"]["time"]
         img, jpeg = recv_until(a, lambda m: m.get("channel") == "camera/blue2/bottom" and m["type"] == "jpeg")
         assert img["type"] == "jpeg" and (img["width"], img["height"]) == (320, 240) and jpeg[:2] == b"\xff\xd8"
+        assert 0 < img["tick_wall_s"] <= img["wall_s"]  # the rendered tick's wall time, then rendering's
         geo, payload = recv_until(a, lambda m: m.get("channel") == "scene3d" and m.get("full"))
         import msgpack
         n = int.from_bytes(payload[:4], "little")
