@@ -4,11 +4,16 @@ Each trial starts from a fresh stand with the ball placed at the kicking foot, j
 ±1 cm, and the robot's heading random; the ball's travel is measured once it has stopped.
 Target (issue 3): forward kick ≥ 3 m within ±15 deg, kicker upright in 95% of trials.
 The direction error is measured against the kick's aim (0 deg forward, ±90 deg side kicks).
+
+Summary: `kick <kick>=<mean travel>m/<mean direction error>deg/<% kicker upright>up ...` for
+front_left, front_right, side_left, side_right.
 """
 import numpy as np
 
+from harness import bench_world
 from sim.motion_trial import play_trial
-from sim.world import World
+
+QUICK = {"trials": 1, "kicks": "kick_front_left"}  # options of a quick run (tests/server/test_bench_faults.py)
 
 # kick: (ball position in the robot frame at the foot, intended direction in deg)
 KICKS = {
@@ -24,7 +29,7 @@ def run(trials: int = 20, seed: int = 1, kicks: str = "all") -> str:
     rng = np.random.default_rng(seed)
     names = list(KICKS) if kicks == "all" else kicks.split(",")
     parts = []
-    with World("single") as world:
+    with bench_world("single") as world:
         for name in names:
             (bx, by), aim = KICKS[name]
             travel, err, upright = [], [], 0
