@@ -2,9 +2,19 @@
 with 0, 1 and 8 websocket clients, each subscribed to state (shm dcm.sensor at 30 Hz + status),
 images (blue1's top camera, 10 Hz) and the 3D scene (30 Hz).
 
-The server is a real `touchline serve` process running the default scene (10 robots) as fast as
-possible, with the ball rolling so the 3D view has motion; the clients are websocket clients in
-this process. Latency = receive time - the wall time at which the tick (or image) was made.
+The server is a real `touchline serve` process (started through tests/bench/stream_server.py,
+so that TOUCHLINE_BENCH_FAULT reaches its robots) running the default scene (10 robots, each with
+its software) at each speed asked, with the ball rolling so the 3D view has motion; the clients
+are websocket clients in this process. Latency = receive time - the wall time at which the
+simulation tick that produced the message finished: for images the tick whose state was
+rendered (the header's `tick_wall_s`), so rendering and JPEG encoding are included. Per kind
+(state = status 10 Hz + dcm.sensor 30 Hz, images = 10 Hz, 3d = 30 Hz asked), fps = messages
+delivered per second per client. The robots' faults are read from the server's /api/events.
+
+Summary, per speed S (1, max) and client count C (1 and `clients`):
+`stream p95_ms_C@S=<p95 latency, all kinds> rtf_0@S=<real-time factor without clients>
+rtf_drop_C@S=<% lost to C clients> <kind>_p95_ms_C@S=<p95 latency of the kind> <kind>_fps_C@S=<fps
+per client of the kind>` with kind in state, images, 3d.
 """
 import asyncio
 import json
@@ -19,7 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import LOG
+
 ROOT = Path(__file__).resolve().parents[2]
+SERVER = Path(__file__).resolve().parent / "stream_server.py"
+QUICK = {"seconds": 0.5, "clients": 1, "rounds": 1, "speeds": "max"}  # tests/server/test_bench_faults.py
+READY_TIMEOUT_S = 60.0  # for the server to answer, and for a client to be told to start measuring
 CHANNELS = {"state": [("status", None), ("shm/blue1/dcm.sensor", 30)], "images": [("camera/blue1/top", 10)],
             "3d": [("scene3d", 30)]}
 
@@ -38,9 +53,12 @@ async def _client(url: str, seconds: float, lat: dict, counts: dict, ready: asyn
         for ch, rate in channels:
             await ws.send(json.dumps({"op": "subscribe", "channel": ch, "rate_hz": rate}))
         end = None
-        while end is None or (left := end - time.time()) > 0:
+        give_up = time.time() + READY_TIMEOUT_S
+        while end is None or end - time.time() > 0:
             if end is None and ready.is_set():
                 end = time.time() + seconds
+            if end is None and time.time() > give_up:
+                raise RuntimeError(f"the measurement did not start within {READY_TIMEOUT_S:g} s")
             left = 0.5 if end is None else end - time.time()
             try:
                 m = await asyncio.wait_for(ws.recv(), timeout=left)
@@ -62,7 +80,8 @@ async def _client(url: str, seconds: float, lat: dict, counts: dict, ready: asyn
                 if "wall_s" not in h or h.get("type") not in ("shm", "status"):
                     continue
                 kind = "state"
-            lat.setdefault(kind, []).append(now - h["wall_s"])
+            # images: from the tick that was rendered; the rest: wall_s is their tick's
+            lat.setdefault(kind, []).append(now - h.get("tick_wall_s", h["wall_s"]))
             counts[kind] = counts.get(kind, 0) + 1
 
 
@@ -73,7 +92,8 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _phase(base: str, ws_url: str, clients: int, seconds: float, channels: list, pid: int) -> dict:
+async def _phase(base: str, ws_url: str, clients: int, seconds: float, channels: list, kinds: list,
+                 pid: int) -> dict:
     lat: dict = {}
     counts: dict = {}
     ready = asyncio.Event()
@@ -89,14 +109,17 @@ async def _phase(base: str, ws_url: str, clients: int, seconds: float, channels:
         await asyncio.sleep(seconds)
     s1, w1, c1 = await loop.run_in_executor(None, _http, base, "/api/sim"), time.perf_counter(), _cpu_s(pid)
     rtf = (s1["tick"] - s0["tick"]) * 0.01 / (w1 - w0)
-    all_lat = np.concatenate([np.asarray(v) for v in lat.values()]) * 1000 if lat else np.zeros(1)
-    return {"rtf": rtf, "cpu": (c1 - c0) / (w1 - w0), "p50": float(np.percentile(all_lat, 50)), "p95": float(np.percentile(all_lat, 95)),
-            "by_kind": {k: (float(np.percentile(np.asarray(v) * 1000, 50)), float(np.percentile(np.asarray(v) * 1000, 95)),
-                            counts[k] / seconds / max(clients, 1)) for k, v in lat.items()}}
+    all_lat = np.concatenate([np.asarray(v) for v in lat.values()]) * 1000 if lat else np.full(1, np.nan)
+    by_kind = {}
+    for k in kinds:
+        v = np.asarray(lat.get(k, [np.nan])) * 1000
+        by_kind[k] = (float(np.percentile(v, 50)), float(np.percentile(v, 95)), counts.get(k, 0) / seconds / max(clients, 1))
+    return {"rtf": rtf, "cpu": (c1 - c0) / (w1 - w0), "p50": float(np.percentile(all_lat, 50)),
+            "p95": float(np.percentile(all_lat, 95)), "by_kind": by_kind}
 
 
 def _measure(base: str, ws_url: str, pid: int, clients: int, rounds: int, seconds: float, channels: list,
-             factor) -> dict:
+             kinds: list, factor) -> dict:
     """Median figures over `rounds` of alternating 0, 1 and N-client phases at one sim speed."""
     _http(base, "/api/sim/speed", {"factor": factor})
     _http(base, "/api/sim/play", {})
@@ -106,7 +129,7 @@ def _measure(base: str, ws_url: str, pid: int, clients: int, rounds: int, second
     runs: dict[int, list] = {0: [], 1: [], clients: []}
     for _ in range(rounds):
         for n in runs:
-            runs[n].append(asyncio.run(_phase(base, ws_url, n, seconds, channels, pid)))
+            runs[n].append(asyncio.run(_phase(base, ws_url, n, seconds, channels, kinds, pid)))
     _http(base, "/api/sim/pause", {})
     results = {}
     for n, rs in runs.items():
@@ -131,18 +154,20 @@ def run(seconds: float = 3.0, clients: int = 8, rounds: int = 4, streams: str = 
     (`streams`: which of state, images, 3d each client subscribes to), at each sim speed in
     `speeds` (1 = playing at real time, the dashboard's default; max = as fast as possible, where
     every bit of streaming work costs simulation throughput)."""
-    channels = [c for name in streams.split(",") for c in CHANNELS[name.strip()]]
+    kinds = [name.strip() for name in streams.split(",")]
+    channels = [c for name in kinds for c in CHANNELS[name]]
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl")
-    proc = subprocess.Popen([sys.executable, "-c", "from server.cli import main; main()", "serve", "--port", str(port),
+    # the environment (TOUCHLINE_BENCH_FAULT included) passes to the server
+    proc = subprocess.Popen([sys.executable, str(SERVER), "serve", "--port", str(port),
                              "--ns", f"bench{uuid.uuid4().hex[:6]}"], env=env, cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     base, ws_url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws"
     by_speed = {}
     try:
-        deadline = time.time() + 60
+        deadline = time.time() + READY_TIMEOUT_S
         while True:
             try:
                 _http(base, "/api/sim")
@@ -153,7 +178,9 @@ def run(seconds: float = 3.0, clients: int = 8, rounds: int = 4, streams: str = 
                 time.sleep(0.2)
         for speed in speeds.split(","):
             factor = "max" if speed.strip() == "max" else float(speed)
-            by_speed[speed.strip()] = _measure(base, ws_url, proc.pid, clients, rounds, seconds, channels, factor)
+            by_speed[speed.strip()] = _measure(base, ws_url, proc.pid, clients, rounds, seconds, channels, kinds,
+                                               factor)
+        _collect_faults(base)
         print(f"load average during the run: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
               f"(other processes slow the simulation too)")
     finally:
@@ -165,7 +192,17 @@ def run(seconds: float = 3.0, clients: int = 8, rounds: int = 4, streams: str = 
         parts.append(f"p95_ms_1@{speed}={results[1]['p95']:.1f} p95_ms_{clients}@{speed}={results[clients]['p95']:.1f} "
                      f"rtf_0@{speed}={results[0]['rtf']:.2f} rtf_drop_1@{speed}={drop(1):.1f}% "
                      f"rtf_drop_{clients}@{speed}={drop(clients):.1f}%")
+        for n in dict.fromkeys((1, clients)):
+            parts += [f"{k}_p95_ms_{n}@{speed}={results[n]['by_kind'][k][1]:.1f}" for k in kinds]
+            parts += [f"{k}_fps_{n}@{speed}={results[n]['by_kind'][k][2]:.1f}" for k in kinds]
     return "stream " + " ".join(parts)
+
+
+def _collect_faults(base: str) -> None:
+    """The server's robot faults (its error events "<robot> stopped: <error>") into the bench's log."""
+    for ev in _http(base, "/api/events?limit=200"):
+        if ev["level"] == "error" and ev.get("robot") and " stopped: " in ev["message"]:
+            LOG.add(ev["time_s"], ev["robot"], ev["message"].split(" stopped: ", 1)[1])
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ software fails the benchmark instead of passing as "did not fall".
 
 `touchline bench` (server/cli_bench.py) clears the log before a benchmark, and afterwards prints
 every fault, appends `faults=N` to the summary line and exits non-zero when N > 0. A benchmark
-that makes worlds some other way registers them with `watch(world)`.
+that makes worlds some other way registers them with `watch(world)`; one whose robots run in
+another process reports their faults with `LOG.add(t, robot, error)`.
 
 Fault injection, for the test that shows a crashed robot fails every benchmark:
 TOUCHLINE_BENCH_FAULT=<seconds> makes the controller of every robot of every benchmark world
@@ -46,6 +47,11 @@ class FaultLog:
         if world in self._worlds:
             self._worlds.remove(world)
             self.faults.extend((t, rid, err) for t, rid, err, _ in world.faults)
+
+    def add(self, t: float, rid: str, err: str) -> None:
+        """A fault seen outside this process's worlds, e.g. reported by a server the benchmark
+        started (bench_stream reads them from the server's /api/events)."""
+        self.faults.append((t, rid, err))
 
     def all(self) -> list[tuple[float, str, str]]:
         """The faults of closed worlds and of those still open."""
