@@ -126,7 +126,7 @@ def run(trials: int = 20, seed: int = 1, timeout_s: float = 20.0, hold_s: float 
         summary[posture] = (rate, up, [r.motion_s for r in ok])
     for posture in ("front", "back"):
         print(f"getup {posture:5s} motion: {keyframes_s[posture]:.2f} s of keyframes "
-              f"(sum of frame durations; UPenn 2013: {UPENN_S[posture]:g} s)")
+              f"(sum of frame durations; UPenn 2013: {UPENN_S[posture]:.2f} s)")
     every = results["front"] + results["back"]
     tries_mean = _mean([r.tries for r in every])
     first_try = 100.0 * sum(r.ok and r.tries == 1 for r in every) / max(1, len(every))

@@ -5,7 +5,8 @@ with their software.
 Idle: the robots stand at stiffness 1 and run no software (servos, sensors and FSRs computed
 every tick). Walking: every robot runs its software (`sim.software.install_software` with a
 namespace, beside a `ShmPublisher`, as `touchline serve` does), asked to walk forward at
-`walk_vx` m/s; the ball is put aside. The walking figure is measured after `walk_warmup_s` (the
+`walk_vx` m/s (slow enough that the facing robots of the default scene do not meet in the
+default 13 s); the ball is put aside. The walking figure is measured after `walk_warmup_s` (the
 stand motion and the blend into the walk's stance come first); the bench checks on the ground
 truth that the robots moved forward and counts their falls (the state machine's fall count, and
 the robots not upright at the end).
@@ -114,7 +115,7 @@ def measure_walking(seconds: float, warmup_s: float, vx: float) -> dict:
             "falls": falls, "down": down, "running": running, "sim_s": warmup_s + seconds}
 
 
-def run(seconds: float = 10.0, walk_warmup_s: float = 3.0, walk_vx: float = 0.1) -> str:
+def run(seconds: float = 10.0, walk_warmup_s: float = 3.0, walk_vx: float = 0.08) -> str:
     """Steps per second and real-time factor of a 1-robot and a 10-robot world (idle, with shm
     costs) and of 10 robots walking with their software."""
     out = {}
