@@ -39,7 +39,8 @@ def run(trials: int = 20, seed: int = 1, kicks: str = "all") -> str:
                                ball_in_robot_m=ball)
                 travel.append(v.ball_travel_m)
                 err.append(abs((v.ball_direction_deg - aim + 180.0) % 360.0 - 180.0))
-                upright += v.upright_end and not v.fell
+                # a kick whose robot software raised is no kick: the kicker "stood" only because it stopped
+                upright += v.upright_end and not v.fell and not v.faults
             print(f"{name:17s}: travel mean {np.mean(travel):.2f} m (min {np.min(travel):.2f}, max "
                   f"{np.max(travel):.2f}), direction error mean {np.mean(err):.1f} deg, "
                   f"kicker upright {100.0 * upright / trials:.0f}% of {trials}")

@@ -12,7 +12,10 @@ import cv2
 import numpy as np
 
 from sim.camera import rgb_to_yuyv
-from sim.world import World
+from harness import bench_world
+
+
+QUICK = None  # no robot software runs here: nothing to inject a fault into (tests/server/test_bench_faults.py)
 
 
 def rgb_to_yuyv_numpy(rgb: np.ndarray) -> np.ndarray:
@@ -50,7 +53,7 @@ def _ms_per_call(fns, arg, frames: int) -> list[float]:
 def run(frames: int = 100) -> str:
     """Milliseconds per frame for the top and bottom cameras (RGB, and the conversion to YUYV)."""
     figures = {}
-    with World("default") as world:
+    with bench_world("default") as world:
         world.step(10)
         for cam in ("top", "bottom"):
             world.render_camera("blue2", cam)  # create the renderer outside the timing
