@@ -2,8 +2,9 @@
 behaviour will drive it: tracking of every walk pattern, falls under random commands, pushes
 from 8 directions at 3 gait phases, walk-kicks from a ball placed at random within reach.
 
-Every trial is a fresh world: robot `blue1` standing 2 m beside the centre of the field (so that
-no pattern walks into a goal), its software made by `sim.software.install_software` with the
+Every trial is a fresh world: robot `blue1` standing 12 m beside the centre of the field, so
+that no pattern can walk into a goal (the carpet is an infinite plane; a pattern that comes
+within 1 m of a goal anyway is reported as OBSTRUCTED, not measured), its software made by `sim.software.install_software` with the
 walk parameters of `--params` on the robot config of `--robot` (the servo delay, torque and speed
 limits stay on). The motion state machine starts in `stance`; once the stand is played the bench
 requests `walk` and sets the velocity through `Motion.set_velocity`. Every wait on the robot's
@@ -65,15 +66,18 @@ import numpy as np
 from harness import bench_world
 from runtime.motion.walk import Walk, pose_global, pose_relative, wrap
 from runtime.motion.walk_params import WalkParams, load_walk_params
+from sim.field import post_centre_x, post_centre_y
 from sim.scene import CONFIGS, load_scene
 from sim.software import InstalledSoftware, install_software
 from sim.world import World
 
 ROBOT = "blue1"
 TICK_S = 0.01
-# Start 2 m off the field's long axis: a 30 s pattern covers up to ~10 m, and walking along the
-# axis would run into a goal (at x = ±4.5 m, posts at y = ±0.8 m). The carpet is an infinite plane.
-START_XY_M = (0.0, 2.0)
+# Start 12 m off the field's long axis: a 30 s pattern covers up to ~10 m in any direction, and the
+# goals (at x = ±4.5 m, posts at y = ±0.8 m) are the only obstacles. (From 2 m off the axis the
+# forward-right diagonal walked into a goal.) The carpet is an infinite plane.
+START_XY_M = (0.0, 12.0)
+GOAL_CLEARANCE_M = 1.0
 BALL_AWAY_XY_M = (0.0, -20.0)  # the ball far from every path
 STANCE_TIMEOUT_S = 10.0  # the stand motion takes ~2.4 s
 RUN_UP_MIN_S = 2.0
@@ -102,6 +106,15 @@ def _params() -> WalkParams:
 
 def _fallen(world: World) -> bool:
     return world.torso_upright(ROBOT) < 0.7 or world.torso_height(ROBOT) < 0.2
+
+
+def _near_goal(world: World) -> bool:
+    """The torso within GOAL_CLEARANCE_M of a goal's footprint (posts to back frame)."""
+    x, y, _ = world.torso_pose(ROBOT)
+    px, py = post_centre_x(world.field), post_centre_y(world.field)
+    dx = max(px - abs(x), abs(x) - (px + world.field.goal.depth_m), 0.0)
+    dy = max(abs(y) - py, 0.0)
+    return math.hypot(dx, dy) < GOAL_CLEARANCE_M
 
 
 def _upright_again(world: World) -> bool:
@@ -251,11 +264,14 @@ def run_pattern(vel, seconds: float) -> dict:
             return {"failed": why}
         command = s.walk.vel_command.copy()  # as the walk clamped it
         track = Tracker(s)
+        t0 = s.world.time_s
         for _ in range(round(seconds / TICK_S)):
             s.world.step(1)
             track.tick()
             if s.fell() or not s.alive():
-                return {"failed": s.why(""), "at_s": s.world.time_s}
+                return {"failed": s.why(""), "at_s": s.world.time_s - t0}
+            if _near_goal(s.world):
+                return {"failed": "OBSTRUCTED (came near a goal)", "at_s": s.world.time_s - t0}
         return {"command": command, **track.result(seconds)}
 
 
@@ -264,7 +280,8 @@ def run_random(seconds: float, seed: int) -> dict:
     """Random velocity commands (uniform within the limits), a new one after every 2 s of walking;
     the state machine gets a fallen robot up and the bench asks it to walk on."""
     rng = np.random.default_rng([seed, 0])
-    out = {"falls_truth": 0, "falls_motion": 0, "stuck": 0, "walked_s": 0.0, "sim_s": 0.0, "fault": False}
+    out = {"falls_truth": 0, "falls_motion": 0, "stuck": 0, "walked_s": 0.0, "sim_s": 0.0, "fault": False,
+           "near_goal": False}
     with _session() as s:
         lim = s.params.limits
         command = (0.0, 0.0, 0.0)
@@ -301,6 +318,7 @@ def run_random(seconds: float, seed: int) -> dict:
                     s.software.restart(ROBOT, walk_params=s.params)
                     down, not_walking_s = False, 0.0
             s.world.step(1)
+            out["near_goal"] |= _near_goal(s.world)
             if not down and _fallen(s.world):
                 down = True
                 out["falls_truth"] += 1
@@ -483,11 +501,13 @@ def run(seconds: float = 30.0, random_s: float = 300.0, pushes: bool = True, kic
         track[name] = tracking(cmd, r)
         head = (f"walk {name:10s} command ({cmd[0]:+.2f} m/s, {cmd[1]:+.2f} m/s, {math.degrees(cmd[2]):+.0f} deg/s):")
         if r.get("failed"):
-            print(f"{head} {r['failed']}" + (f" at {r['at_s']:.1f} s" if "at_s" in r else "") + "; tracking 0")
+            print(f"{head} {r['failed']}" + (f" {r['at_s']:.1f} s into the {seconds:.0f} s window" if "at_s" in r else "")
+                  + "; tracking 0")
             continue
         print(f"{head} achieved vx={r['vx']:+.3f} m/s vy={r['vy']:+.3f} m/s turn={r['va_deg']:+.1f} deg/s; "
               f"tracking {track[name]:.2f}; off-axis {drift(cmd, r)}; falls 0; "
-              f"odometry error {r['odo_err_m']:.2f} m ({r['odo_err_pct']:.1f}% of distance), "
+              f"odometry error {r['odo_err_m']:.2f} m "
+              + (f"({r['odo_err_pct']:.1f}% of distance), " if math.isfinite(r["odo_err_pct"]) else "(under 0.5 m walked), ") +
               f"heading {r['odo_err_heading_deg']:+.1f} deg of {r['turned_deg']:+.0f} deg turned")
     track_min = min(track.values())
     worst = min(track, key=track.get)
@@ -499,7 +519,8 @@ def run(seconds: float = 30.0, random_s: float = 300.0, pushes: bool = True, kic
     print(f"walk random commands, a new one every {RANDOM_COMMAND_S:.0f} s of walking: {rnd['walked_s']:.0f} s walked "
           f"of {random_s:.0f} s asked ({rnd['sim_s']:.0f} s of sim time): falls {rnd['falls_truth']} (ground truth), "
           f"{rnd['falls_motion']} (motion state machine), stuck {rnd['stuck']}"
-          + (", software FAULT" if rnd["fault"] else "") + f"  [{time.monotonic() - t_start:.0f} s wall so far]")
+          + (", software FAULT" if rnd["fault"] else "")
+          + (", WARNING: came within 1 m of a goal" if rnd["near_goal"] else "") + f"  [{time.monotonic() - t_start:.0f} s wall so far]")
 
     push_x = push_y = push_min = float("nan")
     if pushes:
