@@ -18,6 +18,7 @@ States:
 Behaviour and the dashboard call `request(state, ...)` (or `event(name)`, FSM style); requests
 made while a kick, dive, fall or get-up is running wait until it is over (`relax` acts at once).
 `walk` while walking acts at once: it drops a queued request and a stopping walk walks on.
+`walk_kick(kind)` kicks from the walk without stopping.
 
 Reads:  Body (time, joints, IMU), `mcm.motion.fall_check` (behaviour may clear it).
 Writes: Body joint commands and stiffness; `mcm.motion` (state, keyframe progress, fall flags);
@@ -184,6 +185,16 @@ class Motion:
     def set_velocity(self, vx_m_s: float, vy_m_s: float, va_rad_s: float) -> None:
         if self.walk is not None:
             self.walk.set_velocity(vx_m_s, vy_m_s, va_rad_s)
+
+    def walk_kick(self, kind: str) -> bool:
+        """Kick without stopping (UPenn's walk-kick: the walk plans the kicking steps). Accepted only
+        while the walk is walking (not stopping, not kicking already); `request("kick")` is the
+        standing keyframe kick."""
+        if kind not in KICKS:
+            raise ValueError(f"unknown kick {kind!r}; kicks are {', '.join(KICKS)}")
+        if self.state != "walk" or self.walk is None or self._stage or self._pending is not None:
+            return False
+        return bool(self.walk.request_kick(kind))
 
     def set_fall_check(self, enabled: bool) -> None:
         self._fall_check_local = bool(enabled)

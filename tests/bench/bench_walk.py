@@ -449,7 +449,7 @@ def run_kick(kind: str, rng: np.random.Generator) -> dict:
         out["reach"] = ((x0, x1), (y0, y1))
         out["ball_in_foot_m"] = ball_in_foot[:2]
         out["ball_in_robot_m"] = pose_relative(ball, torso)[:2]
-        out["accepted"] = s.walk.request_kick(kind)
+        out["accepted"] = s.motion.walk_kick(kind)
         falls = s.motion.fall_count
         for _ in range(round(KICK_WATCH_S / TICK_S)):
             s.world.step(1)

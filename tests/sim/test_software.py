@@ -78,3 +78,18 @@ def test_a_trial_takes_the_robot_and_gives_it_back_and_restart_revives_a_fault()
         world.step(5)
         assert len(world.faults) == 1
     assert world.controllers == {}
+
+
+def test_a_walk_kick_through_motion_only_while_walking(walker):
+    world, robot = walker
+    world.step(100)
+    assert robot.motion.walk_kick("front_left") is False  # standing: no walk to kick from
+    with pytest.raises(ValueError, match="unknown kick"):
+        robot.motion.walk_kick("scissor")
+    robot.motion.request("walk")
+    world.step(250)
+    assert robot.motion.state == "walk" and robot.walk.active()
+    assert robot.motion.walk_kick("front_right") is True
+    assert robot.motion.walk_kick("front_left") is False  # one kick at a time
+    world.step(300)
+    assert robot.motion.state == "walk" and world.torso_upright("blue1") > 0.9
