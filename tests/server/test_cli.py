@@ -42,3 +42,32 @@ def test_wrong_arguments_give_one_clear_message():
     assert result.returncode == 2 and "nosuch" in result.stderr
     result = touchline("frobnicate")
     assert result.returncode == 2 and "frobnicate" in result.stderr
+
+
+def test_headless_run_hosts_the_robots_software_as_serve_does():
+    """`touchline run` installs the same robot software as the dashboard: its motion and walk
+    tables appear beside the simulator's DCM tables, and the motion state machine stands the robot."""
+    import time
+
+    from runtime.shm import attach, list_segments
+
+    ns = f"clisw{os.getpid()}"
+    proc = subprocess.Popen([sys.executable, "-c", "from server.cli import main; main()", "run", "--scene", "single",
+                             "--seconds", "30", "--ns", ns], stdout=subprocess.PIPE, text=True, env=ENV)
+    try:
+        deadline = time.monotonic() + 60
+        tables: set[str] = set()
+        while time.monotonic() < deadline and not {"mcm.motion", "mcm.walk", "dcm.sensor"} <= tables:
+            time.sleep(0.2)
+            tables = {s.table for s in list_segments(ns)}
+        assert {"mcm.motion", "mcm.walk", "gcm.fsm", "dcm.sensor", "dcm.actuator"} <= tables, tables
+        deadline = time.monotonic() + 30
+        state = ""
+        while time.monotonic() < deadline and state != "stance":
+            time.sleep(0.2)
+            state = attach("blue1", "gcm.fsm", ns).read_field("motion_state")
+        assert state == "stance"
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
+    assert list_segments(ns) == []
