@@ -68,3 +68,42 @@ def test_every_module_that_names_a_table_declares_what_it_reads_and_writes(packa
         assert declared <= set(TABLES), f"{module.__name__} declares unknown tables {sorted(declared - set(TABLES))}"
         checked += bool(declared)
     assert checked >= at_least  # motion, walk, player (runtime) / publish (sim) really were looked at
+
+
+@pytest.mark.parametrize("package", ["runtime", "sim", "server"])
+def test_no_import_cycles_inside_a_package(package):
+    """Read from the source (type-checking imports included), so a cycle cannot hide behind a lazy import."""
+    import ast
+
+    root = ROOT / package
+    modules = {p: ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+               for p in root.rglob("*.py")}
+    names = set(modules.values())
+    graph: dict[str, set[str]] = {}
+    for path, name in modules.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                continue
+            deps |= {t for t in targets if t in names and t != name and not name.startswith(t + ".")}
+        graph[name] = deps
+    assert len(graph) > 3
+
+    def cycle_from(start):
+        stack, seen = [(start, [start])], set()
+        while stack:
+            node, path = stack.pop()
+            for dep in graph[node]:
+                if dep == start:
+                    return path + [start]
+                if dep not in seen:
+                    seen.add(dep)
+                    stack.append((dep, path + [dep]))
+        return None
+
+    cycles = [c for c in map(cycle_from, graph) if c]
+    assert not cycles, f"import cycle: {' -> '.join(cycles[0])}"
