@@ -1,4 +1,5 @@
-"""NAO leg kinematics: forward kinematics and analytic inverse kinematics with the shared hip.
+"""NAO leg kinematics: forward kinematics and analytic inverse kinematics with the shared hip;
+the head chain (torso -> HeadPitch frame) and the sole outline for vision's HeadTransform.
 
 Frames (x forward, y left, z up, metres, radians):
 - torso: the torso body origin (HipOffsetZ above the hip joints), as in the MuJoCo model;
@@ -23,6 +24,11 @@ HIP_OFFSET_Z_M = 0.085
 THIGH_LENGTH_M = 0.100
 TIBIA_LENGTH_M = 0.1029
 FOOT_HEIGHT_M = 0.04519
+NECK_OFFSET_Z_M = 0.1265  # torso origin -> HeadYaw (the HeadPitch frame has the same origin)
+# Sole outline around the foot frame's origin (nao.md §7): ahead of / behind the ankle, inner and
+# outer edge; the sole plane lies FOOT_HEIGHT_M below the ankle joints (the foot frame's z = 0).
+SOLE_FRONT_M, SOLE_BACK_M = 0.110, 0.050
+SOLE_INNER_M, SOLE_OUTER_M = 0.03878, 0.05002
 
 _Q45 = np.pi / 4
 # Rotating the hip frame about x by this angle turns the HipYawPitch axis into -z (left) / +z (right).
@@ -65,6 +71,19 @@ def _side_sign(side: str) -> float:
 
 def hip_position(side: str) -> np.ndarray:
     return np.array([0.0, _side_sign(side) * HIP_OFFSET_Y_M, -HIP_OFFSET_Z_M])
+
+
+def sole_corners(side: str) -> np.ndarray:
+    """(4, 3) corners of one sole in its foot frame: front-outer, front-inner, back-inner, back-outer."""
+    s = _side_sign(side)
+    outer, inner = s * SOLE_OUTER_M, -s * SOLE_INNER_M
+    return np.array([[SOLE_FRONT_M, outer, 0.0], [SOLE_FRONT_M, inner, 0.0],
+                     [-SOLE_BACK_M, inner, 0.0], [-SOLE_BACK_M, outer, 0.0]])
+
+
+def head_in_torso(yaw: float, pitch: float) -> np.ndarray:
+    """The HeadPitch frame in the torso frame for HeadYaw `yaw` and HeadPitch `pitch`."""
+    return transform(rot_z(yaw) @ rot_y(pitch), (0.0, 0.0, NECK_OFFSET_Z_M))
 
 
 def _hyp_rotation(side: str, q_hyp: float) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""Vision: camera geometry, colour labelling and detectors of the cognition loop."""
