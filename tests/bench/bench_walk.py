@@ -413,7 +413,8 @@ def kick_reach(kind: str, p: WalkParams, sole: dict, ball_r: float) -> tuple[tup
         travel = g.walkKickVel1 + g.walkKickVel2
         yc = outward * sole["centre_y"]
         return (x0, x0 - KICK_CLEAR_M + 0.5 * travel), (yc - FRONT_KICK_HALF_BAND_M, yc + FRONT_KICK_HALF_BAND_M)
-    x1 = g.sideKickX + sole["toe"] - SIDE_KICK_X_MARGIN_M
+    # a preset whose side kick reaches less far than the toe (x1 < x0) leaves one spot: the toe's
+    x1 = max(x0, g.sideKickX + sole["toe"] - SIDE_KICK_X_MARGIN_M)
     edge_out = g.sideKickOut - sole["inner"]  # the inner edge, outward of the ankle's start line
     edge_mid = 0.5 * (edge_out + g.sideKickIn - sole["inner"])
     inward_min, inward_max = ball_r - edge_out + KICK_CLEAR_M, ball_r - edge_mid  # ball centre inward of the ankle
