@@ -89,8 +89,11 @@ class ShmView:
             values = r.read()
         except ShmError as err:
             raise NotFound(str(err)) from None
+        fields = {f.name: f for f in r.schema.fields}
+        # Byte buffers (camera images, label images) are not sent as numbers: their size stands in.
         return {"robot": robot, "table": table, "write_count": r.write_count,
-                "values": {k: jsonable(v) for k, v in values.items()}}
+                "values": {k: f"<{fields[k].summary()}>" if fields[k].is_buffer else jsonable(v)
+                           for k, v in values.items()}}
 
     def close(self) -> None:
         with self._lock:

@@ -6,7 +6,7 @@ Discover: `list_segments(namespace)`; clean up after crashes: `reclaim_stale(nam
 Schemas:  `TABLES` (key -> TableSchema); add tables with `register(TableSchema(...))`.
 """
 from .blackboard import NAMESPACE_ENV, Blackboard, attach, close_all, default_namespace
-from .schema import Field, SchemaError, TableSchema, array, scalar, text
+from .schema import Field, SchemaError, TableSchema, array, buffer, scalar, text
 from .segment import (
     SHM_DIR,
     SegmentBusy,
@@ -26,7 +26,7 @@ from .tables import ROBOT_TABLES, TABLES, get_table, register
 
 __all__ = [
     "NAMESPACE_ENV", "Blackboard", "attach", "close_all", "default_namespace",
-    "Field", "SchemaError", "TableSchema", "array", "scalar", "text",
+    "Field", "SchemaError", "TableSchema", "array", "buffer", "scalar", "text",
     "SHM_DIR", "SegmentBusy", "SegmentInfo", "SegmentNotFound", "SegmentOwnedError", "ShmError",
     "TableReader", "TableWriter", "list_segments", "parse_segment_name", "reclaim_stale",
     "segment_name", "segment_path",

@@ -31,6 +31,8 @@ USAGE_ERROR = 2
 _NS_HELP = f"Namespace of the segments (default: ${NAMESPACE_ENV} or 'default')."
 NsOption = typer.Option("default", "--ns", envvar=NAMESPACE_ENV, help=_NS_HELP, show_default=False)
 JsonOption = typer.Option(False, "--json", help="Machine-readable JSON output.")
+FullOption = typer.Option(False, "--full", help="Print byte buffers (images such as vcm.image.yuyv) in full "
+                                                "instead of their size.")
 TARGET_HELP = "MODULE.TABLE or MODULE.TABLE.FIELD, e.g. dcm.sensor or dcm.sensor.position."
 
 
@@ -110,7 +112,7 @@ def _fmt_value(value: Any) -> str:
     return str(value)
 
 
-def _fmt_block(reader: TableReader, values: dict[str, Any], header: bool) -> str:
+def _fmt_block(reader: TableReader, values: dict[str, Any], header: bool, full: bool = False) -> str:
     schema = reader.schema
     labels = {n: n + (f"[{'x'.join(map(str, schema.field(n).shape))}]" if schema.field(n).shape else "")
               for n in values}
@@ -121,8 +123,11 @@ def _fmt_block(reader: TableReader, values: dict[str, Any], header: bool) -> str
         lines.append(f"{reader.robot} {reader.key}  (ns {reader.namespace}, writer pid {reader.owner_pid} "
                      f"{alive}, {reader.write_count} writes)")
     for name, value in values.items():
-        unit = schema.field(name).unit
-        lines.append(f"  {labels[name]:<{width}}  {_fmt_value(value)}" + (f"  {unit}" if unit else ""))
+        f = schema.field(name)
+        if f.is_buffer and not full:
+            lines.append(f"  {labels[name]:<{width}}  <{f.summary()}; --full prints them>")
+            continue
+        lines.append(f"  {labels[name]:<{width}}  {_fmt_value(value)}" + (f"  {f.unit}" if f.unit else ""))
     return "\n".join(lines)
 
 
@@ -140,11 +145,19 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _json_doc(reader: TableReader, values: dict[str, Any]) -> dict[str, Any]:
+def _buffer_summary(reader: TableReader, name: str) -> dict[str, Any]:
+    f = reader.schema.field(name)
+    return {"buffer": True, "dtype": f.type_name, "shape": list(f.shape), "bytes": f.nbytes}
+
+
+def _json_doc(reader: TableReader, values: dict[str, Any], full: bool = False) -> dict[str, Any]:
+    """The JSON document of a sample; byte buffers become {"buffer": true, dtype, shape, bytes} unless `full`."""
+    schema = reader.schema
     return {
         "namespace": reader.namespace, "robot": reader.robot, "table": reader.key,
         "owner_pid": reader.owner_pid, "alive": reader.owner_alive, "write_count": reader.write_count,
-        "fields": {n: _jsonable(v) for n, v in values.items()},
+        "fields": {n: _buffer_summary(reader, n) if schema.field(n).is_buffer and not full else _jsonable(v)
+                   for n, v in values.items()},
         "units": {n: reader.schema.field(n).unit for n in values},
     }
 
@@ -182,15 +195,16 @@ def get(
     target: str = typer.Argument(..., metavar="TABLE[.FIELD]", help=TARGET_HELP),
     ns: str = NsOption,
     as_json: bool = JsonOption,
+    full: bool = FullOption,
 ) -> None:
-    """Print a table (or one field) of a robot, each field with its unit."""
+    """Print a table (or one field) of a robot, each field with its unit; byte buffers as their size."""
     reader, field = _open(ns, robot, target)
     with reader:
         values = _read_or_fail(reader, field)
         if as_json:
-            typer.echo(json.dumps(_json_doc(reader, values)))
+            typer.echo(json.dumps(_json_doc(reader, values, full)))
         else:
-            typer.echo(_fmt_block(reader, values, header=field is None))
+            typer.echo(_fmt_block(reader, values, header=field is None, full=full))
 
 
 @app.command("watch")
@@ -202,6 +216,7 @@ def watch(
     wait: float = typer.Option(10.0, "--wait", min=0.0, help="Seconds to wait for an exited writer to come back."),
     ns: str = NsOption,
     as_json: bool = typer.Option(False, "--json", help="One JSON document per line."),
+    full: bool = FullOption,
 ) -> None:
     """Reprint a table (or one field) at a fixed rate, read-only; follows a restarted writer."""
     reader, field = _open(ns, robot, target)
@@ -216,9 +231,9 @@ def watch(
                 reader = _reattach(reader.name, wait, min(period, 0.1))
             values = _read_or_fail(reader, field)
             if as_json:
-                typer.echo(json.dumps(_json_doc(reader, values)))
+                typer.echo(json.dumps(_json_doc(reader, values, full)))
             else:
-                block = _fmt_block(reader, values, header=True)
+                block = _fmt_block(reader, values, header=True, full=full)
                 typer.echo(("\x1b[H\x1b[J" + block) if clear else block + "\n")
             n += 1
             if count and n >= count:

@@ -19,6 +19,8 @@ import numpy as np
 # JSON unambiguous. Bytes strings ('S<n>') are fixed-width, NUL padded.
 ALLOWED_DTYPES = ("<f8", "<f4", "<i4", "<i8", "|u1", "<u4")
 FIELD_ALIGN = 8
+# A uint8 array at least this long is a byte buffer (an image): tools summarise it instead of printing it.
+BUFFER_MIN_BYTES = 1024
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -85,6 +87,15 @@ class Field:
     def is_text(self) -> bool:
         return self.np_dtype.kind == "S"
 
+    @property
+    def is_buffer(self) -> bool:
+        """A raw byte buffer (image), e.g. vcm.image.yuyv: uint8 with >= BUFFER_MIN_BYTES elements."""
+        return self.dtype == "|u1" and self.count >= BUFFER_MIN_BYTES
+
+    def summary(self) -> str:
+        """'uint8[614400]': what a tool prints instead of a byte buffer's content."""
+        return f"{self.type_name}[{'x'.join(map(str, self.shape))}], {self.nbytes} bytes"
+
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "dtype": self.dtype, "shape": list(self.shape),
                 "unit": self.unit, "desc": self.desc}
@@ -96,6 +107,11 @@ def scalar(name: str, unit: str = "", desc: str = "", dtype: Any = "<f8") -> Fie
 
 def array(name: str, shape: int | tuple[int, ...], unit: str = "", desc: str = "", dtype: Any = "<f8") -> Field:
     return Field(name, dtype, shape if isinstance(shape, tuple) else (shape,), unit, desc)
+
+
+def buffer(name: str, nbytes: int, desc: str = "") -> Field:
+    """A raw byte buffer (uint8[nbytes]), e.g. an image; tools show its size, not its bytes."""
+    return Field(name, "|u1", (nbytes,), "bytes", desc)
 
 
 def text(name: str, width: int = 32, desc: str = "") -> Field:

@@ -3,7 +3,8 @@
 Units follow the runtime's conventions: m, s, rad, rad/s, m/s^2, kg (FSRs), A, degC. Dimensionless
 values have an empty unit or a range such as "0..1"; enums list their codes in the description.
 Like UPenn, numbers are float64 so any module can treat a field as "a double array".
-Raw image buffers (vcm.image yuyv/label) are not declared yet.
+The raw image buffers of vcm.image (yuyv, labelA, labelB) are uint8 byte buffers sized for the
+top camera (640x480); a smaller image fills their start, row-major, as `width`/`height` say.
 
 Later modules add their tables with `register(TableSchema(...))` at import time.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from runtime.nao import NUM_JOINTS
 
-from .schema import TableSchema, array, scalar, text
+from .schema import TableSchema, array, buffer, scalar, text
 
 TABLES: dict[str, TableSchema] = {}
 
@@ -37,6 +38,13 @@ def get_table(key: str) -> TableSchema:
 
 
 J = NUM_JOINTS
+
+# vcm.image buffer sizes, for the largest image (the top camera, 640x480; the bottom is 320x240).
+IMAGE_MAX_WIDTH, IMAGE_MAX_HEIGHT = 640, 480
+SCALE_B = 4
+YUYV_BYTES = 2 * IMAGE_MAX_WIDTH * IMAGE_MAX_HEIGHT                 # 614400
+LABEL_A_BYTES = (IMAGE_MAX_WIDTH // 2) * (IMAGE_MAX_HEIGHT // 2)    # 76800 (320x240)
+LABEL_B_BYTES = LABEL_A_BYTES // (SCALE_B * SCALE_B)                # 4800 (80x60)
 
 # ---- dcm: the NaoQi-side device tables (the simulator plays the DCM) ------------------------------
 
@@ -106,16 +114,21 @@ VCM_IMAGE = register(TableSchema("vcm", "image", (
     scalar("horizonA", "px", "horizon row in labelA"),
     scalar("horizonB", "px", "horizon row in labelB"),
     array("horizonDir", 4, "", "horizon line direction parameters"),
-    scalar("width", "px", "image width"),
-    scalar("height", "px", "image height"),
-    scalar("scaleB", "", "labelA to labelB downscale factor"),
+    scalar("width", "px", "width of the image in yuyv (640 top, 320 bottom); labelA is width/2"),
+    scalar("height", "px", "height of the image in yuyv (480 top, 240 bottom); labelA is height/2"),
+    scalar("scaleB", "", "labelA to labelB downscale factor (labelB is labelA / scaleB)"),
     scalar("learn_lut", "", "1 requests colour-table learning"),
     array("fovTL", 2, "m", "top-left image corner projected on the ground (x, y)"),
     array("fovTR", 2, "m", "top-right image corner projected on the ground (x, y)"),
     array("fovBL", 2, "m", "bottom-left image corner projected on the ground (x, y)"),
     array("fovBR", 2, "m", "bottom-right image corner projected on the ground (x, y)"),
     array("fovC", 2, "m", "image centre projected on the ground (x, y)"),
-), "metadata of the last processed image (raw buffers not in shm yet)"))
+    buffer("yuyv", YUYV_BYTES, "YUYV 4:2:2 frame (Y0 U Y1 V per pixel pair), first 2*width*height bytes, row-major"),
+    buffer("labelA", LABEL_A_BYTES, "label image A (one label per pixel pair, every other row), "
+           "first (width/2)*(height/2) bytes, row-major"),
+    buffer("labelB", LABEL_B_BYTES, "label image B (OR over scaleB x scaleB blocks of labelA), "
+           "first (width/2/scaleB)*(height/2/scaleB) bytes, row-major"),
+), "the last processed image: metadata and its raw buffers (yuyv, labelA, labelB)"))
 
 VCM_BALL = register(TableSchema("vcm", "ball", (
     scalar("detect", "", "1 if the ball was seen in the last image"),
