@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
+
+import numpy as np
 
 from pydantic import Field, field_validator, model_validator
 
@@ -57,9 +59,27 @@ class RobotPlacement(Strict):
         return f"{self.team}{self.number}"
 
 
+Tint = Annotated[float, Field(ge=0.0, le=2.0)]
+
+
+class Lighting(Strict):
+    """The hall's light, applied to the MuJoCo lights when the world is built (so the rendering
+    itself changes): every light's diffuse and ambient colour, the headlight and the hall's walls
+    (the skybox) are multiplied by intensity × tint. Left out: today's lights (1, white)."""
+    intensity: float = Field(1.0, ge=0.05, le=3.0, description=(
+        "multiplies every light (0.3 a dim hall, 2 a bright one; the render is linear in it "
+        "until colours clip)"), json_schema_extra={"unit": ""})
+    tint_rgb: tuple[Tint, Tint, Tint] = Field((1.0, 1.0, 1.0), description=(
+        "R, G, B multipliers of the light's colour (e.g. [1.0, 0.85, 0.6] warm), each 0..2"))
+
+    def scale(self) -> np.ndarray:
+        return self.intensity * np.array(self.tint_rgb, float)
+
+
 class SceneConfig(Strict):
     scene: SceneInfo
     ball: BallPlacement
+    lighting: Lighting = Field(default_factory=Lighting, description="the hall's light ([lighting], optional)")
     robots: list[RobotPlacement] = Field(..., min_length=1, max_length=MAX_ROBOTS,
                                          description=f"1 to {MAX_ROBOTS} robots")
 
