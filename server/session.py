@@ -7,7 +7,9 @@ time, wall time, body poses) for the streams to pick up; it never waits for a cl
 
 Cameras are rendered only while someone asked for them (`camera_demand`), at most at the rate
 asked: the simulation thread copies the state (mj_copyData) for a render thread, which owns its
-own EGL renderers and hands back raw RGB (JPEG encoding happens elsewhere).
+own EGL renderers, puts each render through the robot's camera model (the frame the robot's
+vision gets at that tick) and hands back that frame, as YUYV and as RGB (JPEG encoding happens
+elsewhere): what the dashboard shows is what the robot sees.
 """
 from __future__ import annotations
 
@@ -49,8 +51,9 @@ class CameraImage:
     tick: int
     time_s: float
     wall_s: float          # time.time() when rendering finished
-    rgb: np.ndarray
+    rgb: np.ndarray        # the camera's frame as RGB (yuyv_to_rgb of `yuyv`)
     tick_wall_s: float = 0.0  # time.time() when the rendered tick finished (its Frame's wall_s)
+    yuyv: np.ndarray | None = None  # the frame as the camera delivers it (through its camera model)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -245,7 +248,8 @@ class Session:
         f = self.frame
         tick_wall_s = f.wall_s if f is not None and f.tick == w.tick else time.time()
         self._render_job = (self.generation, w.tick, w.time_s, tick_wall_s, due,
-                            {key: w.camera_ids[key] for key in due}, self._camera_sizes(w))
+                            {key: w.camera_ids[key] for key in due}, self._camera_sizes(w),
+                            {key: w.camera_models[key] for key in due})
         self._render_busy.set()
 
     @staticmethod
@@ -256,14 +260,14 @@ class Session:
     def _render_main(self) -> None:
         """The render thread: its own EGL renderers (created and used only here), drawing the
         snapshot the simulation thread copied, so a camera frame costs the physics ~0.1 ms, not ~10 ms."""
-        from sim.camera import Renderers
+        from sim.camera import Renderers, yuyv_to_rgb
 
         renderers: Renderers | None = None
         model = None
         while not self._stop.is_set():
             if not self._render_busy.wait(timeout=0.1):
                 continue
-            generation, tick, time_s, tick_wall_s, due, camera_ids, sizes = self._render_job
+            generation, tick, time_s, tick_wall_s, due, camera_ids, sizes, models = self._render_job
             gen, snap_model, snap = self._snapshot
             try:
                 if snap_model is not model:
@@ -273,8 +277,9 @@ class Session:
                 images = dict(self.images)
                 for key in due:
                     w_px, h_px = sizes[key[1]]
-                    rgb = renderers.render(snap, camera_ids[key], w_px, h_px)
-                    images[key] = CameraImage(key[0], key[1], tick, time_s, time.time(), rgb, tick_wall_s)
+                    yuyv = models[key].capture(renderers.render(snap, camera_ids[key], w_px, h_px), tick)
+                    images[key] = CameraImage(key[0], key[1], tick, time_s, time.time(), yuyv_to_rgb(yuyv),
+                                              tick_wall_s, yuyv)
                 if generation == self.generation:
                     self.images = images
                     for key in due:

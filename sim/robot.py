@@ -2,7 +2,7 @@
 
 The robot knows no world: it reads its row of the tick's `SensorState` (computed once per tick
 for all robots by `World`), commands its joints through the `ServoBank`, and renders its cameras
-through a function the world hands it. Buttons and bumpers are not simulated mechanically: tests
+through a function the world hands it (`capture`: the render through the camera model, as YUYV). Buttons and bumpers are not simulated mechanically: tests
 and the dashboard press them through `press_chest_button` / `set_bumpers`.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 
 from runtime.nao import JOINTS, NUM_JOINTS
 from runtime.ports import Body, Camera, CameraInfo, Imu
-from sim.camera import rgb_to_yuyv
+from sim.camera import yuyv_to_rgb
 from sim.robot_config import Battery as BatteryConfig
 from sim.sensors import SensorState
 
@@ -45,7 +45,7 @@ def motor_current_a(torque_nm: np.ndarray) -> np.ndarray:
 class SimRobot(Body, Camera):
     def __init__(self, index: int, robot_id: str, team: str, number: int, *,
                  sensors: Callable[[], SensorState], servos: Servos,
-                 cameras: dict[str, CameraInfo], render: Callable[[str], np.ndarray], battery: BatteryConfig):
+                 cameras: dict[str, CameraInfo], capture: Callable[[str], np.ndarray], battery: BatteryConfig):
         self.index = index
         self.robot_id = robot_id
         self.team = team
@@ -53,7 +53,7 @@ class SimRobot(Body, Camera):
         self._sensors = sensors
         self._servos = servos
         self._cameras = cameras
-        self._render = render
+        self._capture = capture
         self._battery_config = battery
         self.reset_devices()
 
@@ -151,8 +151,12 @@ class SimRobot(Body, Camera):
         except KeyError:
             raise KeyError(f"unknown camera {name!r}; cameras are {', '.join(self._cameras)}") from None
 
-    def image_rgb(self, name: str) -> np.ndarray:
-        return self._render(name)
-
     def image_yuyv(self, name: str) -> np.ndarray:
-        return rgb_to_yuyv(self.image_rgb(name))
+        """What the camera delivers: the render through this camera's model (sim.camera_model)."""
+        self.info(name)
+        return self._capture(name)
+
+    def image_rgb(self, name: str) -> np.ndarray:
+        """The delivered frame as RGB, for looking at it (chroma shared by pixel pairs, noise and
+        all); the raw render before the camera model is `World.render_camera`."""
+        return yuyv_to_rgb(self.image_yuyv(name))

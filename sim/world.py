@@ -24,6 +24,7 @@ import numpy as np
 
 from runtime.nao import JOINT_INDEX, JOINT_NAMES, JOINTS, NUM_JOINTS, STALL_TORQUE_NM
 from sim.camera import Renderers
+from sim.camera_model import CameraModel
 from sim.field import add_ball, add_field, load_field, set_render_quality
 from runtime.ports import CameraInfo
 from sim.robot import SimRobot
@@ -46,6 +47,7 @@ class World:
         self.placements: list[RobotPlacement] = list(self.scene.robots)
         self.robot_ids = [p.robot_id for p in self.placements]
         self.model = self._build().compile()
+        self._apply_lighting()
         self.data = mujoco.MjData(self.model)
         self.substeps = round(TICK_S / self.model.opt.timestep)
         self.tick = 0
@@ -58,6 +60,12 @@ class World:
         self.rngs = [np.random.default_rng([self.scene.scene.seed, k]) for k in range(len(self.robot_ids))]
         self.sensors = SensorState.zeros(len(self.robot_ids))
         self.renderers = Renderers(self.model)
+        # (robot id, camera) -> the camera between the render and the frame; noise seeded by
+        # (scene seed, robot index, camera index, tick), never from `rngs`
+        cams = self.robot_config.cameras
+        self.camera_models = {(p.robot_id, cam): CameraModel(cams.settings(cam), *cams.size(cam),
+                                                             seed=(self.scene.scene.seed, k, c))
+                              for k, p in enumerate(self.placements) for c, cam in enumerate(("top", "bottom"))}
         self.robots: dict[str, SimRobot] = {p.robot_id: self._make_robot(k, p) for k, p in enumerate(self.placements)}
         self._push_until_tick = -1
         self.tick_listeners: list[Callable[[World], None]] = []  # after each tick (observers)
@@ -86,10 +94,13 @@ class World:
         spec.visual.headlight.specular = [0.0, 0.0, 0.0]
         # pyramidal friction cones (MuJoCo's default): `_fsr_kg` reads normal forces that way
         spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
-        # an indoor hall: grey walls fading to a darker ceiling, so the horizon is visible
+        # an indoor hall: grey walls fading to a darker ceiling, so the horizon is visible; the
+        # walls are lit by the hall's light (the skybox itself is unlit)
+        light = self.scene.lighting.scale()
         spec.add_texture(name="hall", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                          builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                         rgb1=[0.55, 0.57, 0.6], rgb2=[0.25, 0.26, 0.3], width=64, height=64)
+                         rgb1=np.clip(np.array([0.55, 0.57, 0.6]) * light, 0, 1).tolist(),
+                         rgb2=np.clip(np.array([0.25, 0.26, 0.3]) * light, 0, 1).tolist(), width=64, height=64)
         add_field(spec, self.field)
         add_ball(spec, self.field)
         robot_bits = sum(1 << (k + 1) for k in range(len(self.placements)))
@@ -109,6 +120,16 @@ class World:
             frame = spec.worldbody.add_frame()
             spec.attach(nao, prefix=f"{p.robot_id}/", frame=frame)
         return spec
+
+    def _apply_lighting(self) -> None:
+        """The scene's `[lighting]`: every light's diffuse and ambient colour and the headlight
+        times intensity × tint (the skybox walls are scaled in `_build`)."""
+        light = self.scene.lighting.scale()
+        m = self.model
+        m.light_diffuse[:] *= light
+        m.light_ambient[:] *= light
+        m.vis.headlight.diffuse[:] = m.vis.headlight.diffuse * light
+        m.vis.headlight.ambient[:] = m.vis.headlight.ambient * light
 
     def _index(self) -> None:
         m = self.model
@@ -187,7 +208,7 @@ class World:
     def _make_robot(self, k: int, p: RobotPlacement) -> SimRobot:
         return SimRobot(k, p.robot_id, p.team, p.number, sensors=lambda: self.sensors, servos=self.servo,
                         cameras={cam: self._camera_info(p.robot_id, cam) for cam in ("top", "bottom")},
-                        render=lambda cam, rid=p.robot_id: self.render_camera(rid, cam),
+                        capture=lambda cam, rid=p.robot_id: self.camera_yuyv(rid, cam),
                         battery=self.robot_config.battery)
 
     def _camera_info(self, robot_id: str, name: str) -> CameraInfo:
@@ -448,13 +469,21 @@ class World:
 
     # ---------------------------------------------------------------- rendering
     def render_camera(self, robot_id: str, camera: str) -> np.ndarray:
-        """(H, W, 3) uint8 RGB image of a robot's `top` or `bottom` camera at its configured size."""
+        """(H, W, 3) uint8 RGB render of a robot's `top` or `bottom` camera at its configured size,
+        before the camera model (`camera_yuyv` is what the camera delivers)."""
         if camera not in ("top", "bottom"):
             raise KeyError(f"unknown camera {camera!r}; cameras are top, bottom")
         cams = self.robot_config.cameras
         w, h = (cams.top_width, cams.top_height) if camera == "top" else (cams.bottom_width, cams.bottom_height)
         self._robot_index(robot_id)
         return self.renderers.render(self.data, self.camera_ids[(robot_id, camera)], w, h)
+
+    def camera_yuyv(self, robot_id: str, camera: str) -> np.ndarray:
+        """What a robot's camera delivers now: the render through its camera model (exposure,
+        white balance, noise of this tick, ...) as (H, 2W) uint8 YUYV. The same tick gives the
+        same frame."""
+        rgb = self.render_camera(robot_id, camera)
+        return self.camera_models[(robot_id, camera)].capture(rgb, self.tick)
 
     def close(self) -> None:
         self.renderers.close()

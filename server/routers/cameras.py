@@ -1,4 +1,5 @@
-"""/api/robots/{id}/cameras/{camera}.jpg: one camera image now (live images go over the websocket)."""
+"""/api/robots/{id}/cameras/{camera}.jpg: one camera image now, through the robot's camera model
+(what its vision gets; live images go over the websocket)."""
 from __future__ import annotations
 
 from fastapi import APIRouter, Depends, Response
@@ -6,6 +7,7 @@ from fastapi import APIRouter, Depends, Response
 from server.routers.deps import not_found, robot_or_404, session
 from server.session import Session
 from server.streams import encode_jpeg
+from sim.camera import yuyv_to_rgb
 
 router = APIRouter(prefix="/api/robots", tags=["cameras"])
 
@@ -16,5 +18,5 @@ def camera(robot_id: str, camera: str, s: Session = Depends(session)):
     robot_or_404(s, robot_id)
     if camera not in ("top", "bottom"):
         raise not_found(f"unknown camera {camera!r}; cameras: top, bottom")
-    tick, rgb = s.call(lambda w: (w.tick, w.render_camera(robot_id, camera)))
-    return Response(encode_jpeg(rgb), media_type="image/jpeg", headers={"X-Sim-Tick": str(tick)})
+    tick, yuyv = s.call(lambda w: (w.tick, w.camera_yuyv(robot_id, camera)))
+    return Response(encode_jpeg(yuyv_to_rgb(yuyv)), media_type="image/jpeg", headers={"X-Sim-Tick": str(tick)})
