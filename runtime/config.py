@@ -6,7 +6,8 @@ Every parameter set is a pydantic model whose fields carry a description, a unit
 dotted key and the allowed range (`problems_of` gives the same lines with their locations). A
 field with `json_schema_extra={"item": "frame"}` names its list items 1-based ("frame 3") or
 its keys with the label ("joint LKneePitch") instead of the dotted path. `write_atomic`
-replaces a file via temp file + rename and keeps the previous version as `<name>.bak`.
+replaces a file via temp file + rename, keeps its mode (new files: 0666 & ~umask) and keeps the
+previous version as `<name>.bak`.
 """
 from __future__ import annotations
 
@@ -210,18 +211,39 @@ def load_config(path: str | os.PathLike[str], model: type[M]) -> M:
     return validate_data(model, data, str(p))
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where the kernel reports it."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # no /proc: read it by setting and restoring it
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: str | os.PathLike[str], data: bytes | str, keep_backup: bool = True) -> None:
     """Replace `path` with `data` so that a crash leaves either the old or the new file, never half.
 
-    With `keep_backup` the previous content is kept as `<path>.bak`.
+    The file keeps the permission bits of the file it replaces; a new file gets the usual
+    0666 & ~umask (as `open(path, "w")` would), not the temp file's 0600. With `keep_backup`
+    the previous content is kept as `<path>.bak`, with the same mode.
     """
     p = Path(path)
     if isinstance(data, str):
         data = data.encode("utf-8")
     p.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        mode = p.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), mode)
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
@@ -232,6 +254,7 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str, keep_backup: b
                 os.replace(bak.with_name(bak.name + ".new"), bak)
             except OSError:
                 bak.write_bytes(p.read_bytes())
+                os.chmod(bak, mode)
         os.replace(tmp, p)
     except BaseException:
         try:
