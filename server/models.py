@@ -18,7 +18,7 @@ class Status(BaseModel):
     speed: float | None = Field(description="target real-time factor; null = as fast as possible")
     tick: int = Field(description="10 ms ticks since the scene started")
     sim_time_s: float = Field(description="simulated time (s)")
-    real_time_factor: float = Field(description="achieved sim seconds per wall second over the last 0.5 s (0 when paused)")
+    real_time_factor: float = Field(description="achieved sim seconds per wall second over the last 0.5 s of running at the current speed (0 when paused); the slow-speed warning quotes this figure")
     generation: int = Field(description="increments whenever a scene is loaded")
     robots: list[str]
     shm_namespace: str = Field(description="namespace of this server's shared-memory tables")

@@ -66,6 +66,44 @@ class Event:
         return dataclasses.asdict(self)
 
 
+class SpeedMeter:
+    """The one measure of achieved speed: simulated seconds per wall second over windows of
+    `window_s` in which the simulation ran without a pause, a speed change or a scene load.
+
+    `update` is called every loop turn; it returns the new real-time factor when a window closes
+    (0.0 as soon as the simulation pauses, None otherwise) and a warning when the last `slow_windows`
+    windows in a row all ran below `slow_fraction` of the speed asked. The warning quotes the figure
+    just returned, which is the status's `real_time_factor` from then on, so the two agree; a window
+    that spans a pause, a speed change or a scene load is dropped, not measured.
+    """
+
+    def __init__(self, window_s: float = 0.5, slow_fraction: float = 0.8, slow_windows: int = 2,
+                 repeat_s: float = 30.0):
+        self.window_s, self.slow_fraction, self.slow_windows, self.repeat_s = \
+            window_s, slow_fraction, slow_windows, repeat_s
+        self._key: tuple | None = None
+        self._wall = self._ticks = 0.0
+        self._slow = 0
+        self._warned_wall = -1e9
+
+    def update(self, now: float, ticks: int, running: bool, speed: float | None,
+               generation: int) -> tuple[float | None, str | None]:
+        key = (running, speed, generation)
+        if key != self._key:  # start a fresh window at the new setting
+            self._key, self._wall, self._ticks, self._slow = key, now, ticks, 0
+            return (None if running else 0.0), None
+        if not running or now - self._wall < self.window_s:
+            return None, None
+        rtf = (ticks - self._ticks) * TICK_S / (now - self._wall)
+        self._wall, self._ticks = now, ticks
+        self._slow = self._slow + 1 if speed is not None and rtf < self.slow_fraction * speed else 0
+        if self._slow >= self.slow_windows and now - self._warned_wall > self.repeat_s:
+            self._warned_wall = now
+            return rtf, (f"the simulation runs at {rtf:.2f}× real time, slower than the {speed:g}× asked "
+                         f"(the machine cannot keep up)")
+        return rtf, None
+
+
 class Session:
     def __init__(self, scene: str = "default", shm_namespace: str = "serve"):
         from server.scene3d import moving_bodies
@@ -75,7 +113,8 @@ class Session:
         self.scene_name = scene
         self.running = False
         self.speed: float | None = 1.0  # None: as fast as possible
-        self.rtf = 0.0
+        self.rtf = 0.0  # the achieved speed: the status shows it and the slow-speed warning quotes it
+        self._ticks_run = 0  # ticks simulated since start (all worlds): what the speed measure counts
         self.generation = 0
         self.frame: Frame | None = None
         self.images: dict[tuple[str, str], CameraImage] = {}
@@ -108,9 +147,8 @@ class Session:
             return
         self._ready.set_result(True)
         wall0, sim0 = time.perf_counter(), self.world.time_s
-        rtf_wall, rtf_tick = time.perf_counter(), self.world.tick
+        meter = SpeedMeter()
         rendered_at: dict[tuple[str, str], tuple[int, float]] = {}
-        warned_wall = -1e9
         while not self._stop.is_set():
             ran = self._run_commands()
             if ran or not self.running:
@@ -129,15 +167,12 @@ class Session:
                         self._wait((TICK_S - behind) / self.speed)
             else:
                 self._wait(0.02)
-            now = time.perf_counter()
-            if now - rtf_wall >= 0.5:
-                self.rtf = (self.world.tick - rtf_tick) * TICK_S / (now - rtf_wall) if self.running else 0.0
-                rtf_wall, rtf_tick = now, self.world.tick
-                slow = self.running and self.speed is not None and self.rtf < 0.8 * self.speed
-                if slow and now - warned_wall > 30.0:
-                    self.emit("warning", f"the simulation runs at {self.rtf:.2f}× real time, slower than the "
-                                         f"{self.speed:g}× asked (the machine is busy)")
-                    warned_wall = now
+            rtf, warning = meter.update(time.perf_counter(), self._ticks_run, self.running, self.speed,
+                                        self.generation)
+            if rtf is not None:
+                self.rtf = rtf
+            if warning:
+                self.emit("warning", warning)
             self._render_cameras(rendered_at)
         self._close_world()
 
@@ -207,6 +242,7 @@ class Session:
 
     def _tick(self) -> None:
         self.world.step(1)
+        self._ticks_run += 1
         self._publish_frame()
         if len(self.world.faults) > self._faults_seen:
             for t, rid, err, tb in self.world.faults[self._faults_seen:]:
