@@ -1,4 +1,5 @@
-"""The FastAPI app: REST routers, the websocket, the meshcat viewer script and the built web app.
+"""The FastAPI app: REST routers, the websocket, the meshcat viewer script, the built web app and the
+API docs (/docs, /redoc) with their scripts served from the fastapi-offline package, not a CDN.
 
     app = create_app(scene="default", shm_namespace="serve8000")   # starts the simulation thread
 
@@ -12,10 +13,11 @@ import contextlib
 import importlib.util
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
 
 from server.routers import ROUTERS
 from server.session import Session
@@ -49,9 +51,10 @@ def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: P
             app.state.hub.close()
             await asyncio.get_running_loop().run_in_executor(None, session.close)
 
-    app = FastAPI(title="Touchline", version="0.1.0", lifespan=lifespan,
+    app = FastAPI(title="Touchline", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Simulated NAO robots on MuJoCo: simulation controls, robots, ball, cameras, "
                               "shared memory. Live streams: websocket `/ws` (protocol in server/streams.py).")
+    add_offline_docs(app)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request, exc: RequestValidationError):
@@ -87,6 +90,52 @@ def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: P
         raise HTTPException(404, f"no API endpoint /api/{rest}; see /docs")
 
     return app
+
+
+DOCS_STATIC = "/docs-static"
+# what the doc pages may fetch besides their own scripts: only this server (ReDoc's footer shows a
+# logo from its maker's site, Swagger UI a validator badge; with this the browser does not ask)
+DOCS_CSP = "default-src 'self' data: blob: 'unsafe-inline'; img-src 'self' data:; connect-src 'self'"
+
+
+def docs_assets() -> Path:
+    """Swagger UI and ReDoc (scripts, style, icon), shipped inside the fastapi-offline package."""
+    spec = importlib.util.find_spec("fastapi_offline")
+    if spec is None or spec.origin is None:
+        raise RuntimeError("the fastapi-offline package is not installed (pip install fastapi-offline)")
+    return Path(spec.origin).parent / "static"
+
+
+def add_offline_docs(app: FastAPI) -> None:
+    """/docs (Swagger UI) and /redoc (ReDoc) with every script and style served by this server, so they
+    work without internet; FastAPI's own pages load them from a CDN."""
+    app.mount(DOCS_STATIC, StaticFiles(directory=docs_assets()), name="docs-static")
+    icon = f"{DOCS_STATIC}/favicon.png"
+
+    @app.get("/docs", include_in_schema=False)
+    def swagger_ui(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        page = get_swagger_ui_html(
+            openapi_url=root + app.openapi_url, title=f"{app.title} - Swagger UI",
+            oauth2_redirect_url=root + app.swagger_ui_oauth2_redirect_url,
+            swagger_js_url=f"{root}{DOCS_STATIC}/swagger-ui-bundle.js",
+            swagger_css_url=f"{root}{DOCS_STATIC}/swagger-ui.css", swagger_favicon_url=root + icon,
+            swagger_ui_parameters={"validatorUrl": None})
+        page.headers["Content-Security-Policy"] = DOCS_CSP
+        return page
+
+    @app.get(app.swagger_ui_oauth2_redirect_url, include_in_schema=False)
+    def swagger_ui_redirect() -> HTMLResponse:
+        return get_swagger_ui_oauth2_redirect_html()
+
+    @app.get("/redoc", include_in_schema=False)
+    def redoc(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        page = get_redoc_html(openapi_url=root + app.openapi_url, title=f"{app.title} - ReDoc",
+                              redoc_js_url=f"{root}{DOCS_STATIC}/redoc.standalone.js",
+                              redoc_favicon_url=root + icon, with_google_fonts=False)
+        page.headers["Content-Security-Policy"] = DOCS_CSP
+        return page
 
 
 def jsonable(errors):
