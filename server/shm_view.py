@@ -2,7 +2,7 @@
 
 Readers attach read-only (`TableReader`), so the dashboard can never change or remove a table.
 Tables that other modules add later show up here without any change: the schema (field names,
-dtypes, shapes, units, descriptions) is read from the segment itself.
+dtypes, shapes, units, descriptions, element labels) is read from the segment itself.
 """
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ class ShmView:
         r = self.reader(robot, table)
         return {"robot": robot, "table": table, "desc": r.schema.desc,
                 "fields": [{"name": f.name, "type": f.type_name, "shape": list(f.shape), "unit": f.unit,
-                            "desc": f.desc} for f in r.schema.fields]}
+                            "desc": f.desc, "labels": list(f.labels)} for f in r.schema.fields]}
 
     def read(self, robot: str, table: str) -> dict[str, Any]:
         r = self.reader(robot, table)

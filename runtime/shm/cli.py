@@ -28,8 +28,9 @@ app = typer.Typer(
 
 USAGE_ERROR = 2
 
-_NS_HELP = f"Namespace of the segments (default: ${NAMESPACE_ENV} or 'default')."
-NsOption = typer.Option("default", "--ns", envvar=NAMESPACE_ENV, help=_NS_HELP, show_default=False)
+_NS_HELP = (f"Namespace of the segments (default: ${NAMESPACE_ENV}, else the only namespace with a running "
+            f"writer; `touchline shm ls` lists them).")
+NsOption = typer.Option(None, "--ns", envvar=NAMESPACE_ENV, help=_NS_HELP, show_default=False)
 JsonOption = typer.Option(False, "--json", help="Machine-readable JSON output.")
 TARGET_HELP = "MODULE.TABLE or MODULE.TABLE.FIELD, e.g. dcm.sensor or dcm.sensor.position."
 
@@ -41,11 +42,32 @@ def _fail(message: str, code: int = USAGE_ERROR) -> NoReturn:
 
 # ---- resolving ROBOT TABLE[.FIELD] ----------------------------------------------------------------
 
-def _open(namespace: str, robot: str, target: str) -> tuple[TableReader, Optional[str]]:
+def _resolve_namespace(namespace: Optional[str]) -> str:
+    """The namespace asked for, or (none asked) the only one with a live writer: one `touchline serve`
+    or robot runs under a namespace of its own, so a newcomer need not know its name."""
+    if namespace:
+        return namespace
+    active: dict[str, set[str]] = {}
+    for s in list_segments():
+        if s.complete and s.alive:
+            active.setdefault(s.namespace, set()).add(s.robot)
+    if len(active) == 1:
+        return next(iter(active))
+    if not active:
+        stale = sorted({s.namespace for s in list_segments()})
+        hint = f" (namespaces with stale segments only: {', '.join(stale)})" if stale else ""
+        _fail(f"no namespace has a running writer{hint}; is a robot running? (touchline shm ls)")
+    listing = "; ".join(f"{ns} (robots {', '.join(sorted(robots))})" for ns, robots in sorted(active.items()))
+    _fail(f"{len(active)} namespaces have running writers: {listing}; choose one with --ns NAME "
+          f"or ${NAMESPACE_ENV}")
+
+
+def _open(namespace: Optional[str], robot: str, target: str) -> tuple[TableReader, Optional[str]]:
     """Attach to the robot's table; every wrong name becomes one clear error line."""
     parts = target.split(".")
     if len(parts) not in (2, 3) or not all(parts):
         _fail(f"{target!r} is not {TARGET_HELP}")
+    namespace = _resolve_namespace(namespace)
     key, field = ".".join(parts[:2]), (parts[2] if len(parts) == 3 else None)
     segments = [s for s in list_segments(namespace) if s.complete]
     robots = sorted({s.robot for s in segments})
@@ -146,6 +168,7 @@ def _json_doc(reader: TableReader, values: dict[str, Any]) -> dict[str, Any]:
         "owner_pid": reader.owner_pid, "alive": reader.owner_alive, "write_count": reader.write_count,
         "fields": {n: _jsonable(v) for n, v in values.items()},
         "units": {n: reader.schema.field(n).unit for n in values},
+        "labels": {n: list(reader.schema.field(n).labels) for n in values if reader.schema.field(n).labels},
     }
 
 
@@ -180,7 +203,7 @@ def ls(
 def get(
     robot: str = typer.Argument(..., help="Robot name, e.g. blue1."),
     target: str = typer.Argument(..., metavar="TABLE[.FIELD]", help=TARGET_HELP),
-    ns: str = NsOption,
+    ns: Optional[str] = NsOption,
     as_json: bool = JsonOption,
 ) -> None:
     """Print a table (or one field) of a robot, each field with its unit."""
@@ -200,7 +223,7 @@ def watch(
     hz: float = typer.Option(10.0, "--hz", min=0.1, max=1000.0, help="Refresh rate."),
     count: int = typer.Option(0, "--count", "-n", min=0, help="Stop after N samples (0: until Ctrl-C)."),
     wait: float = typer.Option(10.0, "--wait", min=0.0, help="Seconds to wait for an exited writer to come back."),
-    ns: str = NsOption,
+    ns: Optional[str] = NsOption,
     as_json: bool = typer.Option(False, "--json", help="One JSON document per line."),
 ) -> None:
     """Reprint a table (or one field) at a fixed rate, read-only; follows a restarted writer."""

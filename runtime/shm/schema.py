@@ -1,7 +1,8 @@
 """Table schemas: declared once in Python, introspectable, and stored as JSON inside each segment.
 
 A table is `module.name` (e.g. `dcm.sensor`) plus an ordered tuple of fields. Each field has a
-numpy dtype, a shape, a unit string and a one-line description. The byte layout of the data block
+numpy dtype, a shape, a unit string, a one-line description and, optionally, element labels (one
+name per index of the first dimension, e.g. the joint names of a 22-joint array). The byte layout of the data block
 follows from the field order alone (each field 8-byte aligned), so a reader that has only the
 JSON can rebuild the same layout and check it against the offsets stored next to it.
 """
@@ -43,13 +44,16 @@ def _normalise_dtype(dtype: Any) -> str:
 
 @dataclass(frozen=True)
 class Field:
-    """One named array in a table. `shape == ()` is a scalar."""
+    """One named array in a table. `shape == ()` is a scalar. `labels` (optional) names each index
+    of the first dimension, e.g. the joint names of a per-joint array; labels do not change the
+    byte layout, so segments written without them (older code) read the same."""
 
     name: str
     dtype: str = "<f8"
     shape: tuple[int, ...] = ()
     unit: str = ""
     desc: str = ""
+    labels: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not _IDENT.match(self.name):
@@ -61,6 +65,19 @@ class Field:
         object.__setattr__(self, "shape", shape)
         if "\n" in self.desc or "\n" in self.unit:
             raise SchemaError(f"field {self.name!r}: unit and description must be one line")
+        if isinstance(self.labels, str):
+            raise SchemaError(f"field {self.name!r}: labels must be a sequence of strings, not one string")
+        labels = tuple(self.labels)
+        if labels:
+            if not shape:
+                raise SchemaError(f"field {self.name!r}: a scalar has no element labels")
+            if len(labels) != shape[0]:
+                raise SchemaError(f"field {self.name!r}: {len(labels)} labels for {shape[0]} elements "
+                                  f"(one label per index of the first dimension)")
+            bad = [lb for lb in labels if not isinstance(lb, str) or not lb or "\n" in lb]
+            if bad:
+                raise SchemaError(f"field {self.name!r}: labels must be non-empty one-line strings, got {bad[0]!r}")
+        object.__setattr__(self, "labels", labels)
 
     @property
     def np_dtype(self) -> np.dtype:
@@ -86,16 +103,20 @@ class Field:
         return self.np_dtype.kind == "S"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "dtype": self.dtype, "shape": list(self.shape),
-                "unit": self.unit, "desc": self.desc}
+        d: dict[str, Any] = {"name": self.name, "dtype": self.dtype, "shape": list(self.shape),
+                             "unit": self.unit, "desc": self.desc}
+        if self.labels:  # only when present: unlabelled fields store exactly what older code stored
+            d["labels"] = list(self.labels)
+        return d
 
 
 def scalar(name: str, unit: str = "", desc: str = "", dtype: Any = "<f8") -> Field:
     return Field(name, dtype, (), unit, desc)
 
 
-def array(name: str, shape: int | tuple[int, ...], unit: str = "", desc: str = "", dtype: Any = "<f8") -> Field:
-    return Field(name, dtype, shape if isinstance(shape, tuple) else (shape,), unit, desc)
+def array(name: str, shape: int | tuple[int, ...], unit: str = "", desc: str = "", dtype: Any = "<f8",
+          labels: tuple[str, ...] = ()) -> Field:
+    return Field(name, dtype, shape if isinstance(shape, tuple) else (shape,), unit, desc, labels)
 
 
 def text(name: str, width: int = 32, desc: str = "") -> Field:
@@ -179,7 +200,9 @@ class TableSchema:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TableSchema:
         try:
-            fields = tuple(Field(f["name"], f["dtype"], tuple(f["shape"]), f.get("unit", ""), f.get("desc", ""))
+            # "labels" is optional: segments written before labels existed have none
+            fields = tuple(Field(f["name"], f["dtype"], tuple(f["shape"]), f.get("unit", ""), f.get("desc", ""),
+                                 tuple(f.get("labels") or ()))
                            for f in d["fields"])
             schema = cls(d["module"], d["name"], fields, d.get("desc", ""))
         except (KeyError, TypeError) as err:
@@ -204,4 +227,6 @@ class TableSchema:
         for f in self.fields:
             shape = "[" + "x".join(map(str, f.shape)) + "]" if f.shape else ""
             lines.append(f"  {f.name + shape:<22} {f.type_name:<8} {f.unit:<10} {f.desc}")
+            if f.labels:
+                lines.append(f"  {'':<22} labels: {', '.join(f.labels)}")
         return "\n".join(lines)

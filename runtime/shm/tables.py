@@ -9,7 +9,7 @@ Later modules add their tables with `register(TableSchema(...))` at import time.
 """
 from __future__ import annotations
 
-from runtime.nao import NUM_JOINTS
+from runtime.nao import JOINT_NAMES, NUM_JOINTS
 
 from .schema import TableSchema, array, scalar, text
 
@@ -37,21 +37,22 @@ def get_table(key: str) -> TableSchema:
 
 
 J = NUM_JOINTS
+JL = JOINT_NAMES  # element labels of the per-joint arrays (UPenn joint order)
 
 # ---- dcm: the NaoQi-side device tables (the simulator plays the DCM) ------------------------------
 
 DCM_SENSOR = register(TableSchema("dcm", "sensor", (
     scalar("time", "s", "platform time of this sensor sample"),
     scalar("count", "", "number of DCM cycles since start"),
-    array("position", J, "rad", "measured joint angles, UPenn joint order"),
-    array("command", J, "rad", "joint targets the DCM is currently applying"),
+    array("position", J, "rad", "measured joint angles, UPenn joint order", labels=JL),
+    array("command", J, "rad", "joint targets the DCM is currently applying", labels=JL),
     array("imuAngle", 2, "rad", "torso roll, pitch (AngleX, AngleY)"),
     array("imuAcc", 3, "m/s^2", "torso acceleration x, y, z"),
     array("imuGyr", 3, "rad/s", "torso angular rate GyrX, GyrY, GyrRef(z)"),
     array("imuGyr0", 3, "rad/s", "gyro bias estimated at start-up (Body calibration)"),
-    array("hardness", J, "0..1", "joint stiffness in effect"),
-    array("current", J, "A", "joint motor current"),
-    array("temperature", J, "degC", "joint motor temperature"),
+    array("hardness", J, "0..1", "joint stiffness in effect", labels=JL),
+    array("current", J, "A", "joint motor current", labels=JL),
+    array("temperature", J, "degC", "joint motor temperature", labels=JL),
     scalar("button", "", "chest button: 1 pressed, 0 released"),
     array("bumperLeft", 2, "", "left foot bumpers (left, right): 1 pressed"),
     array("bumperRight", 2, "", "right foot bumpers (left, right): 1 pressed"),
@@ -68,10 +69,10 @@ DCM_ACTUATOR = register(TableSchema("dcm", "actuator", (
     scalar("time", "s", "platform time the commands were written"),
     scalar("count", "", "number of command updates"),
     scalar("disable", "", "1 disables all actuator output"),
-    array("position", J, "rad", "joint targets sent to the motors after velocity limiting"),
-    array("hardness", J, "0..1", "joint stiffness; joints with hardness <= 0 are not driven"),
-    array("command", J, "rad", "joint targets requested by motion"),
-    array("velocity", J, "rad/s", "per-joint speed limit toward command; 0 = unlimited"),
+    array("position", J, "rad", "joint targets sent to the motors after velocity limiting", labels=JL),
+    array("hardness", J, "0..1", "joint stiffness; joints with hardness <= 0 are not driven", labels=JL),
+    array("command", J, "rad", "joint targets requested by motion", labels=JL),
+    array("velocity", J, "rad/s", "per-joint speed limit toward command; 0 = unlimited", labels=JL),
     scalar("us", "", "sonar mode command"),
     array("ledChest", 3, "0..1", "chest LED red, green, blue"),
     array("ledFootLeft", 3, "0..1", "left foot LED red, green, blue"),

@@ -1,6 +1,7 @@
 """Blackboard tests on real POSIX shared memory with real processes (no mocks)."""
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import os
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime.nao import NUM_JOINTS
+from runtime.nao import JOINT_NAMES, NUM_JOINTS
 from runtime.shm import (
     SHM_DIR,
     TABLES,
@@ -34,6 +35,7 @@ from runtime.shm import (
     text,
 )
 from runtime.shm import segment as seg
+from runtime.shm.segment import TableWriter
 
 _spec = importlib.util.spec_from_file_location("shm_proc", Path(__file__).with_name("shm_proc.py"))
 shm_proc = importlib.util.module_from_spec(_spec)
@@ -205,6 +207,41 @@ def test_segment_layout_is_self_describing(ns):
         gps = next(f for f in schema["fields"] if f["name"] == "gpspose")
         start = header.data_offset + gps["offset"]
         np.testing.assert_array_equal(np.frombuffer(raw[start:start + 24], "<f8"), [1, 2, 3])
+
+
+def test_element_labels_are_stored_and_older_segments_still_read(ns):
+    sensor, actuator = TABLES["dcm.sensor"], TABLES["dcm.actuator"]
+    for table, names in ((sensor, ("position", "command", "hardness", "current", "temperature")),
+                         (actuator, ("position", "hardness", "command", "velocity"))):
+        for name in names:
+            assert table.field(name).labels == JOINT_NAMES, f"{table.key}.{name}"
+    assert JOINT_NAMES[0] == "HeadYaw" and "LKneePitch" in JOINT_NAMES
+    assert sensor.field("imuAcc").labels == () and "labels" not in sensor.field("imuAcc").to_dict()
+    assert "labels: HeadYaw, HeadPitch" in sensor.describe()
+    with Blackboard("blue1", ns, ["dcm.sensor"]) as bb:
+        bb["dcm.sensor"].write(position=np.arange(NUM_JOINTS) / 10)
+        reader = attach("blue1", "dcm.sensor", ns)
+        assert reader.schema == sensor and reader.schema.field("position").labels == JOINT_NAMES
+        reader.close()
+    # A segment written by code from before labels existed: its JSON has no "labels" key at all.
+    old = TableSchema("dcm", "sensor", tuple(dataclasses.replace(f, labels=()) for f in sensor.fields), sensor.desc)
+    assert '"labels"' not in old.to_json() and old.offsets == sensor.offsets
+    writer = TableWriter.create(ns, "blue2", old)
+    try:
+        writer.write(position=np.full(NUM_JOINTS, 0.25))
+        reader = attach("blue2", "dcm.sensor", ns)
+        assert reader.schema.field("position").labels == ()
+        np.testing.assert_array_equal(reader.read()["position"], np.full(NUM_JOINTS, 0.25))
+        reader.close()
+    finally:
+        writer.close()
+    with pytest.raises(SchemaError, match="3 labels for 2 elements"):
+        array("v", 2, labels=("a", "b", "c"))
+    with pytest.raises(SchemaError, match="scalar has no element labels"):
+        TableSchema.from_dict({"module": "a", "name": "b", "data_size": 8,
+                               "fields": [{"name": "x", "dtype": "<f8", "shape": [], "labels": ["x"], "offset": 0}]})
+    with pytest.raises(SchemaError, match="not one string"):
+        array("v", 2, labels="ab")
 
 
 def test_seqlock_holds_readers_off_a_half_written_table(ns):

@@ -92,6 +92,31 @@ def test_namespace_from_environment(live):
     assert "body_state" in r.stdout and "'bodySearch'" in r.stdout and "'gamePlaying'" in r.stdout
 
 
+def test_get_without_ns_uses_the_only_active_namespace(monkeypatch, tmp_path):
+    """Namespaces are found by listing the segment directory; a private one (real segment files, a
+    real writer) makes "only one active namespace" certain while other servers run on the machine."""
+    monkeypatch.setattr("runtime.shm.segment.SHM_DIR", str(tmp_path))
+    monkeypatch.delenv("TOUCHLINE_SHM_NS", raising=False)
+    r = cli("get", "blue1", "gcm.fsm")
+    assert r.exit_code == 2 and "no namespace has a running writer" in r.stderr
+    with Blackboard("blue1", "serve8123", ["gcm.fsm", "dcm.sensor"]) as bb:
+        bb["gcm.fsm"].write(body_state="bodyReady")
+        r = cli("get", "blue1", "gcm.fsm")
+        assert r.exit_code == 0, r.output
+        assert r.stdout.startswith("blue1 gcm.fsm  (ns serve8123") and "'bodyReady'" in r.stdout
+        doc = json.loads(cli("get", "blue1", "dcm.sensor.position", "--json").stdout)
+        assert doc["namespace"] == "serve8123" and doc["labels"]["position"][:2] == ["HeadYaw", "HeadPitch"]
+        w = cli("watch", "blue1", "gcm.fsm.body_state", "-n", "1", "--json")
+        assert w.exit_code == 0 and json.loads(w.stdout)["fields"]["body_state"] == "bodyReady"
+        with Blackboard("red2", "e2e77", ["gcm.fsm"]):
+            r = cli("get", "blue1", "gcm.fsm")
+            assert r.exit_code == 2 and r.stdout == ""
+            (line,) = r.stderr.splitlines()
+            assert line == ("error: 2 namespaces have running writers: e2e77 (robots red2); serve8123 (robots blue1); "
+                            "choose one with --ns NAME or $TOUCHLINE_SHM_NS")
+            assert cli("get", "blue1", "gcm.fsm", "--ns", "serve8123").exit_code == 0  # naming one still works
+
+
 def test_watch_count(live):
     ns, _, _ = live
     r = cli("watch", "blue1", "dcm.sensor.count", "--ns", ns, "--hz", "20", "--count", "2")
