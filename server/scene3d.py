@@ -1,7 +1,8 @@
 """The 3D view in meshcat's command protocol, built from the MuJoCo model.
 
 `geometry_commands(model)` gives one msgpack `set_object` per geom (boxes, spheres, cylinders,
-capsules as triangle meshes, the carpet plane as a thin box) under `/touchline/<body path>/<geom>`,
+capsules as triangle meshes, the carpet plane as a thin box whose top face is the plane) under
+`/touchline/<body path>/<geom>`,
 with the geom's pose in its body as the geom node's transform. `Poses` then turns the bodies'
 world poses into `set_transform` commands for the bodies that moved since the last frame.
 Matrices are packed as float32 (msgpack ext 0x17, which the viewer decodes to a Float32Array).
@@ -21,6 +22,11 @@ ROOT = "/touchline"
 F32 = 0x17
 U32 = 0x16
 CAPSULE_SEGMENTS = 12
+PLANE_DEPTH = 0.002  # m, thickness of the box drawn for a plane; it lies below the plane's surface
+# Planes are drawn pushed back in depth (polygon offset, in depth-buffer units and slope factors), so
+# the field lines' boxes (their top face 1 mm above the carpet) never z-fight with the carpet and
+# break into dashes far from the camera.
+PLANE_POLYGON_OFFSET = (4.0, 4.0)
 
 
 def body_path(model: mujoco.MjModel, body_id: int) -> str:
@@ -74,19 +80,22 @@ def _capsule_mesh(radius: float, half_length: float, n: int = CAPSULE_SEGMENTS) 
     return verts, np.array(tris)
 
 
-def _geometry(model: mujoco.MjModel, g: int) -> tuple[dict, np.ndarray]:
-    """(three.js geometry JSON, extra rotation of the geometry in the geom frame)."""
+def _geometry(model: mujoco.MjModel, g: int) -> tuple[dict, np.ndarray, np.ndarray]:
+    """(three.js geometry JSON, extra rotation of the geometry in the geom frame, its offset in the
+    geom frame)."""
     t = mujoco.mjtGeom(int(model.geom_type[g]))
     size = model.geom_size[g]
     uid = str(uuid.uuid4())
     extra = np.eye(3)
+    offset = np.zeros(3)
     G = mujoco.mjtGeom
     if t == G.mjGEOM_BOX:
         geo = {"uuid": uid, "type": "BoxGeometry", "width": 2 * size[0], "height": 2 * size[1], "depth": 2 * size[2]}
     elif t == G.mjGEOM_PLANE:
         sx = size[0] if size[0] > 0 else 10.0
         sy = size[1] if size[1] > 0 else 10.0
-        geo = {"uuid": uid, "type": "BoxGeometry", "width": 2 * sx, "height": 2 * sy, "depth": 0.002}
+        geo = {"uuid": uid, "type": "BoxGeometry", "width": 2 * sx, "height": 2 * sy, "depth": PLANE_DEPTH}
+        offset = np.array([0.0, 0.0, -PLANE_DEPTH / 2])  # top face on the plane, not 1 mm above it
     elif t == G.mjGEOM_SPHERE:
         geo = {"uuid": uid, "type": "SphereGeometry", "radius": size[0], "widthSegments": 20, "heightSegments": 12}
     elif t == G.mjGEOM_CYLINDER:
@@ -103,7 +112,7 @@ def _geometry(model: mujoco.MjModel, g: int) -> tuple[dict, np.ndarray]:
                       "array": msgpack.ExtType(U32, tris.astype("<u4").ravel().tobytes())}}}
     else:
         raise ValueError(f"geom type {t} not drawn")
-    return geo, extra
+    return geo, extra, offset
 
 
 def geometry_commands(model: mujoco.MjModel) -> list[bytes]:
@@ -115,11 +124,14 @@ def geometry_commands(model: mujoco.MjModel) -> list[bytes]:
             rgba = model.mat_rgba[model.geom_matid[g]]
         if rgba[3] <= 0.0 or int(model.geom_type[g]) not in _DRAWN:
             continue
-        geo, extra = _geometry(model, g)
+        geo, extra, offset = _geometry(model, g)
         r, gg, b = (np.clip(rgba[:3], 0, 1) * 255).astype(int)
         mat_id = str(uuid.uuid4())
         material = {"uuid": mat_id, "type": "MeshLambertMaterial", "color": int(r) << 16 | int(gg) << 8 | int(b),
                     "transparent": bool(rgba[3] < 1), "opacity": float(rgba[3]), "side": 2}
+        if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_PLANE:
+            material.update(polygonOffset=True, polygonOffsetFactor=PLANE_POLYGON_OFFSET[0],
+                            polygonOffsetUnits=PLANE_POLYGON_OFFSET[1])
         obj_id = str(uuid.uuid4())
         path = f"{body_path(model, model.geom_bodyid[g])}/{model.geom(g).name or f'geom{g}'}"
         out.append(pack({"type": "set_object", "path": path, "object": {
@@ -129,7 +141,8 @@ def geometry_commands(model: mujoco.MjModel) -> list[bytes]:
                        "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}}}))
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-        out.append(set_transform(path, matrix(model.geom_pos[g], rot.reshape(3, 3) @ extra)))
+        rot = rot.reshape(3, 3)
+        out.append(set_transform(path, matrix(model.geom_pos[g] + rot @ offset, rot @ extra)))
     return out
 
 

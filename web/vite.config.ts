@@ -16,5 +16,6 @@ export default defineConfig({
   build: { outDir: "dist", emptyOutDir: true, chunkSizeWarningLimit: 1500 },
   // `npm test`: unit tests of the pure logic, next to it (src/**/*.test.ts; no DOM). The build never
   // bundles them: nothing the app imports imports a test.
-  test: { include: ["src/**/*.test.ts"], environment: "node" },
+  // css.include: the panel-stylesheet check (panels/styles.test.ts) reads the sheets as text (?raw)
+  test: { include: ["src/**/*.test.ts"], environment: "node", css: { include: [/\/panels\/.*\.css/] } },
 });

@@ -130,7 +130,9 @@ def test_shared_memory_tables_are_generic_with_units(client):
     tables = client.get("/api/shm/blue1").json()["tables"]
     sensor = next(t for t in tables if t["table"] == "dcm.sensor")
     fsr = next(f for f in sensor["fields"] if f["name"] == "fsrLeft")
-    assert fsr["unit"] == "kg" and fsr["shape"] == [4]
+    assert fsr["unit"] == "kg" and fsr["shape"] == [4] and fsr["labels"] == []
+    position = next(f for f in sensor["fields"] if f["name"] == "position")
+    assert len(position["labels"]) == 22 and position["labels"][:2] == ["HeadYaw", "HeadPitch"]
     before = client.get("/api/shm/blue1/dcm.sensor").json()
     client.post("/api/sim/step", json={"ticks": 3})
     after = client.get("/api/shm/blue1/dcm.sensor").json()
@@ -266,3 +268,11 @@ def test_websocket_streams_state_images_and_3d_to_several_tabs(client):
         a.send_text(json.dumps({"op": "unsubscribe", "channel": "camera/blue2/bottom"}))
         recv_until(a, lambda m: m["type"] == "unsubscribed")
         assert client.app.state.session.camera_demand == {}
+
+
+def test_favicon_is_served_and_linked(client):
+    r = client.get("/favicon.svg")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
+    assert r.text.lstrip().startswith("<svg") and "</svg>" in r.text
+    page = client.get("/").text
+    assert '<link rel="icon" type="image/svg+xml" href="/favicon.svg"' in page

@@ -1,5 +1,5 @@
 // The dock: panels from the catalog in a flexlayout layout that is saved to localStorage.
-import { Layout, Model, type IJsonModel, type TabNode } from "flexlayout-react";
+import { Actions, DockLocation, Layout, Model, TabNode, type IJsonModel } from "flexlayout-react";
 import { useMemo, useRef, useState } from "react";
 import ControlsBar from "./panels/controls/ControlsBar";
 import { PANELS, PANEL_BY_ID } from "./panels";
@@ -71,9 +71,22 @@ export default function App() {
     },
     [],
   );
+  // "+ panel": focus the panel if it is open, else add it to the active tabset, or to the first one
+  // when none is active (closing a tab can leave no active tabset; adding then did nothing).
   const add = (id: string) => {
     const def = PANEL_BY_ID[id];
-    layout.current?.addTabToActiveTabSet({ type: "tab", name: def.title, component: id });
+    let open: TabNode | undefined;
+    model.visitNodes((n) => {
+      if (!open && n instanceof TabNode && n.getComponent() === id) open = n;
+    });
+    if (open) {
+      model.doAction(Actions.selectTab(open.getId()));
+      return;
+    }
+    const json = { type: "tab", name: def.title, component: id };
+    const tabset = model.getActiveTabset() ?? model.getFirstTabSet();
+    const target = tabset?.getId() ?? model.getRootRow()?.getId();
+    if (target) model.doAction(Actions.addTab(json, target, DockLocation.CENTER, -1, true));
   };
   const resetLayout = () => {
     localStorage.removeItem(LAYOUT_KEY);

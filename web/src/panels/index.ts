@@ -8,6 +8,8 @@ import Robots from "./robots/Robots";
 import Scene3D from "./scene3d/Scene3D";
 import ShmPanel from "./shm/ShmPanel";
 import WalkPanel from "./walk/WalkPanel";
+// Scene3D.tsx is worked on elsewhere; its stylesheet is loaded here (every other panel imports its own).
+import "./scene3d/scene3d.css";
 
 export type PanelDef = { id: string; title: string; component: ComponentType };
 

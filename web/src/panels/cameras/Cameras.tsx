@@ -1,13 +1,23 @@
-// The selected robot's top and bottom camera, live JPEGs from the websocket.
+// The selected robot's top and bottom camera, live JPEGs from the websocket. A scene change (a new
+// scene generation) clears the images: nothing of the previous scene stays on screen.
 import { useEffect, useRef, useState } from "react";
 import { useStore } from "../../store";
 import { stream } from "../../stream";
+import "./cameras.css";
 
-function CameraView({ robot, camera }: { robot: string; camera: "top" | "bottom" }) {
+const WAITING = "waiting for the first image…";
+
+function CameraView({ robot, camera, generation }: { robot: string; camera: "top" | "bottom"; generation: number }) {
   const img = useRef<HTMLImageElement>(null);
-  const [info, setInfo] = useState("waiting for the first image…");
+  const [info, setInfo] = useState(WAITING);
   useEffect(() => {
     let url = "";
+    if (img.current) {
+      img.current.removeAttribute("src");
+      delete img.current.dataset.tick;
+    }
+    img.current?.setAttribute("data-generation", String(generation));
+    setInfo(WAITING);
     const off = stream.subscribe(
       `camera/${robot}/${camera}`,
       (h, payload) => {
@@ -25,7 +35,7 @@ function CameraView({ robot, camera }: { robot: string; camera: "top" | "bottom"
       off();
       if (url) URL.revokeObjectURL(url);
     };
-  }, [robot, camera]);
+  }, [robot, camera, generation]);
   return (
     <figure className="camera">
       <figcaption>
@@ -38,10 +48,11 @@ function CameraView({ robot, camera }: { robot: string; camera: "top" | "bottom"
 
 export default function Cameras() {
   const robot = useStore((s) => s.selected);
+  const generation = useStore((s) => s.status?.generation ?? 0);
   return (
     <div className="cameras">
-      <CameraView robot={robot} camera="top" />
-      <CameraView robot={robot} camera="bottom" />
+      <CameraView robot={robot} camera="top" generation={generation} />
+      <CameraView robot={robot} camera="bottom" generation={generation} />
     </div>
   );
 }

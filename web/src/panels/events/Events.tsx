@@ -1,6 +1,7 @@
 // Log lines, warnings and errors from the server (e.g. a robot whose software raised).
 import { useEffect, useState } from "react";
 import { stream, type Json } from "../../stream";
+import "./events.css";
 
 export default function Events() {
   const [events, setEvents] = useState<Json[]>([]);

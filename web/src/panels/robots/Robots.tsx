@@ -2,6 +2,7 @@
 import { useEffect, useState } from "react";
 import { api } from "../../api";
 import { selectRobot, useStore } from "../../store";
+import "./robots.css";
 
 type Robot = { id: string; team: string; number: number; x_m: number; y_m: number; yaw_deg: number; upright: number };
 
