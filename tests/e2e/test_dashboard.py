@@ -100,3 +100,75 @@ def test_layout_is_remembered_across_reloads(page):
     page.click("text=reset layout")
     # the default layout has the Events tab again (behind the Keyframes tab of its tabset)
     page.wait_for_selector(".flexlayout__tab_button:has-text('Events')", timeout=10_000)
+
+
+def test_add_panel_adds_or_focuses_even_after_closing_one(page):
+    """Closing a tab could leave no active tabset, and "+ panel" then added nothing."""
+    menu = ".panel-menu select"
+    for title, component, root in [("Events", "events", ".events"), ("Cameras", "cameras", ".cameras")]:
+        tab = page.locator(".flexlayout__tab_button", has_text=title).first
+        tab.click()
+        tab.locator(".flexlayout__tab_button_trailing").click()
+        page.wait_for_function(f"() => !document.querySelector('{root}')", timeout=10_000)
+        page.select_option(menu, component)  # right after the close: no other tab clicked
+        page.wait_for_selector(f"{root}", state="visible", timeout=10_000)
+        assert page.locator(".flexlayout__tab_button", has_text=title).count() == 1
+    # an open panel behind another tab is brought to the front, not added twice
+    page.locator(".flexlayout__tab_button", has_text="Shared memory").first.wait_for()
+    page.locator(".flexlayout__tab_button", has_text="Walk tuner").first.click()
+    page.wait_for_selector(".shm", state="hidden", timeout=10_000)
+    page.select_option(menu, "shm")
+    page.wait_for_selector(".shm", state="visible", timeout=10_000)
+    assert page.locator(".flexlayout__tab_button", has_text="Shared memory").count() == 1
+    assert page.eval_on_selector(menu, "s => s.value") == ""  # the menu is ready for the next pick
+
+
+def test_shm_panel_names_joints_shows_degrees_and_finds_labels(page, server_url):
+    api(server_url, "/api/sim/pause", method="POST")
+    cell = "[data-field='dcm.sensor.position'] [data-element=LKneePitch]"
+    page.wait_for_selector(cell, timeout=15_000)
+    assert page.locator("[data-field='dcm.sensor.position'] [data-element]").count() == 22
+    assert page.inner_text(f"{cell} .label") == "LKneePitch"
+    rad_text = page.inner_text(f"{cell} .num")
+    rad = float(rad_text)
+    assert abs(rad) > 0.05  # the knees are bent in the stance
+    unit = page.locator("[data-table='dcm.sensor'] tr", has=page.locator("[data-field='dcm.sensor.position']"))
+    assert unit.locator("td.unit").inner_text() == "rad"
+    page.check("[data-testid=shm-degrees]")
+    page.wait_for_function(f"() => document.querySelector(\"{cell} .num\").innerText !== '{rad_text}'", timeout=5_000)
+    assert float(page.inner_text(f"{cell} .num")) == pytest.approx(np.degrees(rad), abs=5e-3)
+    assert unit.locator("td.unit").inner_text() == "deg"
+    pose = page.locator("[data-table='wcm.robot'] tr", has=page.locator("[data-field='wcm.robot.pose']"))
+    assert pose.locator("td.unit").inner_text() == "m, m, deg"
+    page.fill("[data-testid=shm-filter]", "LKnee")
+    page.wait_for_function("() => !document.querySelector(\"[data-field='dcm.sensor.imuAcc']\")", timeout=5_000)
+    shown = page.locator("[data-field='dcm.sensor.position'] [data-element]")
+    assert shown.count() == 1 and shown.get_attribute("data-element") == "LKneePitch"
+    assert page.locator("[data-field='dcm.actuator.command'] [data-element=LKneePitch]").count() == 1
+    assert page.locator("[data-field='wcm.robot.pose']").count() == 0
+    page.fill("[data-testid=shm-filter]", "")
+    page.uncheck("[data-testid=shm-degrees]")
+    page.wait_for_function(f"() => Math.abs(Number(document.querySelector(\"{cell} .num\").innerText) - {rad}) < 1e-3",
+                           timeout=5_000)
+
+
+def test_cameras_clear_when_the_scene_changes(page, server_url):
+    img = "[data-testid=camera-top]"
+    page.wait_for_function(f"() => document.querySelector('{img}')?.dataset.tick !== undefined", timeout=20_000)
+    generation = api(server_url, "/api/sim")["generation"]
+    page.evaluate(f"""() => {{
+        const el = document.querySelector('{img}');
+        window.__srcs = [];
+        new MutationObserver(() => window.__srcs.push([el.getAttribute('src'), el.dataset.generation]))
+            .observe(el, {{attributes: true, attributeFilter: ['src']}});
+    }}""")
+    try:
+        api(server_url, "/api/scenes/load", {"name": "single"})
+        page.wait_for_function(f"() => document.querySelector('{img}').dataset.generation === '{generation + 1}'"
+                               f" && document.querySelector('{img}').dataset.tick !== undefined", timeout=30_000)
+        srcs = page.evaluate("() => window.__srcs")
+        cleared = [i for i, (src, _) in enumerate(srcs) if src is None]
+        assert cleared, f"the previous scene's image stayed until the next one came: {srcs}"
+        assert all(src is not None for src, _ in srcs[cleared[0] + 1:])  # then only the new scene's images
+    finally:
+        api(server_url, "/api/scenes/load", {"name": "default"})
