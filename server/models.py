@@ -45,10 +45,15 @@ class PlaceRobot(Body):
     posture: Literal["stand", "front", "back"] = Field("stand", description="standing or lying on front/back")
 
 
+OVER_LIMIT = ("what an impulse over the limit (GET /api/limits) does: clamp = scaled down to the limit, "
+              "refuse = HTTP 422; default: push.over_limit of configs/server/dashboard.toml")
+
+
 class Push(Body):
     impulse_n_s: tuple[float, float, float] = Field(..., description="impulse in the world frame (N·s), applied over one tick")
     body: str | None = Field(None, description="body within the robot, e.g. LFoot (default: torso)",
                              pattern=r"^[A-Za-z0-9_]{1,64}$")
+    over_limit: Literal["clamp", "refuse"] | None = Field(None, description=OVER_LIMIT)
 
 
 class PlaceBall(Body):
@@ -60,6 +65,26 @@ class PlaceBall(Body):
 
 class PushBall(Body):
     impulse_n_s: tuple[float, float, float] = Field(..., description="impulse on the ball (N·s)")
+    over_limit: Literal["clamp", "refuse"] | None = Field(None, description=OVER_LIMIT)
+
+
+class PushOutcome(BaseModel):
+    requested_n_s: tuple[float, float, float] = Field(description="the impulse asked for (N·s)")
+    applied_n_s: tuple[float, float, float] = Field(description="the impulse applied (N·s): the same, or scaled down to the limit")
+    magnitude_n_s: float = Field(description="size of the applied impulse (N·s)")
+    limit_n_s: float = Field(description="the limit for this target (N·s)")
+    clamped: bool = Field(description="true when the impulse was over the limit and scaled down to it")
+    message: str
+
+
+class Limits(BaseModel):
+    ball_max_n_s: float = Field(description="largest impulse on the ball (N·s)")
+    robot_max_n_s: float = Field(description="largest impulse on a robot (N·s)")
+    over_limit: Literal["clamp", "refuse"] = Field(description="what a bigger push does by default")
+    ball_mass_kg: float = Field(description="the ball's mass: speed after a push = impulse / mass")
+    robot_mass_kg: float = Field(description="one robot's total mass")
+    ball_put_back: bool = Field(description="a ball that leaves the carpet is put back on the field")
+    carpet_half_extent_m: tuple[float, float] = Field(description="half length and half width of the carpet (field + border)")
 
 
 class RobotInfo(BaseModel):
@@ -79,3 +104,11 @@ class BallInfo(BaseModel):
     z_m: float
     vx_m_s: float
     vy_m_s: float
+
+
+class BallPushed(BallInfo):
+    push: PushOutcome
+
+
+class RobotPushed(RobotInfo):
+    push: PushOutcome

@@ -23,6 +23,7 @@ from typing import Any, Callable
 import mujoco
 import numpy as np
 
+from server.limits import DashboardConfig, load_dashboard_config, put_back_point
 from sim.publish import ShmPublisher
 from sim.software import InstalledSoftware, install_software
 from sim.world import TICK_S, World
@@ -67,10 +68,11 @@ class Event:
 
 
 class Session:
-    def __init__(self, scene: str = "default", shm_namespace: str = "serve"):
+    def __init__(self, scene: str = "default", shm_namespace: str = "serve", settings: DashboardConfig | None = None):
         from server.scene3d import moving_bodies
 
         self._moving_bodies = moving_bodies
+        self.settings = settings or load_dashboard_config()  # push limits, ball put-back (raises ConfigError)
         self.shm_namespace = shm_namespace
         self.scene_name = scene
         self.running = False
@@ -207,11 +209,27 @@ class Session:
 
     def _tick(self) -> None:
         self.world.step(1)
+        self._put_ball_back()
         self._publish_frame()
         if len(self.world.faults) > self._faults_seen:
             for t, rid, err, tb in self.world.faults[self._faults_seen:]:
                 self.emit("error", f"{rid} stopped: {err}", robot=rid, detail=tb, time_s=t)
             self._faults_seen = len(self.world.faults)
+
+    def _put_ball_back(self) -> None:
+        """A ball whose centre left the carpet goes back onto the field, at rest (until a referee does it)."""
+        out = self.settings.ball_out
+        if not out.put_back:
+            return
+        w = self.world
+        x, y, _ = w.ball_position()
+        f = w.field.field
+        to = put_back_point(float(x), float(y), f.length_m / 2, f.width_m / 2, f.border_m, out.inset_m)
+        if to is None:
+            return
+        w.move_ball(*to)
+        self.emit("info", f"the ball left the carpet at ({x:.2f}, {y:.2f}) m: put back at "
+                          f"({to[0]:.2f}, {to[1]:.2f}) m, at rest")
 
     def _publish_frame(self) -> None:
         d = self.world.data

@@ -7,13 +7,15 @@ import pytest
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
 from runtime.motion.walk_params import load_walk_params
+from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
 from sim.scene import load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
-           "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion}
+           "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
+           "configs/server": load_dashboard_config}
 SHIPPED = sorted(p.relative_to(ROOT) for folder in ("configs", "keyframes") for p in (ROOT / folder).glob("**/*.toml")
                  if p.parent.relative_to(ROOT).as_posix() in LOADERS)
 

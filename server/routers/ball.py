@@ -1,9 +1,10 @@
 """/api/ball: where the ball is; place or push it."""
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, HTTPException
 
-from server.models import BallInfo, PlaceBall, PushBall
+from server.limits import OverLimit, limit_push
+from server.models import BallInfo, BallPushed, PlaceBall, PushBall
 from server.routers.deps import session
 from server.session import Session
 
@@ -30,10 +31,19 @@ def place(req: PlaceBall, s: Session = Depends(session)):
     return s.call(go)
 
 
-@router.post("/push", response_model=BallInfo, summary="Apply an impulse to the ball")
+@router.post("/push", response_model=BallPushed,
+             summary="Apply an impulse to the ball (at most push.ball_max_n_s: clamped or refused, see GET /api/limits)")
 def push(req: PushBall, s: Session = Depends(session)):
+    limits = s.settings.push
+    try:
+        out = limit_push("ball", req.impulse_n_s, limits.ball_max_n_s, "push.ball_max_n_s",
+                         req.over_limit or limits.over_limit)
+    except OverLimit as err:
+        raise HTTPException(422, str(err)) from None
+
     def go(w):
-        w.push("ball", req.impulse_n_s)
-        s.emit("info", f"ball pushed with ({', '.join(f'{v:.2f}' for v in req.impulse_n_s)}) N·s")
-        return _info(w)
+        w.push("ball", out.applied_n_s)
+        s.emit("warning" if out.clamped else "info",
+               f"{out.message}: ({', '.join(f'{v:.2f}' for v in out.applied_n_s)}) N·s")
+        return {**_info(w), "push": out.to_dict()}
     return s.call(go)

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 from fastapi import APIRouter, Depends, HTTPException
 
-from server.models import PlaceRobot, Push, RobotInfo
+from server.limits import OverLimit, limit_push
+from server.models import PlaceRobot, Push, RobotInfo, RobotPushed
 from server.routers.deps import robot_or_404, session
 from server.session import Session
 
@@ -43,15 +44,23 @@ def place(robot_id: str, req: PlaceRobot, s: Session = Depends(session)):
     return s.call(go)
 
 
-@router.post("/{robot_id}/push", response_model=RobotInfo, summary="Apply an impulse to a robot's body")
+@router.post("/{robot_id}/push", response_model=RobotPushed,
+             summary="Apply an impulse to a robot's body (at most push.robot_max_n_s: clamped or refused, see GET /api/limits)")
 def push(robot_id: str, req: Push, s: Session = Depends(session)):
     robot_or_404(s, robot_id)
     body = f"{robot_id}/{req.body}" if req.body else robot_id
+    limits = s.settings.push
+    try:
+        out = limit_push(body, req.impulse_n_s, limits.robot_max_n_s, "push.robot_max_n_s",
+                         req.over_limit or limits.over_limit)
+    except OverLimit as err:
+        raise HTTPException(422, str(err)) from None
 
     def go(w):
-        w.push(body, req.impulse_n_s)
-        s.emit("info", f"{body} pushed with ({', '.join(f'{v:.1f}' for v in req.impulse_n_s)}) N·s", robot=robot_id)
-        return _info(w, robot_id)
+        w.push(body, out.applied_n_s)
+        s.emit("warning" if out.clamped else "info",
+               f"{out.message}: ({', '.join(f'{v:.1f}' for v in out.applied_n_s)}) N·s", robot=robot_id)
+        return {**_info(w, robot_id), "push": out.to_dict()}
     try:
         return s.call(go)
     except KeyError:
