@@ -132,9 +132,9 @@ class Hub:
         return text
 
     def frame_pack(self, frame, paths: list[str]) -> scene3d.FramePack:
-        stamp = (frame.generation, frame.tick)
-        if self._frame_pack is None or self._frame_pack[0] != stamp:
-            self._frame_pack = (stamp, scene3d.FramePack(paths, frame.tick, frame.xpos, frame.xmat))
+        # by identity: a robot or the ball placed while paused is a new Frame of the same tick
+        if self._frame_pack is None or self._frame_pack[0] is not frame:
+            self._frame_pack = (frame, scene3d.FramePack(paths, frame.tick, frame.xpos, frame.xmat))
         return self._frame_pack[1]
 
     async def geometry(self) -> tuple[int, bytes]:
@@ -200,6 +200,7 @@ class Subscription:
         session = hub.session
         period = 1.0 / self.rate_hz
         last_tick, last_gen = None, None
+        last_frame = None
         poses = None
         try:
             while True:
@@ -231,10 +232,10 @@ class Subscription:
                         client.offer("scene3d/geometry", binary_frame(
                             {"channel": "scene3d", "type": "meshcat", "full": True, "generation": gen,
                              "tick": frame.tick, "sim_time_s": frame.time_s, "wall_s": frame.wall_s}, geometry))
-                        last_gen, last_tick = gen, None
-                    if frame.tick != last_tick and frame.generation == last_gen:
+                        last_gen, last_frame = gen, None
+                    if frame is not last_frame and frame.generation == last_gen:  # also placed while paused
                         cmds = poses.select(hub.frame_pack(frame, poses.paths))
-                        last_tick = frame.tick
+                        last_frame = frame
                         if cmds:
                             client.offer(self.channel, binary_frame(
                                 {"channel": "scene3d", "type": "meshcat", "full": False, "generation": last_gen,

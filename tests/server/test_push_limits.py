@@ -1,8 +1,12 @@
 """Pushes are bounded (configs/server/dashboard.toml: clamped or refused, said which) and a ball that
 leaves the carpet is put back on the field, against the real app (real MuJoCo world)."""
+import json
 import math
+import time
 import uuid
 
+import msgpack
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -112,3 +116,52 @@ def test_a_bad_dashboard_config_names_the_key_and_range(tmp_path):
     with pytest.raises(ConfigError, match=r"push\.ball_max_n_s") as err:
         load_dashboard_config(bad)
     assert str(bad) in str(err.value)
+
+
+def test_a_robot_placed_while_paused_moves_in_the_3d_stream(client):
+    """Placing a robot (or putting the ball back) while paused shows at once, not at the next tick."""
+
+    def receive(ws, pred):
+        for _ in range(300):
+            m = ws.receive()
+            if m.get("bytes") is None:
+                continue  # text: acknowledgements
+            b = m["bytes"]
+            n = int.from_bytes(b[:4], "little")
+            msg, payload = json.loads(b[4:4 + n]), b[4 + n:]
+            if pred(msg):
+                return msg, payload
+        raise AssertionError("no such scene3d message")
+
+    def commands(payload):
+        out, at = {}, 0
+        while at < len(payload):
+            n = int.from_bytes(payload[at:at + 4], "little")
+            cmd = msgpack.unpackb(payload[at + 4:at + 4 + n])
+            out[cmd["path"]] = cmd
+            at += 4 + n
+        return out
+
+    with client.websocket_connect("/ws") as ws:
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "scene3d", "rate_hz": 30}))
+        receive(ws, lambda m: m.get("channel") == "scene3d" and m.get("full"))
+        tick = client.get("/api/sim").json()["tick"]
+        client.post("/api/robots/blue5/place", json={"x_m": 1.5, "y_m": -2.5})
+
+        def blue5_at(payload):
+            cmd = commands(payload).get("/touchline/robots/blue5/torso")
+            if cmd is None:
+                return None
+            m = cmd["matrix"]  # column-major 4x4 float32 (meshcat's typed array)
+            return tuple(np.frombuffer(m.data if isinstance(m, msgpack.ExtType) else m, "<f4")[12:14])
+
+        time.sleep(0.5)  # the stream polls at 30 Hz
+        client.post("/api/sim/step")  # then something arrives in any case (the test cannot hang)
+        for _ in range(20):
+            msg, payload = receive(ws, lambda m: m.get("channel") == "scene3d" and not m.get("full"))
+            xy = blue5_at(payload)
+            if xy is not None and math.dist(xy, (1.5, -2.5)) < 0.05:
+                break
+        else:
+            raise AssertionError("the placed robot never moved in the 3D stream")
+        assert msg["tick"] == tick  # shown before the step, as placed
