@@ -2,6 +2,7 @@
 // scene path (/touchline_ghost), moved to the body poses the server computes by forward
 // kinematics (POST /api/keyframes/ghost, no physics). Requests are latest-wins: while one is in
 // flight only the newest pose waits, so scrubbing never queues up.
+import { frameRobotAnd } from "../scene3d/camera";
 import { kfApi } from "./api";
 import type { Pose } from "./model";
 
@@ -16,6 +17,7 @@ export class Ghost {
   visible = true;
   private built = false;
   private focused = false;
+  private robot = ""; // the robot the ghost stands beside
   updates = 0;
   onUpdate: (n: number) => void = () => {};
 
@@ -77,6 +79,7 @@ export class Ghost {
       this.busy = true;
       try {
         const r = await kfApi("POST", "/api/keyframes/ghost", { angles_deg: job.pose, base: job.base, robot: job.robot });
+        this.robot = job.robot;
         if (this.ensure(job.robot)) this.apply(r.bodies);
         else this.pending ??= job; // the 3D view has no robot yet: try again with the next update
       } catch (e) {
@@ -106,28 +109,9 @@ export class Ghost {
     this.onUpdate(this.updates);
   }
 
-  /** Point the 3D view's camera at the ghost and the robot beside it, from their front. */
+  /** Frame the ghost and the robot beside it in the 3D view, wherever they are, from the robot's front. */
   focus() {
-    const viewer = this.viewer();
-    const t = this.torso();
-    if (!viewer || !t) return;
-    this.focused = true;
-    let robot: number[] = t;
-    try {
-      const src = viewer.scene_tree.children["touchline"].children["robots"].children;
-      const name = Object.keys(src).find((k) => src[k].children["torso"]);
-      const p = name ? src[name].children["torso"].object.position : null;
-      if (p) robot = [p.x, p.y, p.z];
-    } catch {
-      /* no robot: look at the ghost alone */
-    }
-    const c = [(t[0] + robot[0]) / 2, (t[1] + robot[1]) / 2, 0.22];
-    const eye = [c[0] + 1.3, c[1] - 0.5, c[2] + 0.45];
-    // the viewer's camera lives in a frame rotated +90° about x (y up): world (x, y, z) -> (x, z, -y)
-    viewer.controls.target.set(c[0], c[2], -c[1]);
-    viewer.camera.position.set(eye[0], eye[2], -eye[1]);
-    viewer.controls.update();
-    viewer.set_dirty();
+    if (this.root && frameRobotAnd(this.robot, this.root)) this.focused = true;
   }
 
   /** The ghost torso's world position (for tests and the readout). */
