@@ -108,6 +108,8 @@ def test_focus_and_follow_keep_the_camera_on_the_selected_robot(page, server_url
     api(server_url, f"/api/robots/{ROBOT}/place", {"x_m": 2.5, "y_m": -2.0, "yaw_deg": 45})
     page.wait_for_function("() => { const t = window.touchlineCamera.target();"
                            " return Math.hypot(t[0] - 2.5, t[1] + 2.0) < 0.05; }", timeout=10_000)
+    page.wait_for_timeout(200)
+    shot(page, "scene3d_following")
     assert math.dist(page.evaluate("() => window.touchlineCamera.eye()"), camera_target(page)) == pytest.approx(
         math.dist(eye, t), abs=0.05)  # the same view, moved with the robot
     page.click("[data-testid=scene3d-follow]")
