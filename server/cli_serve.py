@@ -42,8 +42,11 @@ def serve(
 
     from sim.scene import load_scene
 
+    from server.limits import load_dashboard_config
+
     try:
         load_scene(scene)
+        load_dashboard_config()  # push limits (configs/server/dashboard.toml): one clear message, not a traceback
     except ConfigError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None
