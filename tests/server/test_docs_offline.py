@@ -54,7 +54,7 @@ def test_the_page_names_no_outside_host_and_everything_it_loads_is_served(client
     for kind, src in loaded:
         assert src.startswith("/"), (page, src)  # the server's own path, no host
         got = client.get(src)
-        assert got.status_code == 200 and len(got.content) > 1000, (page, src, got.status_code)
+        assert got.status_code == 200 and len(got.content) > (100 if kind == "icon" else 1000), (page, src, got.status_code)
         if kind == "script":
             assert "javascript" in got.headers["content-type"], (src, got.headers["content-type"])
         if kind == "stylesheet":
