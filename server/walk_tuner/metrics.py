@@ -59,16 +59,24 @@ class Track:
     cycle_pose: Any = None
     cycle_step: int = -1
     base: dict[str, Any] | None = None           # odometry-drift baseline: truth and odometry at reset
+    walked: bool = False                         # stepped since the odometry baseline
+    fell_since_base: bool = False                # a fall moved the torso since the baseline (drift void)
 
     def rebase(self, world, walk: Walk) -> None:
         """Falls, path and odometry drift count from now."""
-        self.base = {"truth": world.torso_pose(self.robot), "odometry": walk.odometry.copy(), "t": world.time_s}
         self.falls = 0
-        self.path_m = 0.0
-        self.cycle_pose = None
         self.last_fall_s = None
         self.step_starts.clear()
         self.poses.clear()
+        self.rebase_odometry(world, walk)
+
+    def rebase_odometry(self, world, walk: Walk) -> None:
+        """Odometry drift (and the path walked) count from now."""
+        self.base = {"truth": world.torso_pose(self.robot), "odometry": walk.odometry.copy(), "t": world.time_s}
+        self.path_m = 0.0
+        self.cycle_pose = None
+        self.walked = False
+        self.fell_since_base = False
 
     def label(self, text: str) -> None:
         """Text of the plot marker set when the requested parameters take effect (the next step)."""
@@ -81,6 +89,8 @@ class Track:
         if id(walk) != self.walk_id:  # new software (reset to standing)
             self.walk_id, self.params_version, self.step_count = id(walk), walk.params_version, walk.step_count
             self.fall_count = motion.fall_count
+            self.step_starts.clear()
+            self.rebase_odometry(world, walk)
         if world.tick < self.last_tick:  # the simulation was reset
             self.rebase(world, walk)
         self.last_tick = world.tick
@@ -88,14 +98,25 @@ class Track:
             self.params_version = walk.params_version
             self.markers.append({"t": t, "text": self.pending_label or f"parameters v{walk.params_version}"})
             self.pending_label = ""
+        stepping = walk.active()
         if walk.step_count != self.step_count:
+            if walk.step_count > self.step_count and stepping:
+                self.step_starts.append(walk.t_step_start)
+                self.walked = True
+            else:  # a new step plan (a fall or another motion took the legs): periods start over
+                self.step_starts.clear()
             self.step_count = walk.step_count
-            self.step_starts.append(walk.t_step_start)
+        if not stepping:  # a period spans steps of one walk, never a pause
+            self.step_starts.clear()
         fell = motion.fall_count - self.fall_count
         if fell:
             self.falls += fell
             self.fall_count = motion.fall_count
             self.last_fall_s = t
+            self.fell_since_base = True
+        elif self.fell_since_base and stepping and motion.state == "walk":
+            # walking again after a fall and get-up: the drift counts from this walk's start
+            self.rebase_odometry(world, walk)
         pose = world.torso_pose(self.robot)
         if self.cycle_pose is None or (walk.step_count % 2 == 0 and walk.step_count != self.cycle_step):
             # path length over whole gait cycles (two steps), so the sideways sway does not count
@@ -147,25 +168,34 @@ class Track:
         """The metrics panel: speed from ground truth vs command, falls, step period, odometry drift."""
         walk, motion, t = sw.walk, sw.motion, world.time_s
         ach = self.achieved(ACHIEVED_WINDOW_S)
+        fallen = motion.state in FALL_STATES or world.torso_upright(self.robot) < 0.5
+        stepping = walk.active() and not fallen
         starts = list(self.step_starts)
-        period = float(np.mean(np.diff(starts))) if len(starts) >= 2 else None
+        # the step period only of a walk stepping now ("—" while standing or fallen)
+        period = float(np.mean(np.diff(starts))) if stepping and len(starts) >= 2 else None
         base = self.base
         truth = pose_relative(world.torso_pose(self.robot), base["truth"])
         odo = pose_relative(walk.odometry, base["odometry"])
         dist = float(np.hypot(*truth[:2]))
         err = float(np.hypot(*(odo[:2] - truth[:2])))
         path = max(self.path_m, dist)
+        # drift means something only for a walk: not before the first step, not across a fall
+        # (the torso moved, the odometry did not); after a get-up it counts from the next walk
+        void = ("fallen since the baseline: counts again from the next walk" if fallen or self.fell_since_base
+                else "no step since the baseline" if not self.walked else "")
         return {
             "time_s": t, "state": motion.state, "walking": walk.active(), "steps": walk.step_count,
             "command": [float(v) for v in walk.vel_command],
             "achieved": [float(v) for v in ach], "achieved_window_s": ACHIEVED_WINDOW_S,
             "speed_ratio_x": float(ach[0] / walk.vel_command[0]) if abs(walk.vel_command[0]) > 1e-3 else None,
             "falls": self.falls, "since_last_fall_s": None if self.last_fall_s is None else t - self.last_fall_s,
-            "fallen": motion.state in FALL_STATES or world.torso_upright(self.robot) < 0.5,
+            "fallen": fallen,
             "step_period_s": period, "step_period_planned_s": walk.t_step,
-            "odometry": {"since_s": t - base["t"], "distance_m": dist, "path_m": path, "error_m": err,
-                         "error_pct": 100.0 * err / path if path > 0.05 else None,  # of the path walked
-                         "heading_error_deg": math.degrees(wrap(odo[2] - truth[2])),
+            "odometry": {"since_s": t - base["t"], "distance_m": dist, "path_m": path,
+                         "error_m": None if void else err,
+                         "error_pct": 100.0 * err / path if path > 0.05 and not void else None,  # of the path walked
+                         "heading_error_deg": None if void else math.degrees(wrap(odo[2] - truth[2])),
+                         "void": void or None,
                          "truth": [float(v) for v in truth], "odometry": [float(v) for v in odo]},
             "pattern": pattern,
             "params": {"version": walk.params_version, "pending": walk._pending is not None,

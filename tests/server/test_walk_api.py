@@ -63,6 +63,17 @@ def test_schema_lists_every_parameter_with_group_unit_range_and_description(clie
     assert next(p for p in s["params"] if p["name"] == "standImuFeedback")["type"] == "bool"
 
 
+def test_a_standing_robot_has_no_step_period_and_no_odometry_drift(client):
+    """Before the first step there is nothing to measure: None (the panel shows "—"), with the reason."""
+    step(client, 100)
+    m = client.get(f"{R}/metrics").json()
+    assert not m["walking"] and not m["fallen"]
+    assert m["step_period_s"] is None
+    o = m["odometry"]
+    assert o["error_m"] is None and o["error_pct"] is None and o["heading_error_deg"] is None
+    assert "no step" in o["void"]
+
+
 def test_a_change_reaches_the_walking_robot_at_its_next_step(walking):
     c = walking
     before = shm_walk("stepHeight")
@@ -180,6 +191,14 @@ def test_push_makes_it_fall_and_reset_stands_it_up(walking):
     step(c, 150)
     m = c.get(f"{R}/metrics").json()
     assert m["falls"] == 1 and m["fallen"] and m["since_last_fall_s"] > 0
+    # fallen: no step period (not a negative one) and no drift (the torso moved in the fall, not by walking)
+    assert m["step_period_s"] is None
+    assert m["odometry"]["error_m"] is None and m["odometry"]["error_pct"] is None and "fallen" in m["odometry"]["void"]
+    for _ in range(4):  # through the get-up: never a negative period, never a drift
+        step(c, 100)
+        m = c.get(f"{R}/metrics").json()
+        assert m["step_period_s"] is None or m["step_period_s"] > 0, m
+        assert m["walking"] or m["odometry"]["error_pct"] is None, m
     assert c.post(f"{R}/reset", json={}).status_code == 200
     step(c, 200)
     m = c.get(f"{R}/metrics").json()
@@ -190,6 +209,7 @@ def test_push_makes_it_fall_and_reset_stands_it_up(walking):
     step(c, 250)
     m = c.get(f"{R}/metrics").json()
     assert m["walking"] and m["steps"] > 2 and m["falls"] == 0
+    assert m["step_period_s"] == pytest.approx(DEFAULT_T_STEP_S, abs=1e-6) and m["odometry"]["error_m"] is not None
     c.post(f"{R}/stop")
     step(c, 5)
     c.post(f"{R}/drive", json={"vx_m_s": 0.1})

@@ -53,12 +53,14 @@ export default function Metrics({ robot, tick }: { robot: string; tick: number }
           </tr>
           <tr title="mean interval between the last step starts vs tStep in use">
             <td>step period</td>
-            <td data-testid="metric-step">{f(m.step_period_s, 3)} s <span className="muted">(tStep {f(m.step_period_planned_s, 3)}) · {m.steps} steps</span></td>
+            <td data-testid="metric-step">{m.step_period_s === null ? "—" : `${f(m.step_period_s, 3)} s`} <span className="muted">(tStep {f(m.step_period_planned_s, 3)}) · {m.steps} steps</span></td>
           </tr>
-          <tr title={`walk odometry vs ground truth over the last ${f(o.since_s, 0)} s`}>
+          <tr title={o.void ? `odometry drift: ${o.void}` : `walk odometry vs ground truth over the last ${f(o.since_s, 0)} s`}>
             <td>odometry drift</td>
             <td data-testid="metric-odometry">
-              {f(o.error_m, 3)} m{o.error_pct !== null ? ` (${f(o.error_pct, 1)}% of ${f(o.path_m, 2)} m walked)` : ""}, heading {f(o.heading_error_deg, 1)}°
+              {o.error_m === null ? <>— <span className="muted">({o.void})</span></> : (
+                <>{f(o.error_m, 3)} m{o.error_pct !== null ? ` (${f(o.error_pct, 1)}% of ${f(o.path_m, 2)} m walked)` : ""}, heading {f(o.heading_error_deg, 1)}°</>
+              )}
             </td>
           </tr>
           {m.pattern && (

@@ -51,7 +51,10 @@ export type Metrics = {
   fallen: boolean;
   step_period_s: number | null;
   step_period_planned_s: number;
-  odometry: { since_s: number; distance_m: number; path_m: number; error_m: number; error_pct: number | null; heading_error_deg: number };
+  odometry: {
+    since_s: number; distance_m: number; path_m: number; error_m: number | null; error_pct: number | null;
+    heading_error_deg: number | null; void: string | null; // void: why there is no drift to show (standing, fallen)
+  };
   pattern: { name: string; elapsed_s: number; seconds: number; falls: number; command: number[] } | null;
   params: { version: number; pending: boolean; rejected: number; message: string };
 };
