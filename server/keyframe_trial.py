@@ -3,7 +3,8 @@
 The editor's "test in physics": the robot's own software is taken off it, it is put in a start
 state where it stands (standing, lying on its front or back, or left as it is), settles, and then
 plays the motion with the runtime's `KeyframePlayer` while the session runs, so the 3D view shows
-it live and pause/step work as usual. When the motion and `hold_s` are over, the verdict is
+it live and pause/step work as usual; when the trial is done or stopped, the simulation is left
+paused or playing as the trial found it (unless someone paused it meanwhile). When the motion and `hold_s` are over, the verdict is
 computed the way `sim.motion_trial.play_trial` computes it. The world is snapshotted at the start
 of play, so "run again" restores exactly that state and plays the (possibly edited) motion again:
 the robot starts bit for bit the same (other robots' software state is not part of the snapshot).
@@ -64,6 +65,7 @@ class TrialRunner:
         self._player: KeyframePlayer | None = None
         self._settle_ticks = 0
         self._world: World | None = None
+        self._was_running: bool | None = None  # the session's play state before the trial set it playing
 
     # all methods below run on the simulation thread
     def start(self, world: World, robot_id: str, motion: KeyframeMotion, start: str, hold_s: float) -> dict:
@@ -71,6 +73,7 @@ class TrialRunner:
             raise ValueError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
         if self.trial is not None and self.trial.robot_id != robot_id:
             self.stop(world)
+        self._play(self.trial is not None and self.trial.state in ("settling", "playing"))
         self._take(world, robot_id)  # the robot's software would fight the motion
         self._world = world
         self._attach(world)
@@ -84,7 +87,6 @@ class TrialRunner:
         if self._settle_ticks == 0:
             self._begin_play(world)
         self.session._publish_frame()
-        self.session.running = True
         self.session.emit("info", f"trial of {motion.name!r} on {robot_id} from {start}", robot=robot_id)
         return self.trial.status()
 
@@ -92,6 +94,7 @@ class TrialRunner:
         t = self.trial
         if t is None or t.snapshot is None:
             raise LookupError("no trial to run again: start one first")
+        self._play(t.state in ("settling", "playing"))
         world.restore(t.snapshot)
         self._take(world, t.robot_id)
         self._attach(world)
@@ -99,7 +102,6 @@ class TrialRunner:
         self._settle_ticks = 0
         self._begin_play(world, take_snapshot=False)
         self.session._publish_frame()
-        self.session.running = True
         self.session.emit("info", f"trial of {self.trial.motion.name!r} on {t.robot_id}: run {self.trial.run} "
                                   f"from the same start", robot=t.robot_id)
         return self.trial.status()
@@ -119,8 +121,22 @@ class TrialRunner:
         if software is not None and t.robot_id in software and self.session.world is world:
             software.give_back(t.robot_id)
         self._detach(world)
+        self._restore_play()
         self.trial = None
         return t.status()
+
+    def _play(self, running_trial: bool) -> None:
+        """Play the session for the trial, remembering whether it played (a trial replacing a running
+        one keeps what the first found)."""
+        if not running_trial or self._was_running is None:
+            self._was_running = bool(self.session.running)
+        self.session.running = True
+
+    def _restore_play(self) -> None:
+        """The trial is over: pause again if it found the session paused (a pause meanwhile stays)."""
+        if self._was_running is not None and self.session.running:
+            self.session.running = self._was_running
+        self._was_running = None
 
     def status(self) -> dict | None:
         t = self.trial
@@ -182,6 +198,7 @@ class TrialRunner:
             faults = tuple(f"{f[1]}: {f[2]}" for f in world.faults[t.faults_before:])
             t.verdict = judge(t.motion, t.start, t.tilts, t.heights, t.times, faults)
             t.state = "done"
+            self._restore_play()
             v = t.verdict
             self.session.emit("info" if v.upright_end and not v.fell else "warning",
                               f"trial of {t.motion.name!r} on {t.robot_id}: "

@@ -169,3 +169,39 @@ def test_trial_verdict_and_exact_rerun(client, kdir):
 def test_trial_refuses_an_invalid_motion(client):
     r = client.post("/api/keyframes/trial", json={"motion": motion_with({"HeadYaw": 500.0})})
     assert r.status_code == 422 and r.json()["detail"]["problems"][0]["joint"] == "HeadYaw"
+
+
+def test_a_trial_leaves_the_simulation_paused_or_playing_as_it_found_it(client, kdir):
+    stand = tomllib.loads((kdir / "stand.toml").read_text())
+    body = {"robot": "blue1", "start": "standing", "motion": stand, "hold_s": 0.2}
+    running = lambda: client.get("/api/sim").json()["running"]  # noqa: E731
+
+    def live_until_done():
+        for _ in range(600):
+            t = client.get("/api/keyframes/trial/status").json()["trial"]
+            if t["state"] == "done":
+                return t
+            time.sleep(0.05)
+        raise AssertionError(f"trial not done: {t}")
+
+    client.post("/api/sim/speed", json={"factor": "max"})
+    try:
+        for before in (False, True):
+            client.post("/api/sim/play" if before else "/api/sim/pause")
+            assert client.post("/api/keyframes/trial", json=body).status_code == 200
+            assert running()  # the trial plays live
+            live_until_done()
+            assert running() == before, "done: as the trial found it"
+            client.post("/api/keyframes/trial/rerun", json={})
+            assert running()
+            client.post("/api/keyframes/trial/stop")
+            assert running() == before, "stopped: as the trial found it"
+        # paused during the trial: stays paused
+        client.post("/api/keyframes/trial", json=body)
+        client.post("/api/sim/pause")
+        client.post("/api/keyframes/trial/stop")
+        assert not running()
+    finally:
+        client.post("/api/sim/pause")
+        client.post("/api/sim/speed", json={"factor": 1})
+        client.post("/api/keyframes/trial/stop")
