@@ -1,6 +1,7 @@
 // Play/pause, step, step N, speed, reset, scene; sim time, real-time factor, connection state.
 import { useEffect, useState } from "react";
 import { api } from "../../api";
+import { globalKey } from "../../keys";
 import { useConnState, useStore } from "../../store";
 
 const SPEEDS: (number | "max")[] = [0.1, 0.25, 0.5, 1, 2, 5, "max"];
@@ -18,13 +19,18 @@ export default function ControlsBar() {
   useEffect(() => {
     api("GET", "/api/scenes").then((r) => setScenes(r.scenes)).catch(() => {});
   }, []);
+  // the global shortcuts: only keys no panel claimed and not typed into a field (web/src/keys.ts)
   useEffect(() => {
     const key = (e: KeyboardEvent) => {
-      if ((e.target as HTMLElement).tagName === "INPUT" || (e.target as HTMLElement).tagName === "SELECT") return;
+      if (!globalKey(e)) return;
       if (e.key === " ") {
         e.preventDefault();
+        if ((e.target as HTMLElement).tagName === "BUTTON") (e.target as HTMLElement).blur(); // or key-up clicks it too
         call(status?.running ? "/api/sim/pause" : "/api/sim/play");
-      } else if (e.key === "ArrowRight") call("/api/sim/step", { ticks: e.shiftKey ? 10 : 1 });
+      } else if (e.key === "ArrowRight") {
+        e.preventDefault();
+        call("/api/sim/step", { ticks: e.shiftKey ? 10 : 1 });
+      }
     };
     window.addEventListener("keydown", key);
     return () => window.removeEventListener("keydown", key);

@@ -9,16 +9,18 @@ import { useCallback, useEffect, useMemo, useReducer, useRef, useState } from "r
 import { useStore } from "../../store";
 import { ApiError, kfApi, type Problem } from "./api";
 import { Ghost, type GhostBase } from "./ghost";
-import { editReducer, type Edit } from "./history";
+import { editReducer, persistable, type Edit } from "./history";
 import { frameAt, frameStarts, poseAt, targets, totalTime, type JointTable, type Motion, type Pose } from "./model";
 import JointEditor, { type Clip, type FieldErrors } from "./JointEditor";
 import Library, { type Opened } from "./Library";
 import Timeline from "./Timeline";
 import Toolbar, { type PreviewFrom } from "./Toolbar";
 import Trial, { useTrial } from "./Trial";
+import { claim, inField, usePanelKeys } from "../../keys";
 import "./keyframes.css";
 
 const DRAFT_KEY = "touchline.keyframes.draft";
+const HISTORY_KEY = "touchline.keyframes.history"; // the draft's undo/redo steps (bounded: persistable)
 
 export default function Keyframes() {
   const status = useStore((s) => s.status);
@@ -60,14 +62,43 @@ export default function Keyframes() {
     if (!d) return;
     try {
       const { motion: m, saved: sv, isNew: n, sel: k } = JSON.parse(d);
-      dispatch({ type: "load", motion: m });
+      const h = JSON.parse(localStorage.getItem(HISTORY_KEY) ?? "null");
+      if (h && h.name === m.name && Array.isArray(h.past) && Array.isArray(h.future))
+        dispatch({ type: "restore", past: h.past, present: m, future: h.future });
+      else dispatch({ type: "load", motion: m });
       setSaved(sv);
       setIsNew(n);
       setSel(Math.min(k ?? 0, m.frames.length - 1));
     } catch {
       localStorage.removeItem(DRAFT_KEY);
+      localStorage.removeItem(HISTORY_KEY);
     }
   }, []);
+  // the undo history too, shortly after an edit (one slider drag is many), and when the page goes
+  const histRef = useRef(hist);
+  histRef.current = hist;
+  const keepHistory = useCallback(() => {
+    const h = histRef.current;
+    try {
+      if (!h) localStorage.removeItem(HISTORY_KEY);
+      else localStorage.setItem(HISTORY_KEY, JSON.stringify({ name: h.present.name, ...persistable(h) }));
+    } catch {
+      localStorage.removeItem(HISTORY_KEY); // storage full: the draft itself matters more
+    }
+  }, []);
+  const restored = useRef(false);
+  useEffect(() => {
+    if (!restored.current) return void (restored.current = true); // not before the restore above
+    const id = setTimeout(keepHistory, 400);
+    return () => clearTimeout(id);
+  }, [hist, keepHistory]);
+  useEffect(() => {
+    window.addEventListener("pagehide", keepHistory);
+    return () => {
+      window.removeEventListener("pagehide", keepHistory);
+      keepHistory(); // the panel closes
+    };
+  }, [keepHistory]);
   useEffect(() => {
     if (motion) localStorage.setItem(DRAFT_KEY, JSON.stringify({ motion, saved, isNew, sel }));
     else localStorage.removeItem(DRAFT_KEY);
@@ -202,49 +233,44 @@ export default function Keyframes() {
   useEffect(() => ghost.setVisible(ghostOn && !!motion), [ghostOn, motion, ghost]);
 
   // ------------------------------------------------------------ keyboard, leaving
-  const keyRef = useRef<(e: KeyboardEvent) => void>(() => {});
-  keyRef.current = (e: KeyboardEvent) => {
-    const root = rootRef.current;
-    if (!root || !motion) return;
-    const active = document.activeElement as HTMLElement | null;
-    const inPanel = !active || active === document.body || root.contains(active);
-    if (!inPanel) return;
-    const typing = !!active && (active.tagName === "TEXTAREA" || (active.tagName === "INPUT" && (active as HTMLInputElement).type === "text"));
-    const field = !!active && ["INPUT", "SELECT", "TEXTAREA"].includes(active.tagName) && (active as HTMLInputElement).type !== "checkbox";
+  // the keys of this panel, only while focus is inside it (web/src/keys.ts): what it acts on it
+  // claims, so the global shortcuts (Space play, → step the simulation) do not act on it too
+  usePanelKeys(rootRef, (e: KeyboardEvent) => {
+    if (!motion) return;
+    const active = e.target as HTMLElement;
+    const typing = active.tagName === "TEXTAREA" || active.isContentEditable ||
+      (active.tagName === "INPUT" && (active as HTMLInputElement).type === "text");
+    const field = inField(active) && (active as HTMLInputElement).type !== "checkbox";
     const mod = e.ctrlKey || e.metaKey;
     const k = e.key.toLowerCase();
     if (mod && k === "s") {
-      e.preventDefault();
-      if (field) active!.blur(); // commit the value being typed, then save what it made
+      claim(e);
+      if (field) active.blur(); // commit the value being typed, then save what it made
       setTimeout(() => saveRef.current(), 0);
     } else if (mod && !typing && ((k === "z" && e.shiftKey) || k === "y")) {
-      e.preventDefault();
+      claim(e);
       dispatch({ type: "redo" });
     } else if (mod && !typing && k === "z") {
-      e.preventDefault();
+      claim(e);
       dispatch({ type: "undo" });
-    } else if (typing || mod || field) {
+    } else if (typing || mod || e.altKey || field) {
       return;
     } else if (e.key === " ") {
-      e.preventDefault();
-      if (active?.tagName === "BUTTON") active.blur(); // or the key-up would click it too
+      claim(e);
+      if (active.tagName === "BUTTON") active.blur(); // or the key-up would click it too
       if (!playing && t >= total - 1e-6) setT(0);
       setPlaying((p) => !p);
     } else if (e.key === "ArrowRight") {
-      e.preventDefault();
+      claim(e);
       goFrame(sel + 1);
     } else if (e.key === "ArrowLeft") {
-      e.preventDefault();
+      claim(e);
       goFrame(sel - 1);
     } else if (e.key === "Delete") {
+      claim(e);
       deleteFrame();
     }
-  };
-  useEffect(() => {
-    const onKey = (e: KeyboardEvent) => keyRef.current(e);
-    window.addEventListener("keydown", onKey);
-    return () => window.removeEventListener("keydown", onKey);
-  }, []);
+  });
   useEffect(() => {
     if (!dirty) return;
     const warn = (e: BeforeUnloadEvent) => {
@@ -263,7 +289,7 @@ export default function Keyframes() {
 
   return (
     <div className="kf" ref={rootRef} tabIndex={-1} data-testid="keyframes" data-dirty={dirty ? "1" : "0"}
-         data-ghost-updates={ghostUpdates} data-t={String(t)} data-pose={preview ? JSON.stringify(preview) : ""}>
+         data-ghost-updates={ghostUpdates} data-t={String(t)} data-playing={playing ? "1" : "0"} data-pose={preview ? JSON.stringify(preview) : ""}>
       <Library current={motion} dirty={dirty} testRobot={testRobot} version={libraryVersion} onOpen={openMotion}
                onRenamed={renamed} onDeleted={() => dispatch({ type: "load", motion: null })} info={info} fail={fail} />
       {!motion || !table ? (

@@ -1,10 +1,12 @@
 // Driving the selected robot: an on-screen joystick (forward/sideways) with a turn slider, the
 // keyboard (W/S forward/back, A/D left/right, Q/E turn, X stop), scripted patterns, a push
 // with a chosen impulse and direction, and reset to standing.
-import { useEffect, useRef, useState } from "react";
+import { useEffect, useRef, useState, type RefObject } from "react";
+import { claim, inField, usePanelKeys } from "../../keys";
 import { walkApi, type ParamsView } from "./walkApi";
 
 type Props = {
+  root: RefObject<HTMLDivElement | null>; // the walk tuner's root: keys only while focus is inside it
   robot: string;
   view: ParamsView | null;
   act: (what: string, fn: () => Promise<unknown>) => Promise<boolean>;
@@ -14,8 +16,13 @@ const KEYS: Record<string, [number, number, number]> = {
   w: [1, 0, 0], s: [-1, 0, 0], a: [0, 1, 0], d: [0, -1, 0], q: [0, 0, 1], e: [0, 0, -1],
 };
 const PATTERNS = ["forward", "backward", "sideways", "turn", "random"];
+// What the default walk survives, from `touchline bench walk` (walking at the forward limit): pushes
+// of 0.50 N·s from behind or in front, 0.75 N·s from the side, only 0.25 N·s at 45°; more when slower.
+export const DEFAULT_PUSH_N_S = 0.5;
+export const PUSH_HINT =
+  "the default walk survives about 0.5 N·s from behind at full speed, 0.75 N·s from the side, 0.25 N·s at 45° (bench walk); more when walking slower";
 
-export default function Drive({ robot, view, act }: Props) {
+export default function Drive({ root, robot, view, act }: Props) {
   const [scale, setScale] = useState(0.7);
   const [keys, setKeys] = useState(true);
   const [stick, setStick] = useState<[number, number]>([0, 0]); // fractions: forward, left
@@ -23,7 +30,7 @@ export default function Drive({ robot, view, act }: Props) {
   const [cmd, setCmd] = useState<number[]>([0, 0, 0]);
   const [pattern, setPattern] = useState("forward");
   const [seconds, setSeconds] = useState(10);
-  const [impulse, setImpulse] = useState(3);
+  const [impulse, setImpulse] = useState(DEFAULT_PUSH_N_S);
   const held = useRef(new Set<string>());
   const last = useRef("");
   const pad = useRef<HTMLDivElement>(null);
@@ -49,39 +56,37 @@ export default function Drive({ robot, view, act }: Props) {
     for (const k of held.current) KEYS[k].forEach((x, i) => (f[i] += x));
     return f;
   };
-  useEffect(() => {
-    if (!keys) return;
-    const typing = (e: KeyboardEvent) => ["INPUT", "SELECT", "TEXTAREA"].includes((e.target as HTMLElement).tagName);
-    const down = (e: KeyboardEvent) => {
-      if (typing(e) || e.ctrlKey || e.metaKey || e.altKey) return;
-      const k = e.key.toLowerCase();
-      if (k in KEYS) {
-        if (!held.current.has(k)) {
-          held.current.add(k);
-          const [fx, fy, fa] = fromKeys();
-          send(fx, fy, fa);
-        }
-        e.preventDefault();
-      } else if (k === "x") {
-        held.current.clear();
-        last.current = "";
-        act("stop", () => walkApi.stop(robot));
-      }
-    };
-    const up = (e: KeyboardEvent) => {
-      const k = e.key.toLowerCase();
-      if (held.current.delete(k)) {
+  // W A S D Q E X while focus is in the walk tuner (web/src/keys.ts); a release counts anywhere
+  const release = (e: KeyboardEvent) => {
+    if (held.current.delete(e.key.toLowerCase())) {
+      const [fx, fy, fa] = fromKeys();
+      send(fx, fy, fa);
+    }
+  };
+  usePanelKeys(root, (e) => {
+    if (!keys || inField(e.target) || e.ctrlKey || e.metaKey || e.altKey) return;
+    const k = e.key.toLowerCase();
+    if (k in KEYS) {
+      claim(e);
+      if (!held.current.has(k)) {
+        held.current.add(k);
         const [fx, fy, fa] = fromKeys();
         send(fx, fy, fa);
       }
-    };
-    window.addEventListener("keydown", down);
+    } else if (k === "x") {
+      claim(e);
+      held.current.clear();
+      last.current = "";
+      act("stop", () => walkApi.stop(robot));
+    }
+  });
+  const releaseRef = useRef(release);
+  releaseRef.current = release;
+  useEffect(() => {
+    const up = (e: KeyboardEvent) => releaseRef.current(e);
     window.addEventListener("keyup", up);
-    return () => {
-      window.removeEventListener("keydown", down);
-      window.removeEventListener("keyup", up);
-    };
-  }, [keys, robot, scale, lim.fwd, lim.back, lim.side, lim.turn]);
+    return () => window.removeEventListener("keyup", up);
+  }, []);
 
   const stickAt = (e: React.PointerEvent) => {
     const r = pad.current!.getBoundingClientRect();
@@ -172,8 +177,8 @@ export default function Drive({ robot, view, act }: Props) {
       <div className="walk-row">
         <span>push</span>
         <input type="number" min={0} max={20} step={0.5} value={impulse} onChange={(e) => setImpulse(Number(e.target.value))}
-          style={{ width: 52 }} title="impulse (N·s)" />
-        <span className="muted">N·s</span>
+          style={{ width: 52 }} title={`impulse (N·s): ${PUSH_HINT}`} data-testid="push-impulse" />
+        <span className="muted" title={PUSH_HINT}>N·s ⓘ</span>
         {[
           ["↑", 0, "towards its front"],
           ["←", 90, "towards its left"],

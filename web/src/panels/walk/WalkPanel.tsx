@@ -1,5 +1,6 @@
 // The walk tuner: live parameters, presets and A/B, driving, plots and metrics for the selected robot.
-import { useCallback, useEffect, useState } from "react";
+import { useCallback, useEffect, useRef, useState } from "react";
+import { claim, inField, usePanelKeys } from "../../keys";
 import { useStore } from "../../store";
 import Drive from "./Drive";
 import Metrics from "./Metrics";
@@ -57,18 +58,17 @@ export default function WalkPanel() {
     },
     [robot],
   );
-  // B toggles the A/B presets
-  useEffect(() => {
-    const key = (e: KeyboardEvent) => {
-      if (["INPUT", "SELECT", "TEXTAREA"].includes((e.target as HTMLElement).tagName)) return;
-      if (e.key.toLowerCase() === "b" && !e.ctrlKey && !e.metaKey && view?.ab.a && view?.ab.b)
-        act("A/B", () => walkApi.switchAB(robot));
-    };
-    window.addEventListener("keydown", key);
-    return () => window.removeEventListener("keydown", key);
-  }, [robot, view?.ab.a, view?.ab.b, act]);
+  // B toggles the A/B presets (while focus is in this panel: web/src/keys.ts)
+  const root = useRef<HTMLDivElement>(null);
+  usePanelKeys(root, (e) => {
+    if (inField(e.target) || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (e.key.toLowerCase() === "b" && view?.ab.a && view?.ab.b) {
+      claim(e);
+      act("A/B", () => walkApi.switchAB(robot));
+    }
+  });
   return (
-    <div className="walk" data-testid="walk-panel">
+    <div className="walk" data-testid="walk-panel" ref={root} tabIndex={-1}>
       <div className="walk-head">
         <strong>{robot}</strong>
         <span className="muted">walk tuner</span>
@@ -88,7 +88,7 @@ export default function WalkPanel() {
         <div className="walk-right">
           <Presets robot={robot} view={view} act={act} />
           <div className="walk-controls">
-            <Drive robot={robot} view={view} act={act} />
+            <Drive robot={robot} view={view} act={act} root={root} />
             <Metrics robot={robot} tick={tick} />
           </div>
           <Plots robot={robot} running={running} />
