@@ -1,7 +1,9 @@
 // The keyframe editor's library: the motions in keyframes/ (GET /api/keyframes) with open, New,
 // New from pose, duplicate, rename and delete. What is open and edited is the container's
-// (Keyframes.tsx); this asks before discarding unsaved changes and tells it what happened.
+// (Keyframes.tsx); this asks (in-app dialogs, web/src/dialog.tsx) before discarding unsaved
+// changes or deleting, and tells it what happened. Rename starts from the current name.
 import { useEffect, useState } from "react";
+import { useDialog } from "../../dialog";
 import { kfApi, type Problem } from "./api";
 import { normalise, type Motion } from "./model";
 
@@ -11,15 +13,7 @@ export type Opened = { motion: Motion; saved: string; isNew: boolean; problems?:
 
 const NAME_RE = /^[A-Za-z0-9_-]{1,64}$/;
 
-function askName(message: string, suggestion: string): string | null {
-  const n = window.prompt(message, suggestion);
-  if (n === null) return null;
-  if (!NAME_RE.test(n)) {
-    window.alert(`"${n}" is not a motion name: use 1-64 letters, digits, _ or -`);
-    return null;
-  }
-  return n;
-}
+const nameProblem = (n: string) => (NAME_RE.test(n) ? null : `"${n}" is not a motion name: use 1-64 letters, digits, _ or -`);
 
 type Props = {
   current: Motion | null;
@@ -35,13 +29,16 @@ type Props = {
 
 export default function Library({ current, dirty, testRobot, version, onOpen, onRenamed, onDeleted, info, fail }: Props) {
   const [library, setLibrary] = useState<Summary[]>([]);
+  const [dialog, ask] = useDialog();
+  const askName = (message: string, suggestion: string, ok: string) => ask.prompt(message, suggestion, nameProblem, { ok });
   const refresh = () => kfApi<Summary[]>("GET", "/api/keyframes").then(setLibrary).catch(fail);
   useEffect(() => void refresh(), [version]); // eslint-disable-line
 
-  const confirmDiscard = () => !dirty || window.confirm(`"${current?.name}" has unsaved changes. Discard them?`);
+  const confirmDiscard = async () =>
+    !dirty || ask.confirm(`"${current?.name}" has unsaved changes. Discard them?`, { ok: "Discard", danger: true });
 
   const open = async (name: string) => {
-    if (!confirmDiscard()) return;
+    if (!(await confirmDiscard())) return;
     try {
       const r = await kfApi("GET", `/api/keyframes/${name}`);
       // a broken file opens for fixing: what it lacks is filled in, and it counts as changed
@@ -53,9 +50,9 @@ export default function Library({ current, dirty, testRobot, version, onOpen, on
   };
 
   const create = async (source: "stand" | "current") => {
-    if (!confirmDiscard()) return;
-    const name = askName(source === "stand" ? "Name of the new motion (starts from the stand pose):"
-      : `Name of the new motion (starts from ${testRobot}'s current pose):`, "new_motion");
+    if (!(await confirmDiscard())) return;
+    const name = await askName(source === "stand" ? "Name of the new motion (starts from the stand pose):"
+      : `Name of the new motion (starts from ${testRobot}'s current pose):`, "new_motion", "Create");
     if (!name) return;
     try {
       const r = await kfApi("GET", `/api/keyframes/new?name=${name}&source=${source}&robot=${testRobot}`);
@@ -69,16 +66,20 @@ export default function Library({ current, dirty, testRobot, version, onOpen, on
   const act = async (kind: "duplicate" | "rename" | "delete", name: string) => {
     try {
       if (kind === "delete") {
-        if (!window.confirm(`Delete the motion "${name}"? (its last version stays as ${name}.toml.bak)`)) return;
+        if (!(await ask.confirm(`Delete the motion "${name}"? (its last version stays as ${name}.toml.bak)`,
+                                { ok: "Delete", danger: true }))) return;
         await kfApi("DELETE", `/api/keyframes/${name}`);
         if (current?.name === name) onDeleted();
         info(`deleted ${name}`);
       } else {
         if (kind === "rename" && current?.name === name && dirty) {
-          window.alert("Save or discard the changes first.");
+          await ask.alert(`"${name}" has unsaved changes: save or discard them before renaming it.`);
           return;
         }
-        const n = askName(kind === "rename" ? `Rename "${name}" to:` : `Name of the copy of "${name}":`, `${name}_copy`);
+        const n = kind === "rename"
+          ? await askName(`Rename "${name}" to:`, name, "Rename")
+          : await askName(`Name of the copy of "${name}":`, `${name}_copy`, "Duplicate");
+        if (kind === "rename" && n === name) return;
         if (!n) return;
         await kfApi("POST", `/api/keyframes/${name}/${kind}`, { new_name: n });
         info(`${kind === "rename" ? "renamed" : "copied"} ${name} → ${n}`);
@@ -92,6 +93,7 @@ export default function Library({ current, dirty, testRobot, version, onOpen, on
 
   return (
     <aside className="kf-library">
+      {dialog}
       <div className="kf-lib-actions">
         <button onClick={() => create("stand")} title="a new motion starting from the stand pose">New</button>
         <button onClick={() => create("current")} title={`a new motion from ${testRobot}'s current joint angles`}>New from pose</button>

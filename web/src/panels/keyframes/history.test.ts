@@ -1,7 +1,7 @@
 // The undo history reducer: edits, undo/redo, coalescing same-key edits (one slider drag is one
 // step), a new edit clears redo, load starts afresh.
 import { describe, expect, it } from "vitest";
-import { COALESCE_MS, editReducer, MAX_UNDO, type EditAction, type EditState } from "./history";
+import { COALESCE_MS, editReducer, MAX_UNDO, persistable, type EditAction, type EditState } from "./history";
 import type { Motion } from "./model";
 
 const m = (description: string): Motion => ({
@@ -98,5 +98,31 @@ describe("editReducer", () => {
     expect(s!.past).toHaveLength(MAX_UNDO);
     expect(s!.past[0].description).toBe("50");
     expect(desc(s)).toBe(String(MAX_UNDO + 50));
+  });
+});
+
+describe("persistable (the history kept across a reload)", () => {
+  const many = () => run(loaded(), ...Array.from({ length: 30 }, (_, i) => edit(String(i + 1), i * 5000)),
+    ...Array.from({ length: 10 }, () => ({ type: "undo" }) as EditAction));
+  it("keeps everything that fits, and restore gives the same undo and redo", () => {
+    const s = many()!;
+    const kept = persistable(s);
+    expect(kept.past.map((x) => x.description)).toEqual(s.past.map((x) => x.description));
+    expect(kept.future.map((x) => x.description)).toEqual(s.future.map((x) => x.description));
+    const back = JSON.parse(JSON.stringify({ ...kept, present: s.present }));
+    let r = editReducer(null, { type: "restore", ...back });
+    expect(desc(r)).toBe("20");
+    r = run(r, { type: "undo" });
+    expect(desc(r)).toBe("19");
+    r = run(r, { type: "redo" }, { type: "redo" });
+    expect(desc(r)).toBe("21");
+  });
+  it("is bounded: the nearest steps are kept, the oldest undo and farthest redo steps dropped", () => {
+    const s = many()!;
+    const one = JSON.stringify(m("10")).length + 1;
+    const kept = persistable(s, one * 7); // the present and six steps
+    expect(JSON.stringify([...kept.past, s.present, ...kept.future]).length).toBeLessThanOrEqual(one * 7 + 2);
+    expect(kept.past.map((x) => x.description)).toEqual(["17", "18", "19"]);
+    expect(kept.future.map((x) => x.description)).toEqual(["21", "22", "23"]);
   });
 });
