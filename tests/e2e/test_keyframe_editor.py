@@ -67,9 +67,22 @@ def set_joint(page, name, value):
     f.press("Enter")
 
 
+def answer_dialog(page, text=None):
+    """The in-app dialog (web/src/dialog.tsx): type `text` (a prompt) and confirm."""
+    page.wait_for_selector("[data-testid=dialog]")
+    if text is not None:
+        page.fill("[data-testid=dialog-input]", text)
+    page.click("[data-testid=dialog-ok]")
+    page.wait_for_selector("[data-testid=dialog]", state="detached")
+
+
 def test_create_edit_mirror_save_reload(page, kdir):
-    page.dialog_text = "e2e_wave"
     page.get_by_role("button", name="New", exact=True).click()
+    assert page.input_value("[data-testid=dialog-input]") == "new_motion"
+    page.fill("[data-testid=dialog-input]", "bad name!")
+    page.click("[data-testid=dialog-ok]")
+    assert "not a motion name" in page.inner_text("[data-testid=dialog-error]")  # says why, stays open
+    answer_dialog(page, "e2e_wave")
     page.wait_for_selector("[data-testid=kf-title]:has-text('e2e_wave')")
     assert page.get_attribute("[data-testid=keyframes]", "data-dirty") == "1"  # new: not saved yet
     page.click("[data-testid=kf-add]")
@@ -178,3 +191,57 @@ def test_reorder_resize_and_frame_keys(page):
     page.keyboard.press("Control+z")
     page.wait_for_function("() => document.querySelector(\".kf-block[data-frame='1'] .dur\").innerText === '1s'")
     assert page.get_attribute("[data-testid=keyframes]", "data-dirty") == "0"
+
+
+def sim(page):
+    return json.loads(page.evaluate("fetch('/api/sim').then(r => r.text())"))
+
+
+def test_keys_in_the_panel_do_not_reach_the_global_controls(page, server):
+    """→ and Space in the focused Keyframes panel act on the editor only; outside it, on the simulation."""
+    api = lambda path: page.evaluate(f"fetch('{path}', {{method: 'POST'}}).then(r => r.status)")  # noqa: E731
+    assert api("/api/sim/pause") == 200
+    page.click(".kf-block[data-frame='1']")  # focus inside the panel
+    tick = sim(page)["tick"]
+    page.keyboard.press("ArrowRight")
+    page.wait_for_selector(".kf-block[data-frame='2'].sel")
+    page.keyboard.press("Space")
+    page.wait_for_selector("[data-testid=keyframes][data-playing='1']")
+    page.wait_for_timeout(500)
+    s = sim(page)
+    assert s["tick"] == tick and not s["running"], "the keys must not step or play the simulation"
+    page.keyboard.press("Space")
+    page.wait_for_selector("[data-testid=keyframes][data-playing='0']")
+    # focus outside any panel: → steps the simulation one tick, the editor's selection stays
+    page.click("[data-testid=tick]")
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function(f"() => document.querySelector('[data-testid=tick]').innerText.includes('{tick + 1}')")
+    assert page.locator(".kf-block[data-frame='2'].sel").count() == 1
+
+
+def test_a_short_frame_can_be_clicked_and_the_rename_dialog_starts_from_the_name(page):
+    page.click("[data-motion=getup_front] .kf-open")
+    page.wait_for_selector("[data-testid=kf-title]:has-text('getup_front')")
+    page.click(".kf-block[data-frame='9']")
+    page.fill("[data-testid=kf-duration]", "0.1")
+    page.locator("[data-testid=kf-duration]").blur()
+    page.wait_for_function("() => document.querySelector(\".kf-block[data-frame='9'] .dur\").innerText === '0.1s'")
+    page.click(".kf-block[data-frame='1']")
+    page.wait_for_selector(".kf-block[data-frame='1'].sel")
+    block = page.locator(".kf-block[data-frame='9']")
+    assert block.bounding_box()["width"] >= 20  # the automatic zoom: every frame wide enough to hit
+    block.click()
+    page.wait_for_selector(".kf-block[data-frame='9'].sel")
+    shot(page, "keyframes_timeline_short_frame", "[data-testid=kf-timeline]")
+    # the undo history survives a reload, like the draft
+    page.reload()
+    page.wait_for_selector("[data-testid=kf-title]:has-text('getup_front')")
+    page.click(".kf-block[data-frame='1']")
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => document.querySelector(\".kf-block[data-frame='9'] .dur\").innerText === '0.2s'")
+    assert page.get_attribute("[data-testid=keyframes]", "data-dirty") == "0"
+    # rename offers the current name; cancel leaves everything as it was
+    page.click("[data-motion=getup_front] button[title=rename]")
+    assert page.input_value("[data-testid=dialog-input]") == "getup_front"
+    page.click("[data-testid=dialog-cancel]")
+    page.wait_for_selector("[data-testid=dialog]", state="detached")

@@ -1,8 +1,9 @@
 // One rule for keyboard shortcuts, so a key does one thing:
-//  - a panel handles keys only while focus is inside it: it listens on its own root element
-//    (usePanelKeys), never on window, and a key it acts on it claims (claim: preventDefault);
+//  - a panel handles keys only while focus is inside it (or on the page body after the last click
+//    was inside it, e.g. after a field inside it blurred itself): usePanelKeys; a key it acts on it
+//    claims (claim: preventDefault);
 //  - the global shortcuts (the controls bar, on window) skip claimed keys and keys typed into a
-//    field (the event bubbles from the panel to window, so the panel always decides first);
+//    field (panels listen in the capture phase, so a panel always decides first);
 //  - typing in a field (text, number, slider, select, checkbox, contenteditable) never triggers a
 //    shortcut, and Ctrl/⌘/Alt combinations are left to the browser unless a panel claims one;
 //  - while a modal dialog is open, no shortcut acts.
@@ -31,8 +32,21 @@ export function inDialog(target: EventTarget | null): boolean {
   return !!(target as Element | null)?.closest?.("[aria-modal=true]");
 }
 
-/** Listen for keys on a panel's root element (so only while focus is inside it). The handler may
- * change every render; it is always the latest one. */
+// where the last click went: a panel keeps the keys when focus falls back to the body from inside it
+let lastPointer: Node | null = null;
+if (typeof window !== "undefined")
+  window.addEventListener("pointerdown", (e) => (lastPointer = e.target as Node), true);
+
+/** Whether a key belongs to the panel with this root element. */
+export function ownsKey(root: HTMLElement, e: KeyboardEvent): boolean {
+  const t = e.target as Node | null;
+  if (!t || inDialog(t)) return false;
+  if (root.contains(t)) return true;
+  return (t === document.body || t === document.documentElement) && !!lastPointer && root.contains(lastPointer);
+}
+
+/** Keys for a panel (only while it owns them: ownsKey). The handlers may change every render;
+ * the latest ones are called. */
 export function usePanelKeys(
   root: RefObject<HTMLElement | null>,
   onDown: (e: KeyboardEvent) => void,
@@ -45,13 +59,13 @@ export function usePanelKeys(
   useEffect(() => {
     const el = root.current;
     if (!el) return;
-    const d = (e: KeyboardEvent) => down.current(e);
-    const u = (e: KeyboardEvent) => up.current?.(e);
-    el.addEventListener("keydown", d);
-    el.addEventListener("keyup", u);
+    const d = (e: KeyboardEvent) => ownsKey(el, e) && down.current(e);
+    const u = (e: KeyboardEvent) => ownsKey(el, e) && up.current?.(e);
+    window.addEventListener("keydown", d, true);
+    window.addEventListener("keyup", u, true);
     return () => {
-      el.removeEventListener("keydown", d);
-      el.removeEventListener("keyup", u);
+      window.removeEventListener("keydown", d, true);
+      window.removeEventListener("keyup", u, true);
     };
   }, [root]);
 }
