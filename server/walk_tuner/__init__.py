@@ -131,8 +131,15 @@ class Tuner:
 
     # ---- parameters
     def request(self, world, rid: str, changes: dict[str, Any], label: str) -> tuple[bool, str]:
+        """Ask for the values that differ from those in effect at the next step (a preset, "↺ all"
+        or an A/B switch names only the parameters it changes)."""
         rt = self.robot(world, rid)
-        ok, message = self.software(rid).walk.request_params(changes)
+        walk = self.software(rid).walk
+        current = flat(requested(walk))
+        changes = {k: v for k, v in changes.items() if k not in current or current[k] != v}
+        if not changes:
+            return True, "no parameter changed (already these values)"
+        ok, message = walk.request_params(changes)
         if ok:  # the plot marker is set when the change takes effect (the next step)
             rt.track.label(label)
         return ok, message

@@ -147,10 +147,14 @@ def test_ab_switch_swaps_the_active_parameters(walking, presets):
     assert c.post(f"{R}/ab", json={"a": "default", "b": "high"}).json() == {"a": "default", "b": "high", "active": None}
     r = c.post(f"{R}/ab/switch", json={"to": "b"}).json()
     assert r["ab"]["active"] == "b" and r["source"] == "high" and r["values"]["geometry.stepHeight"] == 0.035
+    assert r["message"] == "B: accepted geometry.stepHeight; applies at the next step"  # only what changed
     step(c, 50)
     assert shm_walk("stepHeight") == pytest.approx(0.035)
     r = c.post(f"{R}/ab/switch", json={}).json()  # toggles back
     assert r["ab"]["active"] == "a" and r["values"]["geometry.stepHeight"] == 0.022
+    assert r["message"] == "A: accepted geometry.stepHeight; applies at the next step"
+    r = c.post(f"{R}/revert", json={}).json()  # "↺ all" with nothing changed
+    assert r["message"].startswith("no parameter changed")
     step(c, 50)
     assert shm_walk("stepHeight") == pytest.approx(0.022)
     assert c.post(f"{R}/ab", json={"a": "default", "b": "missing"}).status_code == 404
