@@ -71,6 +71,10 @@ class PatternRequest(Body):
     seconds: float = Field(10.0, ge=1, le=600, description="duration (s); then the command goes to zero")
     scale: float = Field(1.0, gt=0, le=1, description="fraction of the velocity limits")
     seed: int = Field(2013, ge=0, description="random pattern: seed of the commands")
+    force: bool = Field(False, description="run even if the path walks into another robot (else 409 with a warning)")
+    start_at: list[float] | None = Field(None, min_length=3, max_length=3,
+                                         description="first stand the robot up here: x, y (m), yaw (deg), e.g. the "
+                                                     "free_pose of a 409")
 
 
 class PushRequest(Body):
@@ -254,11 +258,20 @@ def pattern(robot_id: str, req: PatternRequest, s: Session = Depends(session), t
     _robot(s, robot_id)
 
     def go(w):
+        if req.start_at is not None:
+            t.reset_standing(w, robot_id, at=tuple(req.start_at))
+        if not req.force:
+            warning = t.check_pattern(w, robot_id, req.name, req.seconds, req.scale, req.seed)
+            if warning:
+                return {"collision": warning}
         t.drive(w, robot_id, (0.0, 0.0, 0.0))
         t.start_pattern(w, robot_id, req.name, req.seconds, req.scale, req.seed)
         s.emit("info", f"{robot_id}: pattern {req.name} for {req.seconds:g} s", robot=robot_id)
         return t.pattern_status(t.robot(w, robot_id), w.time_s)
-    return _call(s, go)
+    r = _call(s, go)
+    if r and "collision" in r:  # warn first: the client may run anyway (force) or from free_pose (start_at)
+        raise HTTPException(409, r["collision"])
+    return r
 
 
 @router.post("/{robot_id}/push", summary="Push the torso with an impulse, direction relative to the heading")

@@ -110,6 +110,11 @@ class Tuner:
     def stop(self, world, rid: str) -> None:
         self.robot(world, rid).drive.stop(self.session.software)
 
+    def check_pattern(self, world, rid: str, name: str, seconds: float, scale: float, seed: int) -> dict | None:
+        """None if the pattern's path is clear of the other robots, else a warning (driving.pattern_check)."""
+        segments = driving.pattern_segments(name, seconds, scale, seed, self.software(rid).walk.p.limits)
+        return driving.pattern_check(world, rid, segments, seconds)
+
     def start_pattern(self, world, rid: str, name: str, seconds: float, scale: float, seed: int) -> Pattern:
         rt = self.robot(world, rid)
         done = rt.drive.start_pattern(self.session.software, name, seconds, scale, seed, world.time_s)
@@ -123,9 +128,9 @@ class Tuner:
     def push(self, world, rid: str, impulse_n_s: float, direction_deg: float) -> list[float]:
         return driving.push(world, rid, impulse_n_s, direction_deg)
 
-    def reset_standing(self, world, rid: str, to_start: bool = False) -> None:
+    def reset_standing(self, world, rid: str, to_start: bool = False, at: tuple | None = None) -> None:
         rt = self.robot(world, rid)
-        rt.drive.reset_standing(world, self.session.software, to_start)
+        rt.drive.reset_standing(world, self.session.software, to_start, at)
         rt.track.rebase(world, self.software(rid).walk)
         self.session.emit("info", f"{rid} reset to standing", robot=rid)
 

@@ -24,6 +24,8 @@ from server.walk_tuner.metrics import FALL_STATES
 from server.walk_tuner.params import requested
 
 PATTERNS = ("forward", "backward", "sideways", "turn", "random")
+CLEARANCE_M = 0.45     # torsos closer than this: the robots touch (a NAO is ~0.3 m across the arms)
+PATH_DT_S = 0.1
 
 
 @dataclass
@@ -55,6 +57,64 @@ def pattern_segments(name: str, seconds: float, scale: float, seed: int, limits)
     rng = np.random.default_rng(seed)
     return [(2.0 * i, (float(rng.uniform(bx, fx)), float(rng.uniform(-y, y)), float(rng.uniform(-a, a))))
             for i in range(max(1, math.ceil(seconds / 2.0)))]
+
+
+def pattern_path(pose, segments, seconds: float, dt: float = PATH_DT_S) -> list[tuple[float, float, float, float]]:
+    """Where a pattern would take the robot from `pose` (x, y, yaw) if it walked its commands
+    exactly (robot-frame velocities): (t, x, y, yaw) every `dt`."""
+    x, y, a = (float(v) for v in pose)
+    path = [(0.0, x, y, a)]
+    t = 0.0
+    while t < seconds - 1e-9:
+        vx, vy, va = next(v for start, v in reversed(segments) if start <= t + 1e-9)
+        x += (vx * math.cos(a) - vy * math.sin(a)) * dt
+        y += (vx * math.sin(a) + vy * math.cos(a)) * dt
+        a += va * dt
+        t += dt
+        path.append((t, x, y, a))
+    return path
+
+
+def first_contact(path, others: dict[str, tuple[float, float]]) -> tuple[str, float, float, float] | None:
+    """The first robot the path comes within CLEARANCE_M of, getting closer: (robot, t, x, y)."""
+    x0, y0 = path[0][1], path[0][2]
+    start = {o: math.hypot(x0 - p[0], y0 - p[1]) for o, p in others.items()}
+    for t, x, y, _ in path:
+        for o, p in others.items():
+            d = math.hypot(x - p[0], y - p[1])
+            if d < CLEARANCE_M and d < start[o] - 0.05:  # one standing close already may walk away
+                return o, t, x, y
+    return None
+
+
+def pattern_check(world, rid: str, segments, seconds: float) -> dict[str, Any] | None:
+    """None if the pattern's path is clear of the other robots; else what it would walk into and,
+    if there is one, the nearest start with the robot's heading from which the path is clear and
+    stays on the carpet (`free_pose`: x, y, yaw_deg)."""
+    others = {o: tuple(world.torso_pose(o)[:2]) for o in world.robot_ids if o != rid}
+    pose = world.torso_pose(rid)
+    hit = first_contact(pattern_path(pose, segments, seconds), others)
+    if hit is None:
+        return None
+    f = world.field.field
+    half_x, half_y = f.length_m / 2 + f.border_m - 0.3, f.width_m / 2 + f.border_m - 0.3
+    x0, y0, yaw = (float(v) for v in pose)
+    free = None
+    for r in np.arange(0.5, 6.01, 0.25):  # rings around the robot, nearest first
+        for k in range(int(2 * math.pi * r / 0.25)):
+            b = 2 * math.pi * k / int(2 * math.pi * r / 0.25)
+            x, y = x0 + r * math.cos(b), y0 + r * math.sin(b)
+            if any(math.hypot(x - p[0], y - p[1]) < CLEARANCE_M for p in others.values()):
+                continue
+            path = pattern_path((x, y, yaw), segments, seconds)
+            if all(abs(px) < half_x and abs(py) < half_y for _, px, py, _ in path) and first_contact(path, others) is None:
+                free = [round(x, 2), round(y, 2), round(math.degrees(yaw), 1)]
+                break
+        if free:
+            break
+    other, t, x, y = hit
+    return {"message": f"the pattern would walk {rid} into {other} after about {t:.1f} s (near x={x:.2f}, y={y:.2f} m)",
+            "robot": other, "after_s": round(t, 1), "free_pose": free}
 
 
 def walk_on(sw) -> None:
@@ -139,14 +199,16 @@ class Driver:
             m.set_velocity(*pat.segments[i][1])
         return None
 
-    def reset_standing(self, world, software, to_start: bool = False) -> None:
-        """Stand the robot up in the walk's stance (here, or at its scene start), with fresh motion
-        and walk software that keeps the tuned parameters (as after a scene load)."""
+    def reset_standing(self, world, software, to_start: bool = False, at: tuple | None = None) -> None:
+        """Stand the robot up in the walk's stance (here, at its scene start, or `at` (x, y, yaw_deg)),
+        with fresh motion and walk software that keeps the tuned parameters (as after a scene load)."""
         rid = self.robot
         self.pattern = None
         params = requested(software[rid].walk)
         q = Walk(world.robots[rid], params=params).stance_pose_rad()
-        if to_start:
+        if at is not None:
+            x, y, yaw_deg = at
+        elif to_start:
             p = next(p for p in world.placements if p.robot_id == rid)
             x, y, yaw_deg = p.pose
         else:

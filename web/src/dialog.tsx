@@ -6,7 +6,8 @@ import { useCallback, useEffect, useMemo, useRef, useState, type ReactNode } fro
 import { createPortal } from "react-dom";
 
 type Request = {
-  kind: "prompt" | "confirm" | "alert";
+  kind: "prompt" | "confirm" | "alert" | "choose";
+  options?: string[]; // choose: one button each
   message: string;
   value: string;
   ok: string;
@@ -21,6 +22,8 @@ export type DialogApi = {
   prompt: (message: string, value: string, validate?: (v: string) => string | null, opts?: Options) => Promise<string | null>;
   confirm: (message: string, opts?: Options) => Promise<boolean>;
   alert: (message: string) => Promise<void>;
+  /** The index of the option chosen, or null if cancelled. */
+  choose: (message: string, options: string[]) => Promise<number | null>;
 };
 
 export function useDialog(): [ReactNode, DialogApi] {
@@ -34,6 +37,7 @@ export function useDialog(): [ReactNode, DialogApi] {
       ask({ kind: "prompt", message, value, validate, ok: o?.ok ?? "OK", danger: !!o?.danger }),
     confirm: (message, o) => ask({ kind: "confirm", message, value: "", ok: o?.ok ?? "OK", danger: !!o?.danger }),
     alert: (message) => ask({ kind: "alert", message, value: "", ok: "OK", danger: false }),
+    choose: (message, options) => ask({ kind: "choose", message, value: "", ok: "", danger: false, options }),
   }), [ask]);
   const close = (v: unknown) => {
     req?.resolve(v);
@@ -53,8 +57,9 @@ function Dialog({ req, close }: { req: Request; close: (v: unknown) => void }) {
       input.current.select();
     } else okButton.current?.focus();
   }, []);
-  const cancel = () => close(req.kind === "prompt" ? null : req.kind === "confirm" ? false : undefined);
+  const cancel = () => close(req.kind === "confirm" ? false : req.kind === "alert" ? undefined : null);
   const ok = () => {
+    if (req.kind === "choose") return close(0);
     if (req.kind !== "prompt") return close(req.kind === "confirm" ? true : undefined);
     const e = req.validate?.(value) ?? null;
     if (e) return setError(e);
@@ -80,7 +85,12 @@ function Dialog({ req, close }: { req: Request; close: (v: unknown) => void }) {
         {error && <div className="error" data-testid="dialog-error">{error}</div>}
         <div className="tl-dialog-buttons">
           {req.kind !== "alert" && <button onClick={cancel} data-testid="dialog-cancel">Cancel</button>}
-          <button ref={okButton} onClick={ok} className={req.danger ? "danger" : "primary"} data-testid="dialog-ok">{req.ok}</button>
+          {req.kind === "choose" ? req.options!.map((o, i) => (
+            <button key={o} ref={i === 0 ? okButton : undefined} onClick={() => close(i)} className={i === 0 ? "primary" : ""}
+                    data-testid={`dialog-option-${i}`}>{o}</button>
+          )) : (
+            <button ref={okButton} onClick={ok} className={req.danger ? "danger" : "primary"} data-testid="dialog-ok">{req.ok}</button>
+          )}
         </div>
       </div>
     </div>,

@@ -2,6 +2,7 @@
 // keyboard (W/S forward/back, A/D left/right, Q/E turn, X stop), scripted patterns, a push
 // with a chosen impulse and direction, and reset to standing.
 import { useEffect, useRef, useState, type RefObject } from "react";
+import { useDialog } from "../../dialog";
 import { claim, inField, usePanelKeys } from "../../keys";
 import { walkApi, type ParamsView } from "./walkApi";
 
@@ -31,6 +32,7 @@ export default function Drive({ root, robot, view, act }: Props) {
   const [pattern, setPattern] = useState("forward");
   const [seconds, setSeconds] = useState(10);
   const [impulse, setImpulse] = useState(DEFAULT_PUSH_N_S);
+  const [dialog, ask] = useDialog();
   const held = useRef(new Set<string>());
   const last = useRef("");
   const pad = useRef<HTMLDivElement>(null);
@@ -88,6 +90,24 @@ export default function Drive({ root, robot, view, act }: Props) {
     return () => window.removeEventListener("keyup", up);
   }, []);
 
+  // a pattern whose path walks into another robot: ask first (move to free space, run anyway, cancel)
+  const runPattern = async () => {
+    const what = `pattern ${pattern}`;
+    let r: unknown;
+    try {
+      r = await walkApi.pattern(robot, pattern, seconds, scale);
+    } catch (e: any) {
+      const w = e.status === 409 ? e.detail : null;
+      if (!w?.robot) return act(what, () => Promise.reject(e));
+      const options = w.free_pose ? [`Move ${robot} to x ${w.free_pose[0]}, y ${w.free_pose[1]} m and run`, "Run anyway"] : ["Run anyway"];
+      const k = await ask.choose(`${w.message[0].toUpperCase()}${w.message.slice(1)}.`, options);
+      if (k === null) return act(what, () => Promise.resolve({ message: `not run: ${w.message}` }));
+      const opts = w.free_pose && k === 0 ? { start_at: w.free_pose } : { force: true };
+      return act(what, () => walkApi.pattern(robot, pattern, seconds, scale, opts));
+    }
+    return act(what, () => Promise.resolve(r));
+  };
+
   const stickAt = (e: React.PointerEvent) => {
     const r = pad.current!.getBoundingClientRect();
     let x = ((e.clientX - r.left) / r.width) * 2 - 1; // right +
@@ -103,6 +123,7 @@ export default function Drive({ root, robot, view, act }: Props) {
   };
   return (
     <div className="walk-drive" data-testid="walk-drive">
+      {dialog}
       <div className="drive-main">
         <div
           ref={pad}
@@ -169,8 +190,8 @@ export default function Drive({ root, robot, view, act }: Props) {
         <input type="number" min={1} max={600} value={seconds} onChange={(e) => setSeconds(Number(e.target.value))}
           title="duration (s)" style={{ width: 52 }} />
         <span className="muted">s</span>
-        <button data-testid="pattern-run" onClick={() => act(`pattern ${pattern}`, () => walkApi.pattern(robot, pattern, seconds, scale))}
-          title="run on the simulation thread at the speed fraction above">
+        <button data-testid="pattern-run" onClick={runPattern}
+          title="run on the simulation thread at the speed fraction above (warns first if the path walks into another robot)">
           ▶ Run
         </button>
       </div>

@@ -77,8 +77,10 @@ export const walkApi = {
   drive: (robot: string, vx: number, vy: number, va: number) =>
     api<{ command: number[] }>("POST", `${r(robot)}/drive`, { vx_m_s: vx, vy_m_s: vy, va_rad_s: va }),
   stop: (robot: string) => api("POST", `${r(robot)}/stop`),
-  pattern: (robot: string, name: string, seconds: number, scale: number) =>
-    api("POST", `${r(robot)}/pattern`, { name, seconds, scale }),
+  /** A 409 carries detail {message, robot, after_s, free_pose}: the path walks into that robot. */
+  pattern: (robot: string, name: string, seconds: number, scale: number,
+            opts: { force?: boolean; start_at?: number[] } = {}) =>
+    api("POST", `${r(robot)}/pattern`, { name, seconds, scale, ...opts }),
   push: (robot: string, impulse: number, direction: number) =>
     api("POST", `${r(robot)}/push`, { impulse_n_s: impulse, direction_deg: direction }),
   reset: (robot: string, toStart: boolean) => api("POST", `${r(robot)}/reset`, { to_start: toStart }),
