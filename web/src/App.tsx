@@ -16,14 +16,16 @@ const DEFAULT_LAYOUT: IJsonModel = {
         type: "row",
         weight: 55,
         children: [
-          { type: "tabset", weight: 45, children: [{ type: "tab", name: "3D view", component: "scene3d" }] },
+          { type: "tabset", weight: 42, children: [{ type: "tab", name: "3D view", component: "scene3d" }] },
           {
             type: "tabset",
-            weight: 55,
+            weight: 58,
             selected: 1,
             children: [
               { type: "tab", name: "Events", component: "events" },
               { type: "tab", name: "Keyframes", component: "keyframes" },
+              // the widest slot: driving, metrics and plots beside the parameters without scrolling
+              { type: "tab", name: "Walk tuner", component: "walk" },
             ],
           },
         ],
@@ -38,7 +40,6 @@ const DEFAULT_LAYOUT: IJsonModel = {
             weight: 55,
             children: [
               { type: "tab", name: "Shared memory", component: "shm" },
-              { type: "tab", name: "Walk tuner", component: "walk" },
             ],
           },
         ],

@@ -199,7 +199,7 @@ export default function Drive({ root, robot, view, act }: Props) {
         <span>push</span>
         <input type="number" min={0} max={20} step={0.5} value={impulse} onChange={(e) => setImpulse(Number(e.target.value))}
           style={{ width: 52 }} title={`impulse (N·s): ${PUSH_HINT}`} data-testid="push-impulse" />
-        <span className="muted" title={PUSH_HINT}>N·s ⓘ</span>
+        <span className="muted" title={PUSH_HINT}>N·s</span>
         {[
           ["↑", 0, "towards its front"],
           ["←", 90, "towards its left"],
@@ -219,6 +219,9 @@ export default function Drive({ root, robot, view, act }: Props) {
         <button onClick={() => act("reset to start", () => walkApi.reset(robot, true))} title="stand it up at its scene start">
           at start
         </button>
+      </div>
+      <div className="muted push-hint" title={PUSH_HINT} data-testid="push-hint">
+        default walk survives ≈0.5 N·s from behind at full speed (bench walk)
       </div>
     </div>
   );

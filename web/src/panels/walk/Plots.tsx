@@ -26,6 +26,8 @@ export const PLOTS: PlotDef[] = [
 ];
 
 type Marker = { t: number; text: string };
+// lower plots in a narrower slot, so more of them are in view beside the parameters
+const plotHeight = (width: number) => (width < 700 ? 100 : 130);
 
 function markerPlugin(markers: { current: Marker[] }): uPlot.Plugin {
   return {
@@ -65,7 +67,7 @@ function Plot({ def, buf, markers, live, windowS, version }: {
     const div = el.current!;
     const opts: uPlot.Options = {
       width: Math.max(200, div.clientWidth),
-      height: 130,
+      height: plotHeight(div.clientWidth),
       title: def.title,
       cursor: { sync: { key: "walk" }, drag: { x: true, y: false } },
       legend: { show: true, live: true },
@@ -85,7 +87,7 @@ function Plot({ def, buf, markers, live, windowS, version }: {
     };
     const u = new uPlot(opts, [[], ...def.series.map(() => [])], div);
     plot.current = u;
-    const ro = new ResizeObserver(() => u.setSize({ width: Math.max(200, div.clientWidth), height: 130 }));
+    const ro = new ResizeObserver(() => u.setSize({ width: Math.max(200, div.clientWidth), height: plotHeight(div.clientWidth) }));
     ro.observe(div);
     return () => {
       ro.disconnect();
