@@ -63,6 +63,7 @@ def cleanup():
 
 
 def test_driving_starts_the_walk_and_plots_receive_data(page, server_url):
+    page.click("[data-testid=walk-panel] .walk-head")  # keys drive while focus is in the walk tuner (web/src/keys.ts)
     page.keyboard.down("w")
     wait_for(page, lambda: page.inner_text("[data-testid=drive-command]").split()[1] not in ("0.00", "-0.00"),
              "W to command forward")
