@@ -110,6 +110,11 @@ class Tuner:
     def stop(self, world, rid: str) -> None:
         self.robot(world, rid).drive.stop(self.session.software)
 
+    def check_pattern(self, world, rid: str, name: str, seconds: float, scale: float, seed: int) -> dict | None:
+        """None if the pattern's path is clear of the other robots, else a warning (driving.pattern_check)."""
+        segments = driving.pattern_segments(name, seconds, scale, seed, self.software(rid).walk.p.limits)
+        return driving.pattern_check(world, rid, segments, seconds)
+
     def start_pattern(self, world, rid: str, name: str, seconds: float, scale: float, seed: int) -> Pattern:
         rt = self.robot(world, rid)
         done = rt.drive.start_pattern(self.session.software, name, seconds, scale, seed, world.time_s)
@@ -123,16 +128,23 @@ class Tuner:
     def push(self, world, rid: str, impulse_n_s: float, direction_deg: float) -> list[float]:
         return driving.push(world, rid, impulse_n_s, direction_deg)
 
-    def reset_standing(self, world, rid: str, to_start: bool = False) -> None:
+    def reset_standing(self, world, rid: str, to_start: bool = False, at: tuple | None = None) -> None:
         rt = self.robot(world, rid)
-        rt.drive.reset_standing(world, self.session.software, to_start)
+        rt.drive.reset_standing(world, self.session.software, to_start, at)
         rt.track.rebase(world, self.software(rid).walk)
         self.session.emit("info", f"{rid} reset to standing", robot=rid)
 
     # ---- parameters
     def request(self, world, rid: str, changes: dict[str, Any], label: str) -> tuple[bool, str]:
+        """Ask for the values that differ from those in effect at the next step (a preset, "↺ all"
+        or an A/B switch names only the parameters it changes)."""
         rt = self.robot(world, rid)
-        ok, message = self.software(rid).walk.request_params(changes)
+        walk = self.software(rid).walk
+        current = flat(requested(walk))
+        changes = {k: v for k, v in changes.items() if k not in current or current[k] != v}
+        if not changes:
+            return True, "no parameter changed (already these values)"
+        ok, message = walk.request_params(changes)
         if ok:  # the plot marker is set when the change takes effect (the next step)
             rt.track.label(label)
         return ok, message

@@ -51,7 +51,10 @@ export type Metrics = {
   fallen: boolean;
   step_period_s: number | null;
   step_period_planned_s: number;
-  odometry: { since_s: number; distance_m: number; path_m: number; error_m: number; error_pct: number | null; heading_error_deg: number };
+  odometry: {
+    since_s: number; distance_m: number; path_m: number; error_m: number | null; error_pct: number | null;
+    heading_error_deg: number | null; void: string | null; // void: why there is no drift to show (standing, fallen)
+  };
   pattern: { name: string; elapsed_s: number; seconds: number; falls: number; command: number[] } | null;
   params: { version: number; pending: boolean; rejected: number; message: string };
 };
@@ -74,8 +77,10 @@ export const walkApi = {
   drive: (robot: string, vx: number, vy: number, va: number) =>
     api<{ command: number[] }>("POST", `${r(robot)}/drive`, { vx_m_s: vx, vy_m_s: vy, va_rad_s: va }),
   stop: (robot: string) => api("POST", `${r(robot)}/stop`),
-  pattern: (robot: string, name: string, seconds: number, scale: number) =>
-    api("POST", `${r(robot)}/pattern`, { name, seconds, scale }),
+  /** A 409 carries detail {message, robot, after_s, free_pose}: the path walks into that robot. */
+  pattern: (robot: string, name: string, seconds: number, scale: number,
+            opts: { force?: boolean; start_at?: number[] } = {}) =>
+    api("POST", `${r(robot)}/pattern`, { name, seconds, scale, ...opts }),
   push: (robot: string, impulse: number, direction: number) =>
     api("POST", `${r(robot)}/push`, { impulse_n_s: impulse, direction_deg: direction }),
   reset: (robot: string, toStart: boolean) => api("POST", `${r(robot)}/reset`, { to_start: toStart }),
