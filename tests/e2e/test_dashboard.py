@@ -114,12 +114,12 @@ def test_add_panel_adds_or_focuses_even_after_closing_one(page):
         page.wait_for_selector(f"{root}", state="visible", timeout=10_000)
         assert page.locator(".flexlayout__tab_button", has_text=title).count() == 1
     # an open panel behind another tab is brought to the front, not added twice
-    page.locator(".flexlayout__tab_button", has_text="Shared memory").first.wait_for()
-    page.locator(".flexlayout__tab_button", has_text="Walk tuner").first.click()
-    page.wait_for_selector(".shm", state="hidden", timeout=10_000)
-    page.select_option(menu, "shm")
-    page.wait_for_selector(".shm", state="visible", timeout=10_000)
-    assert page.locator(".flexlayout__tab_button", has_text="Shared memory").count() == 1
+    page.locator(".flexlayout__tab_button", has_text="Keyframes").first.wait_for()
+    page.locator(".flexlayout__tab_button", has_text="Walk tuner").first.click()  # the same tabset
+    page.wait_for_selector(".kf", state="hidden", timeout=10_000)
+    page.select_option(menu, "keyframes")
+    page.wait_for_selector(".kf", state="visible", timeout=10_000)
+    assert page.locator(".flexlayout__tab_button", has_text="Keyframes").count() == 1
     assert page.eval_on_selector(menu, "s => s.value") == ""  # the menu is ready for the next pick
 
 
