@@ -16,10 +16,10 @@ const DEFAULT_LAYOUT: IJsonModel = {
         type: "row",
         weight: 55,
         children: [
-          { type: "tabset", weight: 42, children: [{ type: "tab", name: "3D view", component: "scene3d" }] },
+          { type: "tabset", weight: 34, children: [{ type: "tab", name: "3D view", component: "scene3d" }] },
           {
             type: "tabset",
-            weight: 58,
+            weight: 66,
             selected: 1,
             children: [
               { type: "tab", name: "Events", component: "events" },
