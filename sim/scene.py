@@ -17,6 +17,10 @@ SCENES_DIR = CONFIGS / "scenes"
 MAX_ROBOTS = 10
 TEAMS = ("blue", "red")
 _NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+Perception = Literal["off", "vision", "oracle"]
+PERCEPTION_HELP = ('the cognition loop: "off" (none: the robot sees nothing), "vision" (detectors on the '
+                   'rendered camera images, ~17 ms of rendering per top frame) or "oracle" (percepts from '
+                   'ground truth, no rendering)')
 
 
 class SceneInfo(Strict):
@@ -27,6 +31,8 @@ class SceneInfo(Strict):
     timestep_s: float = Field(..., ge=0.0005, le=0.01, description="physics step (divides 10 ms)",
                               json_schema_extra={"unit": "s"})
     seed: int = Field(..., ge=0, le=2**31 - 1, description="seed of every random number in the run")
+    perception: Perception = Field("off", description=f"every robot's {PERCEPTION_HELP}; a robot's own "
+                                   "`perception` overrides it")
 
     @field_validator("field", "robot")
     @classmethod
@@ -53,6 +59,8 @@ class RobotPlacement(Strict):
     team: Literal["blue", "red"] = Field(..., description="team colour (2013 jerseys: blue = cyan, red = magenta)")
     number: int = Field(..., ge=1, le=5, description="player number (1 = goalkeeper)")
     pose: tuple[float, float, float] = Field(..., description="x (m), y (m), heading (deg) in field coordinates")
+    perception: Perception | None = Field(None, description=f"this robot's {PERCEPTION_HELP}; "
+                                          "left out: the scene's")
 
     @property
     def robot_id(self) -> str:
@@ -91,6 +99,13 @@ class SceneConfig(Strict):
                 raise ValueError(f"robot {r.robot_id} is placed twice")
             seen.add(r.robot_id)
         return self
+
+    def perception_of(self, robot_id: str) -> str:
+        """"off", "vision" or "oracle": the robot's own setting, else the scene's."""
+        for r in self.robots:
+            if r.robot_id == robot_id:
+                return r.perception or self.scene.perception
+        raise KeyError(f"unknown robot {robot_id!r}")
 
     def field_path(self) -> Path:
         return CONFIGS / "field" / f"{self.scene.field}.toml"

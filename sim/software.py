@@ -15,16 +15,37 @@ tuner, the keyframe trials, `touchline run`, the benches and the tests all go th
 With a namespace, each robot gets a blackboard with its mcm and gcm tables in it, so the
 dashboard and `touchline shm` see the motion and walk state beside the DCM tables; without one
 (benches, tests) the software runs without shared memory.
+
+Two loops (DESIGN.md "Two loops, as on the robot"): a robot whose `perception` (scene file,
+[scene] or per robot) is not "off" also gets its cognition loop (runtime/cognition.py). Both
+loops are that robot's one world controller (`RobotSoftware.controller`), so they interleave
+deterministically on the 10 ms grid: on every tick whose number is a multiple of
+`period_ticks` (3 for maxFPS 30: ticks 0, 3, 6, ...) cognition runs first, on the world as
+sensed at the end of the previous tick (the same moment the main loop's sensors show), then
+the main loop. They share only the blackboard: cognition gets the Body/Camera ports and the
+blackboard, never Motion or Walk. A fault in either stops both (the world reports it).
+
+Cost, and why perception is "off" by default: rendering a top frame costs ~17 ms and a bottom
+one ~8 ms (`touchline bench render`), so vision at 33 Hz alternating cameras costs ~13 ms of
+rendering per robot per 30 ms, and ten robots would run the default scene ~5x slower than real
+time. So the cognition loop is installed only where a scene asks for it; "oracle" renders
+nothing: its percepts come from `sim.oracle.OracleSource(world, robot_id).percepts(camera)`
+(ground truth; the runtime never imports sim, this factory passes the callable in).
+Without a namespace, robots with perception get a private one (the loops talk only through
+shared memory).
 """
 from __future__ import annotations
 
+import itertools
+import os
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from runtime.motion import motion as motion_module, walk as walk_module
 from runtime.motion.motion import Motion
 from runtime.motion.walk import Walk
 from runtime.motion.walk_params import WalkParams
+from runtime.cognition import Cognition, PerceptSource
 from runtime.robot import RobotRuntime
 from runtime.shm import Blackboard
 from sim.robot import SimRobot
@@ -34,22 +55,68 @@ from sim.world import World
 SOFTWARE_TABLES = tuple(dict.fromkeys(motion_module.WRITES + walk_module.WRITES))
 
 
+_private = itertools.count()
+
+
 @dataclass
 class RobotSoftware:
     runtime: RobotRuntime
     motion: Motion
     walk: Walk
     blackboard: Blackboard | None
+    cognition: Cognition | None = None
+    perception: str = "off"
+    controller: Callable[[], None] = field(default=None, repr=False)  # the world controller: both loops
+
+
+class Loops:
+    """A robot's world controller: its cognition loop on every `period`-th tick of the world's
+    grid (before the main loop of that tick), its main loop on every tick."""
+
+    def __init__(self, world: World, main: Callable[[], None], cognition: Cognition):
+        self.world = world
+        self.main = main
+        self.cognition = cognition
+        self.period = cognition.period_ticks
+
+    def __call__(self) -> None:
+        if self.world.tick % self.period == 0:
+            self.cognition.update()
+        self.main()
 
 
 def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
-                   walk_params: WalkParams | None = None) -> RobotSoftware:
-    """A robot's software: its main loop with the motion module, the walk plugged into motion."""
+                   walk_params: WalkParams | None = None, perception: str = "off",
+                   percepts: PerceptSource | None = None) -> RobotSoftware:
+    """A robot's software: its main loop with the motion module, the walk plugged into motion;
+    with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
+    on the same blackboard."""
     walk = Walk(robot, blackboard, params=walk_params)
     motion = Motion(robot, blackboard, walk=walk)
     runtime = RobotRuntime(robot.robot_id, robot, robot, blackboard)
     runtime.add(motion)
-    return RobotSoftware(runtime, motion, walk, blackboard)
+    cognition = None
+    if perception == "oracle":
+        if percepts is None:
+            raise ValueError(f"{robot.robot_id}: perception 'oracle' needs a percept source")
+        cognition = Cognition(robot.robot_id, robot, robot, blackboard, percepts=percepts)
+    elif perception == "vision":
+        cognition = Cognition(robot.robot_id, robot, robot, blackboard)
+    elif perception != "off":
+        raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
+    return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, runtime.tick)
+
+
+def oracle_source(world: World, robot_id: str) -> PerceptSource:
+    """The ground-truth percept source of a robot (sim/oracle.py)."""
+    try:
+        from sim.oracle import OracleSource
+    except ModuleNotFoundError as err:
+        if err.name != "sim.oracle":
+            raise
+        raise ValueError(f"{robot_id}: perception 'oracle' needs sim/oracle.py (OracleSource), "
+                         f"which is not there yet; use perception = \"vision\" or \"off\"") from None
+    return OracleSource(world, robot_id).percepts
 
 
 class InstalledSoftware:
@@ -61,14 +128,32 @@ class InstalledSoftware:
         self.namespace = namespace
         self._robots: dict[str, RobotSoftware] = {}
         self._taken: set[str] = set()
+        self._private_ns: str | None = None
         try:
             for rid in robots if robots is not None else world.robot_ids:
-                board = Blackboard(rid, namespace, SOFTWARE_TABLES, reclaim=False) if namespace else None
-                self._robots[rid] = build_software(world.robots[rid], board, walk_params)
-                world.controllers[rid] = self._robots[rid].runtime.tick
+                perception = world.scene.perception_of(rid)
+                ns = namespace
+                if ns is None and perception != "off":
+                    ns = self._private_namespace()
+                board = Blackboard(rid, ns, SOFTWARE_TABLES, reclaim=False) if ns else None
+                self._robots[rid] = self._build(rid, board, walk_params, perception)
+                world.controllers[rid] = self._robots[rid].controller
         except BaseException:
             self.close()
             raise
+
+    def _private_namespace(self) -> str:
+        if self._private_ns is None:
+            self._private_ns = f"private{os.getpid()}-{next(_private)}"
+        return self._private_ns
+
+    def _build(self, rid: str, board: Blackboard | None, walk_params: WalkParams | None,
+               perception: str) -> RobotSoftware:
+        percepts = oracle_source(self.world, rid) if perception == "oracle" else None
+        software = build_software(self.world.robots[rid], board, walk_params, perception, percepts)
+        if software.cognition is not None:
+            software.controller = Loops(self.world, software.runtime.tick, software.cognition)
+        return software
 
     # a read-only mapping of robot id -> RobotSoftware
     def __getitem__(self, rid: str) -> RobotSoftware:
@@ -94,7 +179,7 @@ class InstalledSoftware:
 
     def running(self, rid: str) -> bool:
         """True while the robot's own software is its controller (not stopped by a fault, not taken)."""
-        return rid in self._robots and self.world.controllers.get(rid) == self._robots[rid].runtime.tick
+        return rid in self._robots and self.world.controllers.get(rid) == self._robots[rid].controller
 
     def take(self, rid: str, controller: Callable[[], None] | None = None) -> None:
         """Stop the robot's software and let `controller` (or nothing: the servos hold) drive it."""
@@ -107,21 +192,21 @@ class InstalledSoftware:
         """The robot's software drives it again (a no-op if it was never taken)."""
         if rid in self._taken:
             self._taken.discard(rid)
-            self.world.controllers[rid] = self._robots[rid].runtime.tick
+            self.world.controllers[rid] = self._robots[rid].controller
 
     def restart(self, rid: str, walk_params: WalkParams | None = None) -> RobotSoftware:
         """Fresh software on the same blackboard (as after a scene load), as the robot's controller:
         also revives software that a fault stopped."""
         old = self._robots[rid]
-        new = build_software(self.world.robots[rid], old.blackboard, walk_params)
+        new = self._build(rid, old.blackboard, walk_params, old.perception)
         self._robots[rid] = new
         self._taken.discard(rid)
-        self.world.controllers[rid] = new.runtime.tick
+        self.world.controllers[rid] = new.controller
         return new
 
     def close(self) -> None:
         for rid, s in self._robots.items():
-            if self.world.controllers.get(rid) == s.runtime.tick:
+            if self.world.controllers.get(rid) == s.controller:
                 del self.world.controllers[rid]
             if s.blackboard is not None:
                 s.blackboard.close()

@@ -12,10 +12,30 @@ from sim.field import load_field
 from sim.robot_config import load_robot_config
 from sim.scene import load_scene
 
+
+def load_vision_file(path: Path):
+    """configs/vision holds several schemas: vision.toml (the cognition loop), a colortable's side
+    file (<table>.toml beside <table>.raw) and one file per detector (ball.toml, ...), whose loader
+    the detector's module has (runtime.vision.vision.DETECTORS)."""
+    import importlib
+
+    from runtime.vision.colortable import read_meta
+    from runtime.vision.vision import DETECTORS, load_vision_params
+
+    if path.name == "vision.toml":
+        return load_vision_params(path)
+    if path.with_suffix(".raw").exists():
+        return read_meta(path)
+    spec = DETECTORS.get(path.stem)
+    assert spec is not None, f"{path}: no loader known for this file (add it to load_vision_file)"
+    module = importlib.import_module(spec.module)
+    loader = next(getattr(module, n) for n in spec.loaders if hasattr(module, n))
+    return loader(path)
+
 ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
-           "configs/server": load_dashboard_config}
+           "configs/server": load_dashboard_config, "configs/vision": load_vision_file}
 SHIPPED = sorted(p.relative_to(ROOT) for folder in ("configs", "keyframes") for p in (ROOT / folder).glob("**/*.toml")
                  if p.parent.relative_to(ROOT).as_posix() in LOADERS)
 

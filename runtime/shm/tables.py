@@ -92,6 +92,25 @@ DCM_ACTUATOR = register(TableSchema("dcm", "actuator", (
 ), "device commands, written by motion and read by the platform"))
 
 # ---- vcm: vision ------------------------------------------------------------------------------------
+#
+# Written by the cognition loop (runtime/cognition.py: vcm.camera, vcm.image metadata) and the
+# Vision module (runtime/vision/vision.py: vcm.image buffers, the percept tables, vcm.status), or
+# by the oracle percept source in "oracle" perception (the same fields; vcm.status.oracle = 1).
+# A percept table is rewritten whole for every processed frame: fields a detector does not give,
+# and every field of a detector that raised or found nothing, are 0.
+#
+# The detectors' `to_vcm()` must give exactly these fields (positions in the robot's ground
+# frame, m, as (x, y, z, 1) for the v vectors; image positions in label A pixels unless the name
+# says B; boxes are (x0, x1, y0, y1) in UPenn's order):
+#   vcm.ball   detect centroid[2] v[4] r dr da axisMajor axisMinor
+#   vcm.goal   detect color type v1[4] v2[4] postBoundingBox1[4] postBoundingBox2[4]
+#              postCentroid1[2] postCentroid2[2] postAxis1[2] postAxis2[2]
+#              postOrientation1 postOrientation2
+#   vcm.line   detect nLines v1x[12] v1y[12] v2x[12] v2y[12]
+#              endpoint11[12] endpoint12[12] endpoint21[12] endpoint22[12] v[4] angle
+#   vcm.corner detect type vc0[4] v10[4] v20[4] v[4] v1[4] v2[4]
+#   vcm.spot   detect color v[4] bboxB[4]
+# detect_lines gives lines and corners: its to_vcm() returns {"vcm.line": {...}, "vcm.corner": {...}}.
 
 VCM_CAMERA = register(TableSchema("vcm", "camera", (
     scalar("select", "", "camera of the current frame: 0 top, 1 bottom"),
@@ -114,7 +133,7 @@ VCM_IMAGE = register(TableSchema("vcm", "image", (
     scalar("fps", "Hz", "vision frame rate"),
     scalar("horizonA", "px", "horizon row in labelA"),
     scalar("horizonB", "px", "horizon row in labelB"),
-    array("horizonDir", 4, "", "horizon line direction parameters"),
+    array("horizonDir", 4, "px", "horizon in labelA: left end (column, row), right end (column, row)"),
     scalar("width", "px", "width of the image in yuyv (640 top, 320 bottom); labelA is width/2"),
     scalar("height", "px", "height of the image in yuyv (480 top, 240 bottom); labelA is height/2"),
     scalar("scaleB", "", "labelA to labelB downscale factor (labelB is labelA / scaleB)"),
@@ -141,6 +160,72 @@ VCM_BALL = register(TableSchema("vcm", "ball", (
     scalar("axisMajor", "px", "ball blob major axis"),
     scalar("axisMinor", "px", "ball blob minor axis"),
 ), "ball detection of the last image"))
+
+MAX_LINES = 12  # UPenn's max_line_num: the per-line arrays of vcm.line hold this many lines
+LINE_LABELS = tuple(f"line{i + 1}" for i in range(MAX_LINES))
+
+VCM_GOAL = register(TableSchema("vcm", "goal", (
+    scalar("detect", "", "1 if a goal post was seen in the last image"),
+    scalar("color", "", "label bit of the posts seen (2 yellow; both goals are yellow in 2013)"),
+    scalar("type", "", "0 unknown single post, 1 left post, 2 right post, 3 both posts"),
+    array("v1", 4, "m", "first post's foot relative to the body (x, y, z, 1)"),
+    array("v2", 4, "m", "second post's foot relative to the body (x, y, z, 1); 0 for one post"),
+    array("postBoundingBox1", 4, "px", "first post's box in labelA (x0, x1, y0, y1)"),
+    array("postBoundingBox2", 4, "px", "second post's box in labelA (x0, x1, y0, y1); 0 for one post"),
+    array("postCentroid1", 2, "px", "first post's centroid in labelA (column, row)"),
+    array("postCentroid2", 2, "px", "second post's centroid in labelA (column, row)"),
+    array("postAxis1", 2, "px", "first post's blob axes in labelA (major, minor)"),
+    array("postAxis2", 2, "px", "second post's blob axes in labelA (major, minor)"),
+    scalar("postOrientation1", "rad", "first post's blob orientation in the image"),
+    scalar("postOrientation2", "rad", "second post's blob orientation in the image"),
+), "goal post detection of the last image"))
+
+VCM_LINE = register(TableSchema("vcm", "line", (
+    scalar("detect", "", "1 if at least one field line was seen in the last image"),
+    scalar("nLines", "", f"number of lines in the arrays (at most {MAX_LINES})"),
+    array("v1x", MAX_LINES, "m", "x of each line's first end relative to the body", labels=LINE_LABELS),
+    array("v1y", MAX_LINES, "m", "y of each line's first end relative to the body", labels=LINE_LABELS),
+    array("v2x", MAX_LINES, "m", "x of each line's second end relative to the body", labels=LINE_LABELS),
+    array("v2y", MAX_LINES, "m", "y of each line's second end relative to the body", labels=LINE_LABELS),
+    array("endpoint11", MAX_LINES, "px", "labelA column of each line's first end", labels=LINE_LABELS),
+    array("endpoint12", MAX_LINES, "px", "labelA row of each line's first end", labels=LINE_LABELS),
+    array("endpoint21", MAX_LINES, "px", "labelA column of each line's second end", labels=LINE_LABELS),
+    array("endpoint22", MAX_LINES, "px", "labelA row of each line's second end", labels=LINE_LABELS),
+    array("v", 4, "m", "midpoint of the longest line relative to the body (x, y, z, 1)"),
+    scalar("angle", "rad", "direction of the longest line on the ground (atan2 of its end-to-end vector)"),
+), "field line detection of the last image"))
+
+VCM_CORNER = register(TableSchema("vcm", "corner", (
+    scalar("detect", "", "1 if a line corner was seen in the last image"),
+    scalar("type", "", "1 L corner, 2 T corner"),
+    array("vc0", 4, "px", "corner vertex in labelA (column, row, 0, 0)"),
+    array("v10", 4, "px", "far end of the corner's first line in labelA (column, row, 0, 0)"),
+    array("v20", 4, "px", "far end of the corner's second line in labelA (column, row, 0, 0)"),
+    array("v", 4, "m", "corner vertex relative to the body (x, y, z, 1)"),
+    array("v1", 4, "m", "far end of the first line relative to the body (x, y, z, 1)"),
+    array("v2", 4, "m", "far end of the second line relative to the body (x, y, z, 1)"),
+), "line corner (L/T) detection of the last image"))
+
+VCM_SPOT = register(TableSchema("vcm", "spot", (
+    scalar("detect", "", "1 if the penalty spot was seen in the last image"),
+    scalar("color", "", "label bit of the spot (16 white)"),
+    array("v", 4, "m", "spot position relative to the body (x, y, z, 1)"),
+    array("bboxB", 4, "px", "spot box in labelB (x0, x1, y0, y1)"),
+), "penalty spot detection of the last image"))
+
+STATUS_TEXT = 256
+
+VCM_STATUS = register(TableSchema("vcm", "status", (
+    scalar("oracle", "", "perception source of the percept tables: 0 vision, 1 oracle (ground truth)"),
+    text("source", FSM_STATE_WIDTH, "perception source: vision or oracle"),
+    scalar("time", "s", "capture time of the last processed frame"),
+    scalar("frames", "", "frames processed since start"),
+    scalar("skipped", "", "frames skipped as bad input (e.g. truncated)"),
+    scalar("errors", "", "detector runs that raised (that frame's table was cleared)"),
+    text("lastError", STATUS_TEXT, "last detector error: detector, exception and message"),
+    text("colortable", STATUS_TEXT, "colortable in use (path), or none (all-zero table)"),
+    text("message", STATUS_TEXT, "last warning: a skipped frame, a refused colortable, a missing detector"),
+), "Touchline addition: the cognition loop's health (UPenn logs these to vcm.debug.message)"))
 
 # ---- wcm: world model -------------------------------------------------------------------------------
 
