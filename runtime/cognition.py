@@ -77,7 +77,8 @@ class Cognition:
         if fresh:  # a restarted loop on the same blackboard keeps what behaviour asked for
             blackboard["vcm.camera"].write(command=self.params.cameraCommand, select=0, ncamera=len(CAMERAS),
                                            yuyvType=1)
-        blackboard["vcm.status"].write(oracle=float(self.source == "oracle"), source=self.source)
+        status = self.vision.status() if self.vision is not None else {}
+        blackboard["vcm.status"].write_many(dict(status, oracle=float(self.source == "oracle"), source=self.source))
 
     @property
     def period_ticks(self) -> int:
