@@ -10,22 +10,33 @@ from runtime.motion.walk_params import load_walk_params
 from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
+from sim.oracle import load_oracle_params
 from sim.scene import load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
-           "configs/server": load_dashboard_config}
+           "configs/server": load_dashboard_config,
+           # folders of files with different schemas: one loader per file
+           "configs/vision/oracle.toml": load_oracle_params}
+
+
+def loader(path: Path):
+    """The loader of a shipped file (relative to ROOT): by its own path, else by its folder."""
+    return LOADERS.get(path.as_posix()) or LOADERS.get(path.parent.as_posix())
+
+
 SHIPPED = sorted(p.relative_to(ROOT) for folder in ("configs", "keyframes") for p in (ROOT / folder).glob("**/*.toml")
-                 if p.parent.relative_to(ROOT).as_posix() in LOADERS)
+                 if loader(p.relative_to(ROOT)))
 
 
-def test_every_config_folder_is_covered():
-    folders = {p.parent.relative_to(ROOT).as_posix() for p in (ROOT / "configs").glob("**/*.toml")}
-    assert folders <= set(LOADERS), f"no loader for {sorted(folders - set(LOADERS))}: add it here"
+def test_every_config_file_is_covered():
+    files = [p.relative_to(ROOT) for p in (ROOT / "configs").glob("**/*.toml")]
+    missing = sorted(str(p) for p in files if not loader(p))
+    assert not missing, f"no loader for {missing}: add it here"
     assert len(SHIPPED) >= 10
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=str)
 def test_a_shipped_file_loads_through_its_schema(path):
-    LOADERS[path.parent.as_posix()](ROOT / path)
+    loader(path)(ROOT / path)
