@@ -228,6 +228,8 @@ class OracleSource:
                      for sy, ny in ((1, "pos"), (-1, "neg"))]
             self.goals[nx] = (posts, m.geom(f"goal_{nx}_x_crossbar").id)
         self.corners = field_corners(cfg)
+        self.corner_xyz = np.array([[c.xy[0], c.xy[1], LINE_THICKNESS + 1e-3] for c in self.corners])
+        self.post_mid = np.array([[*xy, self.post_top / 2] for posts, _ in self.goals.values() for xy, _ in posts])
 
     # ------------------------------------------------------------ frames
     def ground_in_world(self) -> np.ndarray:
@@ -400,10 +402,18 @@ class OracleSource:
         vis = self.params.visibility
         out = empty_goal()
         candidates = []  # (goal name, [(post index, ground xy, r)])
+        # cull: posts behind the camera or far beside the image need no closer look
+        mid = self.post_mid @ w2g[:3, :3].T + w2g[:3, 3]
+        mx, _ = ht.pixel_of(mid[:, 0], mid[:, 1], mid[:, 2])
+        width, _ = ht.size_px()
+        near = np.isfinite(mx) & (mx > -0.5 * width) & (mx < 1.5 * width)
         slot = 0
         for gname, (posts, crossbar) in self.goals.items():
             seen_posts = []
             for (fx, fy), geom in posts:
+                if not near[slot]:
+                    slot += 1
+                    continue
                 zs = np.linspace(0.05, self.post_top - 0.1, vis.post_samples) if vis.post_samples > 1 \
                     else np.array([self.post_top / 2])
                 pts = np.stack([np.full_like(zs, fx), np.full_like(zs, fy), zs], axis=1)
@@ -474,16 +484,15 @@ class OracleSource:
     def _corner(self, ht, origin, w2g, u, n) -> dict:
         p = self.params.corner
         out = empty_corner()
-        z = LINE_THICKNESS + 1e-3
-        best = None
-        for c in self.corners:
-            gp = w2g[:3, :3] @ np.array([c.xy[0], c.xy[1], z]) + w2g[:3, 3]
-            r = math.hypot(gp[0], gp[1])
-            if r > p.max_range_m or (best is not None and r >= best[1]):
-                continue
-            share, _ = self._seen(ht, origin, w2g, np.array([[c.xy[0], c.xy[1], z]]), ())
-            if share >= 1.0:
-                best = (c, r, gp)
+        gp_all = self.corner_xyz @ w2g[:3, :3].T + w2g[:3, 3]
+        px, py = ht.pixel_of(gp_all[:, 0], gp_all[:, 1], gp_all[:, 2])
+        r_all = np.hypot(gp_all[:, 0], gp_all[:, 1])
+        inside = ht.in_image(px, py) & np.isfinite(px) & (r_all <= p.max_range_m)
+        best = None  # the nearest corner seen (detectCorner picks the closest)
+        for i in np.flatnonzero(inside)[np.argsort(r_all[inside])]:
+            if self._unblocked(origin, self.corner_xyz[i], ()):
+                best = (self.corners[i], float(r_all[i]), gp_all[i])
+                break
         if best is not None and u[0] >= p.miss_probability(best[1]):
             c, _, gp = best
             x, y, _ = self._noisy(p, gp[0], gp[1], n[0], n[1])

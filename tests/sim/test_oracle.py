@@ -9,7 +9,7 @@ import pytest
 
 from runtime.config import ConfigError
 from sim.ground_truth import PixelClass, PixelClasses
-from sim.oracle import (DEFAULT_PATH, GOAL_BOTH, GOAL_LEFT, GOAL_RIGHT, SOURCE_ORACLE, BallOracleParams,
+from sim.oracle import (CORNER_L, DEFAULT_PATH, GOAL_BOTH, GOAL_LEFT, GOAL_RIGHT, SOURCE_ORACLE, BallOracleParams,
                         GoalOracleParams, OracleParams, OracleSource, load_oracle_params, oracle_rng)
 from sim.scene import load_scene
 from sim.world import World
@@ -185,3 +185,21 @@ def test_the_shipped_file_is_the_schema_defaults_and_bad_values_are_named(tmp_pa
     with pytest.raises(ConfigError) as err:
         load_oracle_params(bad)
     assert "ball.miss_per_m" in str(err.value) and str(bad) in str(err.value)
+
+
+def test_a_field_corner_ahead_is_an_l_corner_with_its_two_lines(world):
+    place(world, robot=(3.5, 2.0, 45.0), ball=(-2.0, 0.0))
+    params = exact_params()
+    params.corner = params.corner.model_copy(update=EXACT)
+    corner = OracleSource(world, "blue1", params).percepts("top")["vcm.corner"]
+    assert corner["detect"] == 1 and corner["type"] == CORNER_L
+    x, y, yaw = world.torso_pose("blue1")
+
+    def ground(fx, fy):
+        c, s = math.cos(yaw), math.sin(yaw)
+        return [c * (fx - x) + s * (fy - y), -s * (fx - x) + c * (fy - y)]
+
+    arm = params.corner.arm_m
+    assert corner["v"][:2] == pytest.approx(ground(4.5, 3.0), abs=0.02)
+    assert corner["v1"][:2] == pytest.approx(ground(4.5 - arm, 3.0), abs=0.02)  # along the sideline
+    assert corner["v2"][:2] == pytest.approx(ground(4.5, 3.0 - arm), abs=0.02)  # along the goal line
