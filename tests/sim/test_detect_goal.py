@@ -33,20 +33,11 @@ def params() -> GoalParams:
     return load_goal_params()
 
 
-def look(world, x, y, yaw_deg, cam="top"):
+def look(world, params, x, y, yaw_deg, cam="top"):
     world.place_robot(ROBOT, x, y, yaw_deg)
     world.step(30)
     truth = {k: in_robot_frame(world, ROBOT, *xy) for k, xy in posts(world).items()}
-    return detect_goal(frame(world, ROBOT, cam), params_cache()), truth
-
-
-_P: list = []
-
-
-def params_cache():
-    if not _P:
-        _P.append(load_goal_params())
-    return _P[0]
+    return detect_goal(frame(world, ROBOT, cam), params), truth
 
 
 def near(v, truth) -> bool:
@@ -59,8 +50,8 @@ def assert_named(goal):
 
 
 @pytest.mark.parametrize("x, y, yaw", [(3.6, 0.0, 40.0), (2.5, 0.8, 20.0), (3.2, 1.6, -10.0)])
-def test_a_post_left_of_the_crossbar_is_typed_left(world, x, y, yaw):
-    goal, truth = look(world, x, y, yaw)
+def test_a_post_left_of_the_crossbar_is_typed_left(world, params, x, y, yaw):
+    goal, truth = look(world, params, x, y, yaw)
     assert goal.detect == 1 and goal.type == LEFT, (goal.type, [r.text() for r in goal.rejected])
     assert near(goal.v1, truth["left"]), (goal.v1, truth)
     assert goal.v1[2:] == (0.0, 1.0) and goal.v2 == (0.0, 0.0, 0.0, 1.0)
@@ -68,16 +59,16 @@ def test_a_post_left_of_the_crossbar_is_typed_left(world, x, y, yaw):
 
 
 @pytest.mark.parametrize("x, y, yaw", [(3.6, 0.0, -40.0), (3.0, -1.5, 10.0), (3.3, 1.0, -35.0)])
-def test_a_post_right_of_the_crossbar_is_typed_right(world, x, y, yaw):
-    goal, truth = look(world, x, y, yaw)
+def test_a_post_right_of_the_crossbar_is_typed_right(world, params, x, y, yaw):
+    goal, truth = look(world, params, x, y, yaw)
     assert goal.detect == 1 and goal.type == RIGHT, (goal.type, [r.text() for r in goal.rejected])
     assert near(goal.v1, truth["right"]), (goal.v1, truth)
     assert_named(goal)
 
 
 @pytest.mark.parametrize("x, y, yaw", [(0.0, 0.0, 0.0), (1.5, 0.0, 0.0), (2.5, 0.8, -20.0), (2.0, 2.0, -20.0)])
-def test_two_posts_in_view_are_both_found(world, x, y, yaw):
-    goal, truth = look(world, x, y, yaw)
+def test_two_posts_in_view_are_both_found(world, params, x, y, yaw):
+    goal, truth = look(world, params, x, y, yaw)
     assert goal.detect == 1 and goal.type == BOTH, [r.text() for r in goal.rejected]
     assert near(goal.v1, truth["left"]) and near(goal.v2, truth["right"]), (goal.v1, goal.v2, truth)
     # consistent: v1 is the left one, and they are a goal's width apart
@@ -94,17 +85,16 @@ def test_two_posts_in_view_are_both_found(world, x, y, yaw):
     assert vcm["color"] == int(YELLOW)
 
 
-def test_lines_robots_and_markers_are_not_posts():
+def test_lines_robots_and_markers_are_not_posts(params):
     """blue2 in the default scene looks down the field over lines, the centre circle and robots
     with their team markers, away from both goals (+y side): no post."""
-    p = params_cache()
     with World("default") as w:
         for rid, (x, y, yaw) in (("blue2", (-0.5, 0.0, 90.0)), ("blue4", (0.0, 0.6, -90.0))):
             w.place_robot(rid, x, y, yaw)
         w.step(20)
         for rid in ("blue2", "blue4"):
             for cam in ("top", "bottom"):
-                goal = detect_goal(frame(w, rid, cam), p)
+                goal = detect_goal(frame(w, rid, cam), params)
                 assert goal.detect == 0, (rid, cam, goal)
                 assert_named(goal)
 
