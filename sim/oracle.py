@@ -6,7 +6,7 @@
 For `perception = "oracle"`: games and behaviour tests run without rendering or detectors, and
 what reaches the world model has the detectors' form (UPenn's vcm field names, reference
 upenn-runtime.md §2.2 and §9), their limits (what one camera sees now) and their kind of errors.
-Only `vcm.image.source` (1 here, 0 from vision) tells the two modes apart.
+Only `vcm.status.oracle` (1 here, 0 from vision; written by the cognition loop) tells the two modes apart.
 
 What is seen. An object is seen by a camera when at least `min_visible_fraction` of its sample
 points (ball: its centre and 4 points at 0.7 radius around it across the line of sight; a post:
@@ -61,9 +61,8 @@ from sim.field import LINE_THICKNESS, field_landmarks, post_centre_x, post_centr
 
 # the tables whose fields `percepts` fills (the cognition loop writes them; vcm.goal and vcm.corner
 # come with the vision tables of runtime/shm/tables.py)
-WRITES = ("vcm.image", "vcm.ball", "vcm.goal", "vcm.corner")
+WRITES = ("vcm.ball", "vcm.goal", "vcm.corner")
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "vision" / "oracle.toml"
-SOURCE_VISION, SOURCE_ORACLE = 0, 1  # vcm.image.source
 ORACLE_STREAM = 0x6F7263  # third seed word of the oracle's generators ("orc"): distinct from other streams
 GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT, GOAL_BOTH = 0, 1, 2, 3  # vcm.goal.type
 CORNER_L, CORNER_T = 1, 2  # vcm.corner.type (detectCorner.lua: 1 for L, 2 for T)
@@ -307,8 +306,7 @@ class OracleSource:
         origin = self.world.data.cam_xpos[self.world.camera_ids[(self.robot_id, camera)]].copy()
         u = self.rng.random(16)
         n = self.rng.standard_normal(12)
-        out = {"vcm.image": {"source": SOURCE_ORACLE},
-               "vcm.ball": self._ball(ht, origin, w2g, u[0:4], n[0:2]),
+        out = {"vcm.ball": self._ball(ht, origin, w2g, u[0:4], n[0:2]),
                "vcm.goal": self._goal(ht, origin, w2g, u[4:12], n[2:10]),
                "vcm.corner": self._corner(ht, origin, w2g, u[12:16], n[10:12])}
         return {table: {k: [float(a) for a in v] if isinstance(v, list) else float(v) for k, v in fields.items()}

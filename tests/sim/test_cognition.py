@@ -286,7 +286,7 @@ def test_an_oracle_source_fills_the_same_tables_and_only_the_flag_tells(vision_w
         assert st["oracle"] == 1 and st["source"] == "oracle"
 
 
-def test_perception_oracle_without_sim_oracle_is_one_clear_message(tmp_path, ns):
+def test_perception_oracle_publishes_ground_truth_percepts_flagged_as_oracle(tmp_path, ns):
     scene = (ROOT / "configs/scenes/vision.toml").read_text().replace('perception = "vision"', 'perception = "oracle"')
     path = tmp_path / "oracle.toml"
     path.write_text(scene)
@@ -295,8 +295,16 @@ def test_perception_oracle_without_sim_oracle_is_one_clear_message(tmp_path, ns)
     except ModuleNotFoundError:
         with World(path) as world, pytest.raises(ValueError, match="needs sim/oracle.py"):
             install_software(world, ns)
-    else:
-        pytest.skip("sim/oracle.py exists: its own tests cover the oracle")
+        return
+    # with sim/oracle.py: the cognition loop publishes ground-truth percepts, flagged as such
+    with World(path) as world, install_software(world, ns):
+        world.move_ball(1.0, 0.0)  # 1 m ahead of blue1
+        world.step(60)
+        assert world.faults == []
+        ball = attach("blue1", "vcm.ball", ns).read()
+        status = attach("blue1", "vcm.status", ns).read()
+        assert status["oracle"] == 1 and status["frames"] >= 10
+        assert ball["detect"] == 1 and ball["v"][0] == pytest.approx(1.0, abs=0.3) and abs(ball["v"][1]) < 0.3
 
 
 # ---------------------------------------------------------------- scenes and wiring

@@ -9,7 +9,7 @@ import pytest
 
 from runtime.config import ConfigError
 from sim.ground_truth import PixelClass, PixelClasses
-from sim.oracle import (CORNER_L, DEFAULT_PATH, GOAL_BOTH, GOAL_LEFT, GOAL_RIGHT, SOURCE_ORACLE, BallOracleParams,
+from sim.oracle import (CORNER_L, DEFAULT_PATH, GOAL_BOTH, GOAL_LEFT, GOAL_RIGHT, BallOracleParams,
                         GoalOracleParams, OracleParams, OracleSource, load_oracle_params, oracle_rng)
 from sim.scene import load_scene
 from sim.world import World
@@ -52,7 +52,7 @@ def test_a_ball_in_front_is_reported_where_it_is_and_where_the_renderer_draws_it
     place(world, ball=(1.5, 0.3))
     out = OracleSource(world, "blue1", exact_params()).percepts("top")
     ball = out["vcm.ball"]
-    assert out["vcm.image"]["source"] == SOURCE_ORACLE
+    assert set(out) == {"vcm.ball", "vcm.goal", "vcm.corner"}
     assert ball["detect"] == 1
     r, a = relative(world, (1.5, 0.3))
     assert ball["r"] == pytest.approx(r, abs=0.01)
