@@ -431,32 +431,45 @@ def _fit_circle(pts: np.ndarray) -> tuple[float, float, float, float]:
     return float(cx), float(cy), r, rms
 
 
+def _arc_span_deg(pts: np.ndarray, cx: float, cy: float) -> float:
+    """Angle at the centre covered by the points (360 minus the largest empty gap)."""
+    ang = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
+    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))
+    return math.degrees(2 * math.pi - gaps.max())
+
+
 def _centre_circle(lines: list[Line], p: LineParams) -> tuple[tuple[float, float, float] | None, set[int]]:
-    """Step 4: the circle (x, y, r) and the indices of the lines on it."""
+    """Step 4: the circle (x, y, r) and the indices of the lines on it.
+
+    Seeds: each short line's own circle fit (an arc of the circle is visibly curved) and the fit
+    of all short lines together; a seed of about the right radius collects the lines whose points
+    lie on it, the union is refitted and must pass radius, rms and arc-span checks. The passing
+    fit with the most points wins."""
     cand = [i for i, ln in enumerate(lines) if ln.length_m <= p.circle_max_chord_m and len(ln.points_m) >= 3]
-    while cand:
-        pts = np.concatenate([lines[i].points_m[:: max(1, len(lines[i].points_m) // 60)] for i in cand])
-        if len(pts) < 6:
-            return None, set()
-        cx, cy, r, rms = _fit_circle(pts)
-        ang = np.unwrap(np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx)))
-        gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))
-        span = math.degrees(2 * math.pi - gaps.max())
-        if abs(r - p.circle_radius_m) <= p.circle_radius_tol_m and rms <= p.circle_max_rms_m and span >= p.circle_min_arc_deg:
-            on = set()
-            for i in cand:
-                q = lines[i].points_m
-                if np.median(np.abs(np.hypot(q[:, 0] - cx, q[:, 1] - cy) - r)) <= 2 * p.circle_max_rms_m:
-                    on.add(i)
-            return (cx, cy, r), on
-        if len(cand) == 1:
-            return None, set()
-        # drop the line that fits a circle of the right radius worst and try again
-        def misfit(i):
-            q = lines[i].points_m
-            return float(np.mean(np.abs(np.hypot(q[:, 0] - cx, q[:, 1] - cy) - p.circle_radius_m)))
-        cand.remove(max(cand, key=misfit))
-    return None, set()
+    if not cand:
+        return None, set()
+    pts = {i: lines[i].points_m[:: max(1, len(lines[i].points_m) // 60)] for i in cand}
+    seeds = [_fit_circle(pts[i]) for i in cand if len(pts[i]) >= 5]
+    everything = np.concatenate([pts[i] for i in cand])
+    if len(everything) >= 6:
+        seeds.append(_fit_circle(everything))
+    best, best_n = None, 0
+    near = 2 * p.circle_max_rms_m
+    for cx, cy, r, _ in seeds:
+        if abs(r - p.circle_radius_m) > p.circle_radius_tol_m:
+            continue
+        on = {i for i in cand if np.median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r)) <= near}
+        if not on:
+            continue
+        union = np.concatenate([pts[i] for i in sorted(on)])
+        if len(union) < 6:
+            continue
+        fx, fy, fr, rms = _fit_circle(union)
+        if (abs(fr - p.circle_radius_m) <= p.circle_radius_tol_m and rms <= p.circle_max_rms_m
+                and _arc_span_deg(union, fx, fy) >= p.circle_min_arc_deg and len(union) > best_n):
+            on = {i for i in cand if np.median(np.abs(np.hypot(pts[i][:, 0] - fx, pts[i][:, 1] - fy) - fr)) <= near}
+            best, best_n = ((fx, fy, fr), on), len(union)
+    return best if best is not None else (None, set())
 
 
 def _corners(lines: list[Line], circle, frame: VisionFrame, p: LineParams, k: float,

@@ -138,6 +138,11 @@ def test_the_centre_circle_from_the_centre_spot_gives_no_corners(world, params, 
     for t, v in corner_candidates(world, out):
         assert np.hypot(*v) > 1.2, f"spurious corner {t} at {v} on the circle"
     assert out.corner.detect == 0 or np.hypot(*out.corner.v) > 1.2
+    # the circle is recognised and none of its arcs is left as a line
+    assert out.circle is not None and abs(out.circle[2] - 0.75) < 0.05
+    for ln in out.lines:
+        mid = np.add(ln.v1, ln.v2) / 2
+        assert ln.length_m > 1.6 or abs(np.hypot(*mid) - 0.75) > 0.1, f"circle arc left as a line: {ln.v1} {ln.v2}"
 
 
 def test_the_circle_is_reported_where_it_is(world, params):
