@@ -33,6 +33,7 @@ def load_vision_file(path: Path):
     loader = next(getattr(module, n) for n in spec.loaders if hasattr(module, n))
     return loader(path)
 
+
 ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
