@@ -191,6 +191,8 @@ VCM_LINE = register(TableSchema("vcm", "line", (
     array("endpoint12", MAX_LINES, "px", "labelA row of each line's first end", labels=LINE_LABELS),
     array("endpoint21", MAX_LINES, "px", "labelA column of each line's second end", labels=LINE_LABELS),
     array("endpoint22", MAX_LINES, "px", "labelA row of each line's second end", labels=LINE_LABELS),
+    array("lengths", MAX_LINES, "m", "ground length of each line (not in UPenn)", labels=LINE_LABELS),
+    array("angles", MAX_LINES, "rad", "ground direction of each line, in (-pi/2, pi/2] (not in UPenn)", labels=LINE_LABELS),
     array("v", 4, "m", "midpoint of the longest line relative to the body (x, y, z, 1)"),
     scalar("angle", "rad", "direction of the longest line on the ground (atan2 of its end-to-end vector)"),
 ), "field line detection of the last image"))
@@ -211,6 +213,7 @@ VCM_SPOT = register(TableSchema("vcm", "spot", (
     scalar("color", "", "label bit of the spot (16 white)"),
     array("v", 4, "m", "spot position relative to the body (x, y, z, 1)"),
     array("bboxB", 4, "px", "spot box in labelB (x0, x1, y0, y1)"),
+    array("centroid", 2, "px", "spot centre in labelA (column, row)"),
 ), "penalty spot detection of the last image"))
 
 STATUS_TEXT = 256

@@ -192,6 +192,10 @@ class LinePercept:
     def nLines(self) -> int:  # noqa: N802 (UPenn's name)
         return len(self.lines)
 
+    def vcm_tables(self) -> dict[str, dict[str, object]]:
+        """{table: fields} for both tables this detector fills (what the vision module writes)."""
+        return {"vcm.line": self.to_vcm(), "vcm.corner": self.corner.to_vcm()}
+
     def to_vcm(self) -> dict[str, object]:
         def col(fn):
             vals = [float(fn(ln)) for ln in self.lines[:MAX_LINES]]

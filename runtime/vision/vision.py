@@ -258,7 +258,8 @@ class Vision:
         for det in self.detectors:
             try:
                 percept = det.fn(frame, det.params)
-                out = percept.to_vcm()
+                # a detector of several tables (lines and corners) says which fields go where
+                out = percept.vcm_tables() if hasattr(percept, "vcm_tables") else percept.to_vcm()
                 values = self._split(det, out)
             except Exception as err:  # noqa: BLE001 - one detector's bug must not stop vision
                 for t in det.spec.tables:
