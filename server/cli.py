@@ -16,6 +16,7 @@ app = typer.Typer(
 def _register(argv: list[str]) -> None:
     from runtime.shm.cli import app as shm_app
     from server.cli_bench import app as bench_app, register_all
+    from server.cli_colortable import app as colortable_app
     from server.cli_run import run
     from server.cli_serve import serve
 
@@ -24,6 +25,7 @@ def _register(argv: list[str]) -> None:
 
     app.add_typer(shm_app, name="shm", help="Inspect the shared-memory blackboard of running robots.")
     app.add_typer(bench_app, name="bench", help="Run a benchmark from tests/bench and print its figures.")
+    app.add_typer(colortable_app, name="colortable", help="Train and inspect colortables (sim ground truth -> .raw).")
     app.command("run", help="Run a scene headless and print what happens.")(run)
     app.command("serve", help="Start the dashboard server (simulation, REST API, streams, web app).")(serve)
 
