@@ -1,6 +1,6 @@
 """`touchline colortable`: train the default colortable from the simulator's ground truth, show one.
 
-    touchline colortable train [--scenes 64] [--frames 4] [--seed 10000] [--out configs/vision/colortable.raw]
+    touchline colortable train [--scenes 96] [--frames 4] [--seed 10000] [--out configs/vision/colortable.raw]
     touchline colortable show configs/vision/colortable.raw
 
 `train` renders random training scenes (sim/colortable_training.py; seeds >= 10_000, never a
@@ -36,7 +36,7 @@ def _entries_table(title: str, rows: list[tuple[str, ...]], headers: tuple[str, 
 
 @app.command("train", help="Train a colortable from sim ground truth over random training scenes.")
 def train_cmd(
-    scenes: int = typer.Option(64, min=1, max=10_000, help="number of random training scenes"),
+    scenes: int = typer.Option(96, min=1, max=10_000, help="number of random training scenes"),
     frames: int = typer.Option(4, min=1, max=100, help="views per scene (each a top and a bottom frame)"),
     seed: int = typer.Option(10_000, min=10_000, max=2**31 - 1 - 10_000,
                              help="first scene seed (training seeds are >= 10000; benchmarks use the seeds below)"),

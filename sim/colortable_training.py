@@ -1,6 +1,6 @@
 """The default colortable, trained from the simulator's own ground truth (issue 12 item 4).
 
-    table = train_colortable(scenes=40, frames_per_scene=4, seed=10_000)   # a Colortable
+    table = train_colortable(scenes=96, frames_per_scene=4, seed=10_000)   # a Colortable
     table.write("configs/vision/colortable.raw", source=table.meta.source)
     lut = default_colortable()          # the shipped configs/vision/colortable.raw (cached)
 
@@ -66,7 +66,7 @@ from sim.scene import CONFIGS, Lighting, SceneConfig, load_scene
 
 DEFAULT_PATH = CONFIGS / "vision" / "colortable.raw"
 TRAIN_SEED_MIN = 10_000  # training scenes use seeds >= this; benchmarks and tests use seeds below it
-DEFAULT_SCENES = 64
+DEFAULT_SCENES = 96  # the shipped table: ~55 s here
 DEFAULT_FRAMES = 4
 INTENSITY_RANGE = (0.35, 1.5)   # the hall's light; dim.toml is 0.4
 TINT_RANGE = ((0.85, 1.1), (0.8, 1.05), (0.6, 1.1))  # R, G, B multipliers (dim.toml: 1.0, 0.85, 0.65)
