@@ -7,6 +7,7 @@ import pytest
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
 from runtime.motion.walk_params import load_walk_params
+from runtime.vision.colortable import Colortable
 from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
@@ -61,3 +62,11 @@ def test_every_config_file_is_covered():
 @pytest.mark.parametrize("path", SHIPPED, ids=str)
 def test_a_shipped_file_loads_through_its_schema(path):
     loader(path)(ROOT / path)
+
+
+def test_the_shipped_colortables_match_their_side_files():
+    tables = sorted((ROOT / "configs").glob("**/*.raw"))
+    assert tables, "the default colortable configs/vision/colortable.raw is shipped"
+    for raw in tables:
+        table = Colortable.read(raw)  # size and the side file's entry counts are checked
+        assert table.meta is not None, f"{raw} has no side file"
