@@ -52,6 +52,10 @@ from runtime.config import Strict, load_config
 from runtime.vision.frame import SCALE_A, Rejection, VisionFrame, check
 from runtime.vision.labels import FIELD, WHITE
 
+# the tables its percepts fill (the vision module writes them: runtime/vision/vision.py)
+READS: tuple[str, ...] = ()
+WRITES = ("vcm.line", "vcm.corner")
+
 DEFAULT_LINES_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "vision" / "lines.toml"
 MAX_LINES = 12  # vcm.line arrays are [12] (reference §2.2)
 REFERENCE_WIDTH_PX = 320  # label A width the pixel thresholds are given for
