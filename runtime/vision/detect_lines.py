@@ -24,8 +24,10 @@ Method (label A, vectorised; the only Python loops run over Hough segments and l
    min_angle_diff) and within `merge_dist_m` of each other are one field line (an occluder or a
    Hough gap split it).
 4. Centre circle: the shorter lines whose ground points fit one circle of the centre circle's
-   radius (algebraic fit, `circle_*`) are arcs of the circle, not lines: dropped, with any
-   corner on them or within `min_center_dist_m` of the circle's centre.
+   radius (algebraic fit, `circle_*`), each about as well as it fits its own straight line
+   (`circle_line_*`: the two short arms of an L fit such a circle too, but far worse than a
+   line), are arcs of the circle, not lines: dropped, with any corner on them or within
+   `min_center_dist_m` of the circle's centre.
 5. Corners: pairs of ground lines at ≥ `corner_min_angle_deg` (UPenn's max_angle_diff) whose
    intersection lies within `dist_threshold_m` of both segments, each at least
    `length_threshold_px` long. L when both end at the intersection (within `end_tol_m`), T when
@@ -113,6 +115,12 @@ class LineParams(Strict):
     circle_max_rms_m: float = _f(0.04, 0.001, 1.0, "m", "ground points' rms distance from the fitted circle")
     circle_max_chord_m: float = _f(1.6, 0.1, 10.0, "m", "only lines shorter than this can be circle arcs")
     circle_min_arc_deg: float = _f(35.0, 0.0, 360.0, "deg", "the arcs must span at least this angle at the centre")
+    circle_line_factor: float = _f(2.0, 1.0, 100.0, "1", "a line is an arc of the circle only if its points lie at "
+                                   "most this many times as far (median) from the circle as from their own straight "
+                                   "line (two short straight lines, an L, also fit a 0.75 m circle within the rms "
+                                   "above, but far worse than each fits its straight line)")
+    circle_line_slack_m: float = _f(0.005, 0.0, 0.5, "m", "... plus this (the ground noise of a short arc, whose "
+                                    "curvature is too small to show)")
 
 
 def load_lines_params(path: str | Path = DEFAULT_LINES_CONFIG) -> LineParams:
@@ -439,6 +447,13 @@ def _fit_circle(pts: np.ndarray) -> tuple[float, float, float, float]:
     return float(cx), float(cy), r, rms
 
 
+def _straight_residual(pts: np.ndarray) -> float:
+    """Median distance of points from their own principal axis (how straight they are)."""
+    c, u, _, _ = _fit(pts)
+    d = pts - c
+    return float(np.median(np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])))
+
+
 def _arc_span_deg(pts: np.ndarray, cx: float, cy: float) -> float:
     """Angle at the centre covered by the points (360 minus the largest empty gap)."""
     ang = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
@@ -451,22 +466,33 @@ def _centre_circle(lines: list[Line], p: LineParams) -> tuple[tuple[float, float
 
     Seeds: each short line's own circle fit (an arc of the circle is visibly curved) and the fit
     of all short lines together; a seed of about the right radius collects the lines whose points
-    lie on it, the union is refitted and must pass radius, rms and arc-span checks. The passing
-    fit with the most points wins."""
+    lie on it (and on it about as well as on their own straight line: `circle_line_*`), the union
+    is refitted and must pass radius, rms and arc-span checks. The passing fit with the most
+    points wins."""
     cand = [i for i, ln in enumerate(lines) if ln.length_m <= p.circle_max_chord_m and len(ln.points_m) >= 3]
     if not cand:
         return None, set()
     pts = {i: lines[i].points_m[:: max(1, len(lines[i].points_m) // 60)] for i in cand}
+    straight = {i: _straight_residual(pts[i]) for i in cand}
+    near = 2 * p.circle_max_rms_m
+
+    def on_circle(cx: float, cy: float, r: float) -> set[int]:
+        on = set()
+        for i in cand:
+            off = float(np.median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r)))
+            if off <= near and off <= p.circle_line_factor * straight[i] + p.circle_line_slack_m:
+                on.add(i)
+        return on
+
     seeds = [_fit_circle(pts[i]) for i in cand if len(pts[i]) >= 5]
     everything = np.concatenate([pts[i] for i in cand])
     if len(everything) >= 6:
         seeds.append(_fit_circle(everything))
     best, best_n = None, 0
-    near = 2 * p.circle_max_rms_m
     for cx, cy, r, _ in seeds:
         if abs(r - p.circle_radius_m) > p.circle_radius_tol_m:
             continue
-        on = {i for i in cand if np.median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r)) <= near}
+        on = on_circle(cx, cy, r)
         if not on:
             continue
         union = np.concatenate([pts[i] for i in sorted(on)])
@@ -475,8 +501,9 @@ def _centre_circle(lines: list[Line], p: LineParams) -> tuple[tuple[float, float
         fx, fy, fr, rms = _fit_circle(union)
         if (abs(fr - p.circle_radius_m) <= p.circle_radius_tol_m and rms <= p.circle_max_rms_m
                 and _arc_span_deg(union, fx, fy) >= p.circle_min_arc_deg and len(union) > best_n):
-            on = {i for i in cand if np.median(np.abs(np.hypot(pts[i][:, 0] - fx, pts[i][:, 1] - fy) - fr)) <= near}
-            best, best_n = ((fx, fy, fr), on), len(union)
+            on = on_circle(fx, fy, fr)
+            if on:
+                best, best_n = ((fx, fy, fr), on), len(union)
     return best if best is not None else (None, set())
 
 
