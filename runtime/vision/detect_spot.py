@@ -7,7 +7,10 @@ Reads: a `VisionFrame` (label A, its HeadTransform). Gives: `SpotPercept` (vcm.s
 detect, v, centroid) with the rejected candidates.
 
 Method: connected regions of white below the horizon (cv2.connectedComponentsWithStats, 8-way),
-pre-filtered on their statistics all at once (area, size), then per remaining candidate:
+pre-filtered on their statistics all at once (area, size), then per remaining candidate, the
+`MAX_CANDIDATES` whose box is closest to the mark's projected size first (a white goal net below
+the horizon and a far line, which breaks into dashes thinner than a pixel, give many small white
+regions; smallest first, they used up the budget before the mark was looked at):
 - size: its bounding box must be about as wide and as tall as the mark would be at its row (the
   mark's size projected through the HeadTransform across and down the image), between
   `min_size_factor` and `max_size_factor` of it, give or take `size_slack_px`; a line piece,
@@ -37,7 +40,7 @@ from runtime.vision.frame import SCALE_A, Rejection, VisionFrame, check
 from runtime.vision.labels import FIELD, WHITE
 
 DEFAULT_SPOT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "vision" / "spot.toml"
-MAX_CANDIDATES = 20  # candidates examined one by one after the vectorised pre-filter (smallest first)
+MAX_CANDIDATES = 20  # candidates examined one by one after the vectorised pre-filter (best size match first)
 
 
 def _f(default, lo, hi, unit: str, description: str):
@@ -102,7 +105,11 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     plausible = ((area >= p.min_area_px * k * k) & (exp_w > 0)
                  & (bw <= p.max_size_factor * exp_w + slack) & (bh <= p.max_size_factor * exp_h + slack))
     order = np.flatnonzero(plausible)
-    order = order[np.argsort(area[order], kind="stable")][:MAX_CANDIDATES]
+    # closest to the mark's projected size first (not smallest first: the specks of a white net,
+    # labelled WHITE like the lines, and the dashes a far line breaks into would fill the budget)
+    misfit = (np.abs(np.log((bw[order] + 1.0) / (exp_w[order] + 1.0)))
+              + np.abs(np.log((bh[order] + 1.0) / (exp_h[order] + 1.0))))
+    order = order[np.argsort(misfit, kind="stable")][:MAX_CANDIDATES]
     green = (a & FIELD) != 0
     best = None
     for i in order:
