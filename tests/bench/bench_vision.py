@@ -770,7 +770,14 @@ def _why_missed(fr: Frame, what: str) -> str:
             if x0 - 3 <= tx <= x1 + 3 and (what != "ball" or y0 - 3 <= ty <= y1 + 3):
                 return rej.check
     if what == "ball" and p is not None and p.detect:
+        bx, by = p.centroid
+        if any(abs(bx - tx) <= max(2.0, p.axisMajor) and abs(by - ty) <= max(2.0, p.axisMajor) for tx, ty in targets):
+            return "detected there, position off"
         return "another candidate won"
+    if what != "ball" and p is not None and p.detect:
+        boxes = [p.postBoundingBox1] + ([p.postBoundingBox2] if int(p.type) == GOAL_BOTH else [])
+        if any(b[0] - 2 <= tx <= b[1] + 2 for b in boxes for tx, _ in targets):
+            return "detected there, position off"
     return "no candidate"
 
 
