@@ -24,9 +24,12 @@ Steps
    (orange, cyan, robot blue and pink pixels / box) <= max_bad_color_ratio.
 4. Position (the post's foot on the ground, z = 0): where the post's bottom is inside the image
    (not on the last rows), the bottom's pixel projected on the ground; otherwise (or if the two
-   disagree by more than `foot_width_ratio`: a robot hiding the foot) from the post's width in
-   pixels against `post_diameter_m`. A vertical cylinder at horizontal image angle φ is
-   f·D/(d·cos²φ) pixels wide at horizontal distance d, hence d = f·D/(width·cos²φ).
+   disagree by more than `foot_width_ratio` beyond the width's own ±1 px uncertainty: a robot
+   hiding the foot) from the post's width in pixels against `post_diameter_m`. A vertical
+   cylinder at horizontal image angle φ is f·D/(d·cos²φ) pixels wide at horizontal distance d,
+   hence d = f·D/(width·cos²φ). A post too thin for that ("width for distance" <
+   `min_width_for_distance`, label A px at 320 wide) with no usable foot is dropped: one pixel
+   more or less is ±50 % of its distance.
 5. Two posts passing: "post separation" (centroid distance / the taller post's length, in
    `separation_ratio`) must hold, then type 3, v1 = the left post in the image, v2 = the right
    one. Otherwise the larger post alone: the crossbar is looked for in label A within ±5 post
@@ -97,6 +100,8 @@ class GoalParams(Strict):
         "keeps the goal frame's 0.04 m bars, behind the post, out of the offset)", "", ge=0.0)
     min_area_unknown: float = _f("yellow label A pixels an untyped single post needs (UPenn "
                                  "th_min_area_unknown_post 200; count: × s²)", "px", ge=0.0)
+    min_width_for_distance: float = _f("a post without a usable foot needs this width (label A px at 320 wide, "
+                                       "scaled) for a distance from its width (ours)", "px", ge=0.0)
     foot_width_ratio: float = _f("the foot's projection is used while it is within this factor of the "
                                  "width-based distance (a hidden foot projects too far)", "", ge=1.0)
 
@@ -155,7 +160,7 @@ class _Post:
         setattr(percept, f"postOrientation{k}", float(self.st.orientation_rad))
 
 
-def _position(frame: VisionFrame, st, p: GoalParams) -> Vec4 | None:
+def _position(frame: VisionFrame, st, p: GoalParams, rej: list | None = None) -> Vec4 | None:
     """The post's foot on the ground (module doc, step 4); None if neither way gives one."""
     t = frame.transform
     a = frame.label_a
@@ -166,6 +171,9 @@ def _position(frame: VisionFrame, st, p: GoalParams) -> Vec4 | None:
     width = max(st.width, 1.0)
     phi = math.atan((st.cx - ox) / f)
     d_width = f * p.post_diameter_m / (width * math.cos(phi) ** 2)
+    # the width is known to a pixel: the range of distances it allows
+    d_near = f * p.post_diameter_m / ((width + 1.0) * math.cos(phi) ** 2)
+    d_far = f * p.post_diameter_m / (max(width - 1.0, 0.5) * math.cos(phi) ** 2)
     ray = t.rays(st.cx, st.cy, SCALE_A)
     horiz = math.hypot(ray[0], ray[1])
     width_xy = None
@@ -180,9 +188,13 @@ def _position(frame: VisionFrame, st, p: GoalParams) -> Vec4 | None:
         gx, gy = float(gx), float(gy)
         if math.isfinite(gx):
             d_foot = math.hypot(gx - cam[0], gy - cam[1])
-            if width_xy is None or 1 / p.foot_width_ratio <= d_foot / d_width <= p.foot_width_ratio:
+            if width_xy is None or d_near / p.foot_width_ratio <= d_foot <= d_far * p.foot_width_ratio:
                 return (gx, gy, 0.0, 1.0)
     if width_xy is None:
+        return None
+    s = a.shape[1] / UPENN_WIDTH_A
+    if rej is not None and not check(rej, DETECTOR, "width for distance", st.width, ">=",
+                                     p.min_width_for_distance * s, st.box):
         return None
     return (float(width_xy[0]), float(width_xy[1]), 0.0, 1.0)
 
@@ -283,7 +295,7 @@ def detect_goal(frame: VisionFrame, p: GoalParams) -> GoalPercept:
         bad = int(np.count_nonzero(a[y0:y1 + 1, x0:x1 + 1] & BAD_COLORS))
         if not check(rej, DETECTOR, "bad colour", bad / st.box_area, "<=", p.max_bad_color_ratio, box):
             continue
-        v = _position(frame, st, p)
+        v = _position(frame, st, p, rej)
         if v is None:
             continue
         posts.append(_Post(st, v))
