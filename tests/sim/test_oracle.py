@@ -179,7 +179,9 @@ def test_the_same_seed_gives_the_same_percepts(world):
 
 
 def test_the_shipped_file_is_the_schema_defaults_and_bad_values_are_named(tmp_path):
-    assert load_oracle_params(DEFAULT_PATH) == OracleParams()
+    shipped = load_oracle_params(DEFAULT_PATH)  # fitted by `touchline bench vision` from the real detectors
+    upper = OracleParams()  # the schema's defaults: UPenn's stated errors as upper bounds
+    assert shipped.ball.range_sd_frac < upper.ball.range_sd_frac and shipped.goal.miss_per_m > 0
     bad = tmp_path / "oracle.toml"
     bad.write_text("[ball]\nmiss_per_m = 3.0\n")
     with pytest.raises(ConfigError) as err:
