@@ -23,13 +23,18 @@ Steps
    in aspect_ratio; "edge margin" (from the left/right image edge) >= edge_margin; "bad colour"
    (orange, cyan, robot blue and pink pixels / box) <= max_bad_color_ratio.
 4. Position (the post's foot on the ground, z = 0): where the post's bottom is inside the image
-   (not on the last rows), the bottom's pixel projected on the ground; otherwise (or if the two
-   disagree by more than `foot_width_ratio` beyond the width's own ±1 px uncertainty: a robot
-   hiding the foot) from the post's width in pixels against `post_diameter_m`. A vertical
-   cylinder at horizontal image angle φ is f·D/(d·cos²φ) pixels wide at horizontal distance d,
-   hence d = f·D/(width·cos²φ). A post too thin for that ("width for distance" <
-   `min_width_for_distance`, label A px at 320 wide) with no usable foot is dropped: one pixel
-   more or less is ±50 % of its distance.
+   (not on the last rows), the bottom's pixel projected on the ground (label A row j samples
+   camera row 2j: projected at j − 0.25). A bar whose foot is nearer than its width allows
+   (the width-based distance with the width's ±1 px, / `foot_width_ratio`) is too thin for a post
+   standing there and is dropped ("width at foot": the goal frame's 0.04 m uprights). The foot is
+   not used (a robot hiding it: the visible bottom projects too far) if it is farther than
+   `foot_width_ratio` beyond the width's range, or if the post's yellow reaches higher in the
+   image than a whole post (crossbar top, `post_height_m` + `post_diameter_m`) standing at the
+   foot would (`max_length_ratio` + 1 px); the position then comes from the post's width in
+   pixels against `post_diameter_m`. A vertical cylinder at horizontal image angle φ is
+   f·D/(d·cos²φ) pixels wide at horizontal distance d, hence d = f·D/(width·cos²φ). A post too
+   thin for that ("width for distance" < `min_width_for_distance`, label A px at 320 wide) with
+   no usable foot is dropped: one pixel more or less is ±50 % of its distance.
 5. Two posts passing: "post separation" (centroid distance / the taller post's length, in
    `separation_ratio`) must hold, then type 3, v1 = the left post in the image, v2 = the right
    one. Otherwise the larger post alone: the crossbar is looked for in label A within ±5 post
@@ -103,7 +108,12 @@ class GoalParams(Strict):
     min_width_for_distance: float = _f("a post without a usable foot needs this width (label A px at 320 wide, "
                                        "scaled) for a distance from its width (ours)", "px", ge=0.0)
     foot_width_ratio: float = _f("the foot's projection is used while it is within this factor of the "
-                                 "width-based distance (a hidden foot projects too far)", "", ge=1.0)
+                                 "width-based distance (a hidden foot projects too far); a bar whose foot is "
+                                 "nearer than the width's distance / this is too thin for a post there "
+                                 "(\"width at foot\": the goal frame's uprights)", "", ge=1.0)
+    max_length_ratio: float = _f("the foot's projection is used only while the post's yellow is at most this "
+                                 "factor (+ 1 px) longer in the image than a whole post standing there (ours: a "
+                                 "robot hiding the foot)", "", ge=1.0)
 
 
 def load_goal_params(path: str | Path = DEFAULT_GOAL_CONFIG) -> GoalParams:
@@ -160,43 +170,81 @@ class _Post:
         setattr(percept, f"postOrientation{k}", float(self.st.orientation_rad))
 
 
+def _row(j: float) -> float:
+    """Label A row j samples camera row 2j: in HeadTransform's label A coordinates (pixel centres
+    of 2×2 blocks) that is j − 0.25."""
+    return j - 0.25
+
+
+def _width_distance(t, cx: float, cy: float, width: float, diameter: float) -> tuple[float, np.ndarray] | None:
+    """(horizontal distance, the ray's horizontal unit direction) of a vertical post `width` label
+    A px wide at the label A pixel (cx, cy) (module doc, step 4: d = f·D/(width·cos²φ)); None for a
+    ray with no horizontal part. (Projecting the width through the pitched camera instead ranged the
+    close posts still missed even farther: the measured width of those is short, not foreshortened.)"""
+    f = t.focal_px(SCALE_A)
+    ox, _ = t.centre_px(SCALE_A)
+    phi = math.atan((cx - ox) / f)
+    ray = t.rays(cx, _row(cy), SCALE_A)
+    horiz = math.hypot(ray[0], ray[1])
+    if horiz < 1e-6:
+        return None
+    b = np.array([ray[0] / horiz, ray[1] / horiz, 0.0])
+    return f * diameter / (max(width, 1e-6) * math.cos(phi) ** 2), b
+
+
 def _position(frame: VisionFrame, st, p: GoalParams, rej: list | None = None) -> Vec4 | None:
     """The post's foot on the ground (module doc, step 4); None if neither way gives one."""
     t = frame.transform
     a = frame.label_a
     h, _ = a.shape
-    f = t.focal_px(SCALE_A)
-    ox, _ = t.centre_px(SCALE_A)
     cam = t.position_m
     width = max(st.width, 1.0)
-    phi = math.atan((st.cx - ox) / f)
-    d_width = f * p.post_diameter_m / (width * math.cos(phi) ** 2)
+    ranged = _width_distance(t, st.cx, st.cy, width, p.post_diameter_m)
+    if ranged is None:
+        return None
+    d_width, b = ranged
+    w1 = d_width * width  # width of the post at 1 m
     # the width is known to a pixel: the range of distances it allows
-    d_near = f * p.post_diameter_m / ((width + 1.0) * math.cos(phi) ** 2)
-    d_far = f * p.post_diameter_m / (max(width - 1.0, 0.5) * math.cos(phi) ** 2)
-    ray = t.rays(st.cx, st.cy, SCALE_A)
-    horiz = math.hypot(ray[0], ray[1])
-    width_xy = None
-    if horiz > 1e-6:
-        width_xy = (cam[0] + d_width * ray[0] / horiz, cam[1] + d_width * ray[1] / horiz)
+    d_near, d_far = w1 / (width + 1.0), w1 / max(width - 1.0, 0.5)
+    width_xy = (cam[0] + d_width * b[0], cam[1] + d_width * b[1])
     x0, y0, x1, y1 = st.box
     if y1 < h - 2:
         rows = a[max(y0, y1 - 2):y1 + 1, x0:x1 + 1] & YELLOW
         cols = np.nonzero(rows)[1]
         fx = x0 + float(cols.mean()) if cols.size else st.cx
-        gx, gy = t.project(fx, y1 + 0.5, 0.0, SCALE_A)
+        gx, gy = t.project(fx, _row(y1 + 0.5), 0.0, SCALE_A)
         gx, gy = float(gx), float(gy)
         if math.isfinite(gx):
             d_foot = math.hypot(gx - cam[0], gy - cam[1])
-            if width_xy is None or d_near / p.foot_width_ratio <= d_foot <= d_far * p.foot_width_ratio:
+            # a bar thinner than a post standing at its foot: the goal frame's 0.04 m uprights
+            if rej is not None and not check(rej, DETECTOR, "width at foot", d_foot, ">=",
+                                             d_near / p.foot_width_ratio, st.box):
+                return None
+            if d_foot <= d_far * p.foot_width_ratio and _top_fits(t, st, gx, gy, p):
                 return (gx, gy, 0.0, 1.0)
-    if width_xy is None:
-        return None
     s = a.shape[1] / UPENN_WIDTH_A
     if rej is not None and not check(rej, DETECTOR, "width for distance", st.width, ">=",
                                      p.min_width_for_distance * s, st.box):
         return None
     return (float(width_xy[0]), float(width_xy[1]), 0.0, 1.0)
+
+
+def _top_fits(t, st, gx: float, gy: float, p: GoalParams) -> bool:
+    """Whether the post's yellow, from its bottom row up, is no longer in the image than a whole
+    post standing at the foot (gx, gy) (its top the crossbar's top: height + the bar, as thick as
+    the post) would be, within `max_length_ratio`. A robot hiding the foot raises the visible
+    bottom, which projects farther than the post stands; the yellow above it then reaches higher
+    than a post that far could."""
+    x0, y0, x1, y1 = st.box
+    top = p.post_height_m + p.post_diameter_m
+    _, top_row = t.pixel_of(gx, gy, top, SCALE_A)
+    top_row = float(top_row)
+    if not math.isfinite(top_row):
+        return False
+    bottom = _row(y1 + 0.5)
+    expected = bottom - top_row
+    seen = bottom - _row(y0 - 0.5)
+    return expected > 0 and seen <= expected * p.max_length_ratio + 1.0
 
 
 def _crossbar_type(a: np.ndarray, st, p: GoalParams) -> int:

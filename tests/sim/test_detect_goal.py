@@ -18,6 +18,7 @@ from tests.sim.vision_truth import in_robot_frame, posts
 
 ROBOT = "blue1"
 CHECKS = {"yellow count", "area", "orientation", "fill extent", "aspect ratio", "edge margin", "bad colour",
+          "width for distance", "width at foot",
           "post separation", "area (unknown post)"}
 
 
