@@ -235,10 +235,10 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     h, w = mask.shape
     padded = np.zeros((h, w + 2), np.int8)
     padded[:, 1:-1] = mask
-    d = np.diff(padded, axis=1)
-    rows, starts = np.nonzero(d == 1)
-    _, ends = np.nonzero(d == -1)  # row-major order: pairs with the starts
-    return rows, starts, ends
+    # one nonzero pass: along a row the changes alternate start (+1), end (-1)
+    idx = np.flatnonzero(np.diff(padded, axis=1))
+    rows, cols = np.divmod(idx, w + 1)
+    return rows[0::2], cols[0::2], cols[1::2]
 
 
 def _scan(white: np.ndarray, green_near: np.ndarray, max_run: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -261,10 +261,11 @@ def _expected_width_px(frame: VisionFrame, line_width_m: float) -> tuple[np.ndar
     ht = frame.transform
     rows = np.arange(h, dtype=float) + ROW_SAMPLE_OFFSET
     cx = (w - 1) / 2
-    xl, yl = ht.project(cx - 0.5, rows, 0.0, SCALE_A)
-    xr, yr = ht.project(cx + 0.5, rows, 0.0, SCALE_A)
-    xu, yu = ht.project(cx, rows - 0.5, 0.0, SCALE_A)
-    xd, yd = ht.project(cx, rows + 0.5, 0.0, SCALE_A)
+    # one projection of the four probes per row (left, right, up, down)
+    px = np.concatenate([np.full(h, cx - 0.5), np.full(h, cx + 0.5), np.full(h, cx), np.full(h, cx)])
+    gx, gy = ht.project(px, np.concatenate([rows, rows, rows - 0.5, rows + 0.5]), 0.0, SCALE_A)
+    xl, xr, xu, xd = gx.reshape(4, h)
+    yl, yr, yu, yd = gy.reshape(4, h)
     with np.errstate(invalid="ignore", divide="ignore"):
         across = line_width_m / np.hypot(xr - xl, yr - yl)
         down = line_width_m / np.hypot(xd - xu, yd - yu)
@@ -280,23 +281,33 @@ def line_points(frame: VisionFrame, p: LineParams) -> tuple[np.ndarray, dict[str
     horizon = ht.horizon_row(np.arange(w, dtype=float), SCALE_A)
     with np.errstate(invalid="ignore"):
         ground = np.arange(h, dtype=float)[:, None] > horizon[None, :] + p.horizon_margin_px * k
-    white = ((a & WHITE) != 0) & ground
-    green = ((a & FIELD) != 0).astype(np.uint8)
+    # only the rows below the horizon's highest point can hold white: scan from one row above
+    # them (so a run starting on the first ground row still sees the row above it) and dilate the
+    # green from g rows above that (the dilation of the rows kept is then that of the full frame)
+    any_ground = np.flatnonzero(ground.any(axis=1))
+    if len(any_ground) == 0:
+        return np.zeros((0, 2)), {"white": 0, "wide_runs": 0}
     g = int(p.green_gap_px)
-    green_h = cv2.dilate(green, np.ones((1, 2 * g + 1), np.uint8)).astype(bool)
-    green_v = cv2.dilate(green, np.ones((2 * g + 1, 1), np.uint8)).astype(bool)
+    r0 = max(0, int(any_ground[0]) - 1)
+    rg = max(0, r0 - g)
+    white = ((a[r0:] & WHITE) != 0) & ground[r0:]
+    green = ((a[rg:] & FIELD) != 0).astype(np.uint8)
+    green_h = cv2.dilate(green[r0 - rg:], np.ones((1, 2 * g + 1), np.uint8)).astype(bool)
+    green_v = cv2.dilate(green, np.ones((2 * g + 1, 1), np.uint8))[r0 - rg:].astype(bool)
     across, down = _expected_width_px(frame, p.line_width_m)
     cap = p.max_width_px * k
-    max_h = np.minimum(cap, p.width_factor * across + p.width_slack_px * k)
+    max_h = np.minimum(cap, p.width_factor * across + p.width_slack_px * k)[r0:]
     max_v = np.minimum(cap, p.width_factor * down + p.width_slack_px * k)
     r1, c1, wide1 = _scan(white, green_h, max_h)
+    r1 += r0
     # columns: the transposed image's rows; the width limit is per image row, so look it up at the run's centre row
+    hc = h - r0
     wt, gt = np.ascontiguousarray(white.T), np.ascontiguousarray(green_v.T)
     cols, s, e = _runs(wt)
-    ok = (s > 0) & (e < h)
+    ok = (s > 0) & (e < hc)
     cols, s, e = cols[ok], s[ok], e[ok]
     ok = gt[cols, s - 1] & gt[cols, e]
-    cols, s, e = cols[ok], s[ok], e[ok]
+    cols, s, e = cols[ok], s[ok] + r0, e[ok] + r0
     centre_row = (s + e - 1) / 2.0
     narrow = (e - s) <= max_v[np.clip(np.round(centre_row).astype(int), 0, h - 1)]
     pts = np.concatenate([np.stack([c1, r1], axis=1),
