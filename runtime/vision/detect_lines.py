@@ -316,15 +316,16 @@ def line_points(frame: VisionFrame, p: LineParams) -> tuple[np.ndarray, dict[str
 
 
 # ------------------------------------------------------------------ 2. Hough and refit
-def _fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+def _fit(pts: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], float, float]:
     """Principal axis of points: (centre, unit direction, t_min, t_max along it)."""
     c = pts.mean(axis=0)
     d = pts - c
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    dx, dy = d[:, 0], d[:, 1]
+    sxx, syy, sxy = float(dx @ dx), float(dy @ dy), float(dx @ dy)
     a = 0.5 * math.atan2(2 * sxy, sxx - syy)
-    u = np.array([math.cos(a), math.sin(a)])
-    t = d @ u
-    return c, u, float(t.min()), float(t.max())
+    ux, uy = math.cos(a), math.sin(a)
+    t = dx * ux + dy * uy
+    return (float(c[0]), float(c[1])), (ux, uy), float(t.min()), float(t.max())
 
 
 def _collinear(fi, fj, conn: float, cos_max: float) -> bool:
@@ -340,8 +341,8 @@ def _collinear(fi, fj, conn: float, cos_max: float) -> bool:
     return True
 
 
-def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -> list[np.ndarray]:
-    """Indices into `pts` of each image segment's points (step 2)."""
+def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -> tuple[list[np.ndarray], list]:
+    """Indices into `pts` of each image segment's points (step 2), and each one's `_fit`."""
     w, h = size
     img = np.zeros((h, w), np.uint8)
     ij = np.round(pts).astype(int)
@@ -349,7 +350,7 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
     hough = cv2.HoughLinesP(img, 1, math.pi / 180, max(2, int(round(p.hough_votes * k))),
                             minLineLength=p.min_length_px * k, maxLineGap=p.max_gap_px * k)
     if hough is None:
-        return []
+        return [], []
     segs = hough.reshape(-1, 4).astype(float)
     length = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
     keep = length > 1e-6
@@ -391,25 +392,24 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
                 j += 1
         if not joined:
             i += 1
-    return sets
+    return sets, fits
 
 
 # ------------------------------------------------------------------ 3.-5. ground, circle, corners
-def _ground_line(seg_pts: np.ndarray, ground_pts: np.ndarray, frame: VisionFrame) -> tuple[Line, bool]:
-    """The line through a segment's points, its ends projected; False if an end misses the ground."""
-    c, u, t0, t1 = _fit(seg_pts)
-    p1, p2 = c + t0 * u, c + t1 * u
-    gx, gy = frame.transform.project([p1[0], p2[0]], [p1[1] + ROW_SAMPLE_OFFSET, p2[1] + ROW_SAMPLE_OFFSET],
-                                     0.0, SCALE_A)
+def _ground_line(fit, gx: tuple[float, float], gy: tuple[float, float], ground_pts: np.ndarray) -> tuple[Line, bool]:
+    """The line through a segment's points (its fit, its ends projected: gx, gy); False if an end
+    misses the ground."""
+    (cx, cy), (ux, uy), t0, t1 = fit
     points = ground_pts[np.isfinite(ground_pts).all(axis=1)]
-    line = Line((float(p1[0]), float(p1[1])), (float(p2[0]), float(p2[1])),
-                (float(gx[0]), float(gy[0])), (float(gx[1]), float(gy[1])), points)
-    return line, bool(np.isfinite(gx).all() and np.isfinite(gy).all())
+    line = Line((cx + t0 * ux, cy + t0 * uy), (cx + t1 * ux, cy + t1 * uy),
+                (gx[0], gy[0]), (gx[1], gy[1]), points)
+    return line, all(math.isfinite(v) for v in (*gx, *gy))
 
 
 def _direction(ln: Line) -> np.ndarray:
-    d = np.subtract(ln.v2, ln.v1)
-    return d / max(np.linalg.norm(d), 1e-9)
+    dx, dy = ln.v2[0] - ln.v1[0], ln.v2[1] - ln.v1[1]
+    n = max(math.hypot(dx, dy), 1e-9)
+    return np.array([dx / n, dy / n])
 
 
 def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[Line]:
@@ -433,8 +433,9 @@ def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[
                 if lateral.max() > p.merge_dist_m or gap > p.merge_gap_m:
                     continue
                 pts = np.concatenate([a.points_m, b.points_m])
-                c, u, t0, t1 = _fit(pts) if len(pts) >= 2 else (va, ua, 0.0, a.length_m)
-                e1, e2 = c + t0 * u, c + t1 * u
+                c, u, t0, t1 = _fit(pts) if len(pts) >= 2 else (a.v1, (float(ua[0]), float(ua[1])), 0.0, a.length_m)
+                e1 = (c[0] + t0 * u[0], c[1] + t0 * u[1])
+                e2 = (c[0] + t1 * u[0], c[1] + t1 * u[1])
                 q = frame.transform.pixel_of([e1[0], e2[0]], [e1[1], e2[1]], 0.0, SCALE_A)
                 lines[i] = Line((float(q[0][0]), float(q[1][0]) - ROW_SAMPLE_OFFSET),
                                 (float(q[0][1]), float(q[1][1]) - ROW_SAMPLE_OFFSET),
@@ -576,12 +577,16 @@ def detect_lines(frame: VisionFrame, p: LineParams) -> LinePercept:
     if not check(out.rejected, "line", "too many line points", len(pts), "<=", p.max_points * k, whole):
         return out
     lines: list[Line] = []
-    sets = _segments(pts, (w, h), p, k)
+    sets, fits = _segments(pts, (w, h), p, k)
     if sets:
         gx, gy = frame.transform.project(pts[:, 0], pts[:, 1] + ROW_SAMPLE_OFFSET, 0.0, SCALE_A)
         ground = np.stack([gx, gy], axis=1)
-    for idx in sets:
-        line, on_ground = _ground_line(pts[idx], ground[idx], frame)
+        # both ends of every segment in one projection
+        ex = [c[0] + t * u[0] for c, u, t0, t1 in fits for t in (t0, t1)]
+        ey = [c[1] + t * u[1] + ROW_SAMPLE_OFFSET for c, u, t0, t1 in fits for t in (t0, t1)]
+        ends_x, ends_y = (v.tolist() for v in frame.transform.project(ex, ey, 0.0, SCALE_A))
+    for n, idx in enumerate(sets):
+        line, on_ground = _ground_line(fits[n], ends_x[2 * n:2 * n + 2], ends_y[2 * n:2 * n + 2], ground[idx])
         if not check(out.rejected, "line", "length in image", line.length_px, ">=", p.min_length_px * k, line.box):
             continue
         if not check(out.rejected, "line", "ends on the ground", float(on_ground), "==", 1.0, line.box):

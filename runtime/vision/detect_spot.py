@@ -91,11 +91,16 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     horizon = ht.horizon_row(np.arange(w, dtype=float), SCALE_A)
     with np.errstate(invalid="ignore"):
         ground = np.arange(h, dtype=float)[:, None] > horizon[None, :] + p.horizon_margin_px * k
-    white = (((a & WHITE) != 0) & ground).astype(np.uint8)
+    # white only below the horizon's highest point: label the regions of those rows only
+    any_ground = np.flatnonzero(ground.any(axis=1))
+    r0 = int(any_ground[0]) if len(any_ground) else h
+    white = (((a[r0:] & WHITE) != 0) & ground[r0:]).astype(np.uint8)
     if not check(out.rejected, "spot", "white pixels", int(white.sum()), ">=", p.min_area_px * k * k,
                  (0.0, 0.0, float(w - 1), float(h - 1))):
         return out
     n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=8)
+    stats[:, 1] += r0
+    cents[:, 1] += r0
     across, down = _expected_width_px(frame, p.mark_size_m)  # the mark's pixel size per row
     x0, y0, bw, bh, area = (stats[1:, i] for i in range(5))
     cy = np.clip(np.round(cents[1:, 1]).astype(int), 0, h - 1)
@@ -109,7 +114,8 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     # labelled WHITE like the lines, and the dashes a far line breaks into would fill the budget)
     misfit = (np.abs(np.log((bw[order] + 1.0) / (exp_w[order] + 1.0)))
               + np.abs(np.log((bh[order] + 1.0) / (exp_h[order] + 1.0))))
-    order = order[np.argsort(misfit, kind="stable")][:MAX_CANDIDATES]
+    # ties by position (top, then left): cv2's region numbering depends on its thread stripes
+    order = order[np.lexsort((x0[order], y0[order], misfit))][:MAX_CANDIDATES]
     green = (a & FIELD) != 0
     best = None
     for i in order:
