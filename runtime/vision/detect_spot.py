@@ -98,7 +98,7 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     if not check(out.rejected, "spot", "white pixels", int(white.sum()), ">=", p.min_area_px * k * k,
                  (0.0, 0.0, float(w - 1), float(h - 1))):
         return out
-    n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=8)
+    _, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=8)
     stats[:, 1] += r0
     cents[:, 1] += r0
     across, down = _expected_width_px(frame, p.mark_size_m)  # the mark's pixel size per row
@@ -116,26 +116,34 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
               + np.abs(np.log((bh[order] + 1.0) / (exp_h[order] + 1.0))))
     # ties by position (top, then left): cv2's region numbering depends on its thread stripes
     order = order[np.lexsort((x0[order], y0[order], misfit))][:MAX_CANDIDATES]
-    green = (a & FIELD) != 0
+    if len(order) == 0:
+        return out
+    # green sums over boxes from one summed-area table; the candidates' numbers as plain Python values
+    green_sum = cv2.integral(((a & FIELD) != 0).astype(np.uint8))
+    x0, y0, bw, bh = (v[order].tolist() for v in (x0, y0, bw, bh))
+    exp_w, exp_h = exp_w[order].tolist(), exp_h[order].tolist()
+
+    def green_in(ya: int, yb: int, xa: int, xb: int) -> int:
+        return int(green_sum[yb, xb] - green_sum[ya, xb] - green_sum[yb, xa] + green_sum[ya, xa])
+
     best = None
-    for i in order:
-        box = (float(x0[i]), float(y0[i]), float(x0[i] + bw[i] - 1), float(y0[i] + bh[i] - 1))
-        if not check(out.rejected, "spot", "width", bw[i], ">=", p.min_size_factor * exp_w[i] - slack, box):
+    for c, i in enumerate(order.tolist()):
+        bx, by, bwi, bhi, ew, eh = x0[c], y0[c], bw[c], bh[c], exp_w[c], exp_h[c]
+        box = (float(bx), float(by), float(bx + bwi - 1), float(by + bhi - 1))
+        if not check(out.rejected, "spot", "width", bwi, ">=", p.min_size_factor * ew - slack, box):
             continue
-        if not check(out.rejected, "spot", "height", bh[i], ">=", p.min_size_factor * exp_h[i] - slack, box):
+        if not check(out.rejected, "spot", "height", bhi, ">=", p.min_size_factor * eh - slack, box):
             continue
         m = p.edge_margin_px * k
-        edge = min(x0[i], y0[i], w - (x0[i] + bw[i]), h - (y0[i] + bh[i]))
+        edge = min(bx, by, w - (bx + bwi), h - (by + bhi))
         if not check(out.rejected, "spot", "edge distance", edge, ">=", m, box):
             continue
-        rx = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * exp_w[i])))
-        ry = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * exp_h[i])))
-        xa, xb = max(0, x0[i] - rx), min(w, x0[i] + bw[i] + rx)
-        ya, yb = max(0, y0[i] - ry), min(h, y0[i] + bh[i] + ry)
-        outer = green[ya:yb, xa:xb]
-        inner = green[y0[i]:y0[i] + bh[i], x0[i]:x0[i] + bw[i]]
-        ring_px = outer.size - inner.size
-        ratio = (int(outer.sum()) - int(inner.sum())) / max(ring_px, 1)
+        rx = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * ew)))
+        ry = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * eh)))
+        xa, xb = max(0, bx - rx), min(w, bx + bwi + rx)
+        ya, yb = max(0, by - ry), min(h, by + bhi + ry)
+        ring_px = (yb - ya) * (xb - xa) - bhi * bwi
+        ratio = (green_in(ya, yb, xa, xb) - green_in(by, by + bhi, bx, bx + bwi)) / max(ring_px, 1)
         if not check(out.rejected, "spot", "green around", ratio, ">=", p.min_green_ratio, box):
             continue
         gx, gy = ht.project(cents[i + 1, 0], cents[i + 1, 1] + ROW_SAMPLE_OFFSET, 0.0, SCALE_A)
