@@ -254,11 +254,18 @@ def _scan(white: np.ndarray, green_near: np.ndarray, max_run: np.ndarray) -> tup
     return rows[narrow].astype(float), ((s + e - 1) / 2.0)[narrow], np.count_nonzero(~narrow)
 
 
-def _expected_width_px(frame: VisionFrame, line_width_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per label A row: the pixel width of a ground line `line_width_m` wide across a row
-    (horizontal) and down a column (vertical), at the image's centre column; 0 above the horizon."""
+_GROUND_PER_PX: list[tuple] = []  # the last few (transform, size, (across, down) ground metres per pixel)
+
+
+def _ground_per_px(frame: VisionFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Per label A row: the ground distance (m) one pixel covers across a row and down a column at
+    the image's centre column; NaN above the horizon. Cached for the last few transforms (the
+    line and the spot detectors both need it for the same frame)."""
     w, h = frame.size_a
     ht = frame.transform
+    for t, size, value in _GROUND_PER_PX:
+        if t is ht and size == (w, h):
+            return value
     rows = np.arange(h, dtype=float) + ROW_SAMPLE_OFFSET
     cx = (w - 1) / 2
     # one projection of the four probes per row (left, right, up, down)
@@ -266,9 +273,19 @@ def _expected_width_px(frame: VisionFrame, line_width_m: float) -> tuple[np.ndar
     gx, gy = ht.project(px, np.concatenate([rows, rows, rows - 0.5, rows + 0.5]), 0.0, SCALE_A)
     xl, xr, xu, xd = gx.reshape(4, h)
     yl, yr, yu, yd = gy.reshape(4, h)
+    value = (np.hypot(xr - xl, yr - yl), np.hypot(xd - xu, yd - yu))
+    _GROUND_PER_PX.insert(0, (ht, (w, h), value))
+    del _GROUND_PER_PX[4:]
+    return value
+
+
+def _expected_width_px(frame: VisionFrame, line_width_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per label A row: the pixel width of a ground line `line_width_m` wide across a row
+    (horizontal) and down a column (vertical), at the image's centre column; 0 above the horizon."""
+    m_across, m_down = _ground_per_px(frame)
     with np.errstate(invalid="ignore", divide="ignore"):
-        across = line_width_m / np.hypot(xr - xl, yr - yl)
-        down = line_width_m / np.hypot(xd - xu, yd - yu)
+        across = line_width_m / m_across
+        down = line_width_m / m_down
     return np.nan_to_num(across, nan=0.0, posinf=0.0), np.nan_to_num(down, nan=0.0, posinf=0.0)
 
 

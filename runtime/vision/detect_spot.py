@@ -126,6 +126,9 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     def green_in(ya: int, yb: int, xa: int, xb: int) -> int:
         return int(green_sum[yb, xb] - green_sum[ya, xb] - green_sum[yb, xa] + green_sum[ya, xa])
 
+    # the candidates' centroids on the ground, all in one projection
+    cgx, cgy = (v.tolist() for v in ht.project(cents[order + 1, 0], cents[order + 1, 1] + ROW_SAMPLE_OFFSET,
+                                               0.0, SCALE_A))
     best = None
     for c, i in enumerate(order.tolist()):
         bx, by, bwi, bhi, ew, eh = x0[c], y0[c], bw[c], bh[c], exp_w[c], exp_h[c]
@@ -146,13 +149,13 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
         ratio = (green_in(ya, yb, xa, xb) - green_in(by, by + bhi, bx, bx + bwi)) / max(ring_px, 1)
         if not check(out.rejected, "spot", "green around", ratio, ">=", p.min_green_ratio, box):
             continue
-        gx, gy = ht.project(cents[i + 1, 0], cents[i + 1, 1] + ROW_SAMPLE_OFFSET, 0.0, SCALE_A)
-        dist = float(np.hypot(gx, gy))
-        if not check(out.rejected, "spot", "distance", dist if np.isfinite(dist) else math.inf, "<=",
+        gx, gy = cgx[c], cgy[c]
+        dist = math.hypot(gx, gy)
+        if not check(out.rejected, "spot", "distance", dist if math.isfinite(dist) else math.inf, "<=",
                      p.max_distance_m, box):
             continue
         if best is None or ratio > best[0]:
-            best = (ratio, (float(gx), float(gy)), (float(cents[i + 1, 0]), float(cents[i + 1, 1])))
+            best = (ratio, (gx, gy), (float(cents[i + 1, 0]), float(cents[i + 1, 1])))
     if best is not None:
         out.detect, out.v, out.centroid = 1, best[1], best[2]
     return out
