@@ -466,14 +466,26 @@ def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[
 
 
 def _fit_circle(pts: np.ndarray) -> tuple[float, float, float, float]:
-    """Algebraic (Kåsa) circle fit: (cx, cy, r, rms distance)."""
-    a = np.column_stack([2 * pts[:, 0], 2 * pts[:, 1], np.ones(len(pts))])
-    b = (pts ** 2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    cx, cy = sol[0], sol[1]
-    r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
+    """Algebraic (Kåsa) circle fit: (cx, cy, r, rms distance). Solved about the points' mean (the
+    2x2 normal equations of the same least-squares problem); nearly collinear points fall back
+    to the minimum-norm least-squares solution."""
+    m = pts.mean(axis=0)
+    u, v = pts[:, 0] - m[0], pts[:, 1] - m[1]
+    uu, vv = u * u, v * v
+    suu, svv, suv = float(uu.sum()), float(vv.sum()), float(u @ v)
+    det = suu * svv - suv * suv
+    if det > 1e-9 * (suu + svv) ** 2:
+        bu, bv = 0.5 * float(u @ (uu + vv)), 0.5 * float(v @ (uu + vv))
+        a, b = (bu * svv - bv * suv) / det, (bv * suu - bu * suv) / det
+        cx, cy = a + float(m[0]), b + float(m[1])
+        r = math.sqrt(a * a + b * b + (suu + svv) / len(pts))
+    else:
+        lhs = np.column_stack([2 * pts[:, 0], 2 * pts[:, 1], np.ones(len(pts))])
+        sol, *_ = np.linalg.lstsq(lhs, (pts ** 2).sum(axis=1), rcond=None)
+        cx, cy = float(sol[0]), float(sol[1])
+        r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
     rms = float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r) ** 2)))
-    return float(cx), float(cy), r, rms
+    return cx, cy, r, rms
 
 
 def _straight_residual(pts: np.ndarray) -> float:
