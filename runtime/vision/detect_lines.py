@@ -385,12 +385,17 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
     near = (off <= tol) & (t >= -gap) & (t <= length[:, None] + gap)
     free = np.ones(len(pts), bool)
     sets: list[np.ndarray] = []
-    for row in near:  # longest first: a field line found twice keeps its points once
-        mine = row & free
-        if np.count_nonzero(mine) < 2:
+    seg_of, point = np.nonzero(near)  # grouped by segment, each group's points in ascending order
+    bounds = np.searchsorted(seg_of, np.arange(len(segs) + 1)).tolist()
+    for n in range(len(segs)):  # longest first: a field line found twice keeps its points once
+        mine = point[bounds[n]:bounds[n + 1]]
+        if len(mine) < 2:
             continue
-        sets.append(np.flatnonzero(mine))
-        free &= ~mine
+        mine = mine[free[mine]]
+        if len(mine) < 2:
+            continue
+        sets.append(mine)
+        free[mine] = False
     # join collinear pieces (connect_th)
     conn = max(p.connect_px * k, 0.5)
     cos_max = math.cos(math.radians(10.0))
