@@ -126,20 +126,22 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     def green_in(ya: int, yb: int, xa: int, xb: int) -> int:
         return int(green_sum[yb, xb] - green_sum[ya, xb] - green_sum[yb, xa] + green_sum[ya, xa])
 
-    # the candidates' centroids on the ground, all in one projection
-    cgx, cgy = (v.tolist() for v in ht.project(cents[order + 1, 0], cents[order + 1, 1] + ROW_SAMPLE_OFFSET,
-                                               0.0, SCALE_A))
-    best = None
+    # two passes, so that the survivors' centroids go to the ground in one projection; each
+    # candidate's rejections are kept in its own list and recorded in candidate order
+    rejections: list[list[Rejection]] = []
+    survivors: list[tuple[int, int, float, tuple]] = []  # (position in order, region, ratio, box)
     for c, i in enumerate(order.tolist()):
+        mine: list[Rejection] = []
+        rejections.append(mine)
         bx, by, bwi, bhi, ew, eh = x0[c], y0[c], bw[c], bh[c], exp_w[c], exp_h[c]
         box = (float(bx), float(by), float(bx + bwi - 1), float(by + bhi - 1))
-        if not check(out.rejected, "spot", "width", bwi, ">=", p.min_size_factor * ew - slack, box):
+        if not check(mine, "spot", "width", bwi, ">=", p.min_size_factor * ew - slack, box):
             continue
-        if not check(out.rejected, "spot", "height", bhi, ">=", p.min_size_factor * eh - slack, box):
+        if not check(mine, "spot", "height", bhi, ">=", p.min_size_factor * eh - slack, box):
             continue
         m = p.edge_margin_px * k
         edge = min(bx, by, w - (bx + bwi), h - (by + bhi))
-        if not check(out.rejected, "spot", "edge distance", edge, ">=", m, box):
+        if not check(mine, "spot", "edge distance", edge, ">=", m, box):
             continue
         rx = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * ew)))
         ry = max(int(p.ring_min_px), int(math.ceil(p.ring_factor * eh)))
@@ -147,15 +149,23 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
         ya, yb = max(0, by - ry), min(h, by + bhi + ry)
         ring_px = (yb - ya) * (xb - xa) - bhi * bwi
         ratio = (green_in(ya, yb, xa, xb) - green_in(by, by + bhi, bx, bx + bwi)) / max(ring_px, 1)
-        if not check(out.rejected, "spot", "green around", ratio, ">=", p.min_green_ratio, box):
+        if not check(mine, "spot", "green around", ratio, ">=", p.min_green_ratio, box):
             continue
-        gx, gy = cgx[c], cgy[c]
-        dist = math.hypot(gx, gy)
-        if not check(out.rejected, "spot", "distance", dist if math.isfinite(dist) else math.inf, "<=",
-                     p.max_distance_m, box):
-            continue
-        if best is None or ratio > best[0]:
-            best = (ratio, (gx, gy), (float(cents[i + 1, 0]), float(cents[i + 1, 1])))
+        survivors.append((c, i, ratio, box))
+    best = None
+    if survivors:
+        regions = np.array([i + 1 for _, i, _, _ in survivors])
+        gxs, gys = (v.tolist() for v in ht.project(cents[regions, 0], cents[regions, 1] + ROW_SAMPLE_OFFSET,
+                                                   0.0, SCALE_A))
+        for (c, i, ratio, box), gx, gy in zip(survivors, gxs, gys):
+            dist = math.hypot(gx, gy)
+            if not check(rejections[c], "spot", "distance", dist if math.isfinite(dist) else math.inf, "<=",
+                         p.max_distance_m, box):
+                continue
+            if best is None or ratio > best[0]:
+                best = (ratio, (gx, gy), (float(cents[i + 1, 0]), float(cents[i + 1, 1])))
+    for mine in rejections:
+        out.rejected.extend(mine)
     if best is not None:
         out.detect, out.v, out.centroid = 1, best[1], best[2]
     return out
