@@ -337,11 +337,10 @@ def _fit(pts: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], flo
     """Principal axis of points: (centre, unit direction, t_min, t_max along it)."""
     c = pts.mean(axis=0)
     d = pts - c
-    dx, dy = d[:, 0], d[:, 1]
-    sxx, syy, sxy = float(dx @ dx), float(dy @ dy), float(dx @ dy)
+    (sxx, sxy), (_, syy) = (d.T @ d).tolist()
     a = 0.5 * math.atan2(2 * sxy, sxx - syy)
     ux, uy = math.cos(a), math.sin(a)
-    t = dx * ux + dy * uy
+    t = d @ np.array([ux, uy])
     return (float(c[0]), float(c[1])), (ux, uy), float(t.min()), float(t.max())
 
 
@@ -493,11 +492,23 @@ def _fit_circle(pts: np.ndarray) -> tuple[float, float, float, float]:
     return cx, cy, r, rms
 
 
+def _median(v: np.ndarray) -> float:
+    """np.median of a short 1-d array (the same value; np.median's overhead is most of its time
+    here). NaN if any value is NaN or the array is empty."""
+    n = len(v)
+    if n == 0:
+        return math.nan
+    v = np.sort(v)
+    if math.isnan(v[-1]):
+        return math.nan
+    return float(v[n // 2]) if n % 2 else float((v[n // 2 - 1] + v[n // 2]) / 2)
+
+
 def _straight_residual(pts: np.ndarray) -> float:
     """Median distance of points from their own principal axis (how straight they are)."""
     c, u, _, _ = _fit(pts)
     d = pts - c
-    return float(np.median(np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])))
+    return _median(np.abs(d[:, 0] * u[1] - d[:, 1] * u[0]))
 
 
 def _arc_span_deg(pts: np.ndarray, cx: float, cy: float) -> float:
@@ -525,7 +536,7 @@ def _centre_circle(lines: list[Line], p: LineParams) -> tuple[tuple[float, float
     def on_circle(cx: float, cy: float, r: float) -> set[int]:
         on = set()
         for i in cand:
-            off = float(np.median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r)))
+            off = _median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r))
             if off <= near and off <= p.circle_line_factor * straight[i] + p.circle_line_slack_m:
                 on.add(i)
         return on
@@ -635,7 +646,7 @@ def detect_lines(frame: VisionFrame, p: LineParams) -> LinePercept:
         out.circle = circle
         for i in sorted(on_circle):
             q = lines[i].points_m
-            off = float(np.median(np.abs(np.hypot(q[:, 0] - circle[0], q[:, 1] - circle[1]) - circle[2])))
+            off = _median(np.abs(np.hypot(q[:, 0] - circle[0], q[:, 1] - circle[1]) - circle[2]))
             out.rejected.append(Rejection("line", "on the centre circle", off, ">", 2 * p.circle_max_rms_m, lines[i].box))
         lines = [ln for i, ln in enumerate(lines) if i not in on_circle]
     lines.sort(key=lambda ln: -ln.length_m)
