@@ -268,11 +268,21 @@ def _ground_per_px(frame: VisionFrame) -> tuple[np.ndarray, np.ndarray]:
             return value
     rows = np.arange(h, dtype=float) + ROW_SAMPLE_OFFSET
     cx = (w - 1) / 2
-    # one projection of the four probes per row (left, right, up, down)
-    px = np.concatenate([np.full(h, cx - 0.5), np.full(h, cx + 0.5), np.full(h, cx), np.full(h, cx)])
-    gx, gy = ht.project(px, np.concatenate([rows, rows, rows - 0.5, rows + 0.5]), 0.0, SCALE_A)
-    xl, xr, xu, xd = gx.reshape(4, h)
-    yl, yr, yu, yd = gy.reshape(4, h)
+    # HeadTransform.project of the four probes per row (left, right, up, down) written out for
+    # them: the ray through (px, py) is R·(f, ocx − px, ocy − py) (its length does not matter),
+    # it meets the ground at t = −c_z / d_z (NaN unless t > 0)
+    rot, c = ht.camera_in_ground[:3, :3], ht.camera_in_ground[:3, 3]
+    f = ht.focal_px(SCALE_A)
+    ocx, ocy = ht.centre_px(SCALE_A)
+    px = np.array([cx - 0.5, cx + 0.5, cx, cx])[:, None]
+    py = rows[None, :] + np.array([0.0, 0.0, -0.5, 0.5])[:, None]
+    d = [f * rot[i, 0] + (ocx - px) * rot[i, 1] + (ocy - py) * rot[i, 2] for i in range(3)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -c[2] / d[2]
+        t[~(t > 0)] = np.nan
+        gx, gy = c[0] + t * d[0], c[1] + t * d[1]
+    xl, xr, xu, xd = gx
+    yl, yr, yu, yd = gy
     value = (np.hypot(xr - xl, yr - yl), np.hypot(xd - xu, yd - yu))
     _GROUND_PER_PX.insert(0, (ht, (w, h), value))
     del _GROUND_PER_PX[4:]
