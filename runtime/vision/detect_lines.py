@@ -235,10 +235,10 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     h, w = mask.shape
     padded = np.zeros((h, w + 2), np.int8)
     padded[:, 1:-1] = mask
-    d = np.diff(padded, axis=1)
-    rows, starts = np.nonzero(d == 1)
-    _, ends = np.nonzero(d == -1)  # row-major order: pairs with the starts
-    return rows, starts, ends
+    # one nonzero pass: along a row the changes alternate start (+1), end (-1)
+    idx = np.flatnonzero(np.diff(padded, axis=1))
+    rows, cols = np.divmod(idx, w + 1)
+    return rows[0::2], cols[0::2], cols[1::2]
 
 
 def _scan(white: np.ndarray, green_near: np.ndarray, max_run: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -254,20 +254,48 @@ def _scan(white: np.ndarray, green_near: np.ndarray, max_run: np.ndarray) -> tup
     return rows[narrow].astype(float), ((s + e - 1) / 2.0)[narrow], np.count_nonzero(~narrow)
 
 
+_GROUND_PER_PX: list[tuple] = []  # the last few (transform, size, (across, down) ground metres per pixel)
+
+
+def _ground_per_px(frame: VisionFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Per label A row: the ground distance (m) one pixel covers across a row and down a column at
+    the image's centre column; NaN above the horizon. Cached for the last few transforms (the
+    line and the spot detectors both need it for the same frame)."""
+    w, h = frame.size_a
+    ht = frame.transform
+    for t, size, value in _GROUND_PER_PX:
+        if t is ht and size == (w, h):
+            return value
+    rows = np.arange(h, dtype=float) + ROW_SAMPLE_OFFSET
+    cx = (w - 1) / 2
+    # HeadTransform.project of the four probes per row (left, right, up, down) written out for
+    # them: the ray through (px, py) is R·(f, ocx − px, ocy − py) (its length does not matter),
+    # it meets the ground at t = −c_z / d_z (NaN unless t > 0)
+    rot, c = ht.camera_in_ground[:3, :3], ht.camera_in_ground[:3, 3]
+    f = ht.focal_px(SCALE_A)
+    ocx, ocy = ht.centre_px(SCALE_A)
+    px = np.array([cx - 0.5, cx + 0.5, cx, cx])[:, None]
+    py = rows[None, :] + np.array([0.0, 0.0, -0.5, 0.5])[:, None]
+    d = [f * rot[i, 0] + (ocx - px) * rot[i, 1] + (ocy - py) * rot[i, 2] for i in range(3)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -c[2] / d[2]
+        t[~(t > 0)] = np.nan
+        gx, gy = c[0] + t * d[0], c[1] + t * d[1]
+    xl, xr, xu, xd = gx
+    yl, yr, yu, yd = gy
+    value = (np.hypot(xr - xl, yr - yl), np.hypot(xd - xu, yd - yu))
+    _GROUND_PER_PX.insert(0, (ht, (w, h), value))
+    del _GROUND_PER_PX[4:]
+    return value
+
+
 def _expected_width_px(frame: VisionFrame, line_width_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Per label A row: the pixel width of a ground line `line_width_m` wide across a row
     (horizontal) and down a column (vertical), at the image's centre column; 0 above the horizon."""
-    w, h = frame.size_a
-    ht = frame.transform
-    rows = np.arange(h, dtype=float) + ROW_SAMPLE_OFFSET
-    cx = (w - 1) / 2
-    xl, yl = ht.project(cx - 0.5, rows, 0.0, SCALE_A)
-    xr, yr = ht.project(cx + 0.5, rows, 0.0, SCALE_A)
-    xu, yu = ht.project(cx, rows - 0.5, 0.0, SCALE_A)
-    xd, yd = ht.project(cx, rows + 0.5, 0.0, SCALE_A)
+    m_across, m_down = _ground_per_px(frame)
     with np.errstate(invalid="ignore", divide="ignore"):
-        across = line_width_m / np.hypot(xr - xl, yr - yl)
-        down = line_width_m / np.hypot(xd - xu, yd - yu)
+        across = line_width_m / m_across
+        down = line_width_m / m_down
     return np.nan_to_num(across, nan=0.0, posinf=0.0), np.nan_to_num(down, nan=0.0, posinf=0.0)
 
 
@@ -280,23 +308,33 @@ def line_points(frame: VisionFrame, p: LineParams) -> tuple[np.ndarray, dict[str
     horizon = ht.horizon_row(np.arange(w, dtype=float), SCALE_A)
     with np.errstate(invalid="ignore"):
         ground = np.arange(h, dtype=float)[:, None] > horizon[None, :] + p.horizon_margin_px * k
-    white = ((a & WHITE) != 0) & ground
-    green = ((a & FIELD) != 0).astype(np.uint8)
+    # only the rows below the horizon's highest point can hold white: scan from one row above
+    # them (so a run starting on the first ground row still sees the row above it) and dilate the
+    # green from g rows above that (the dilation of the rows kept is then that of the full frame)
+    any_ground = np.flatnonzero(ground.any(axis=1))
+    if len(any_ground) == 0:
+        return np.zeros((0, 2)), {"white": 0, "wide_runs": 0}
     g = int(p.green_gap_px)
-    green_h = cv2.dilate(green, np.ones((1, 2 * g + 1), np.uint8)).astype(bool)
-    green_v = cv2.dilate(green, np.ones((2 * g + 1, 1), np.uint8)).astype(bool)
+    r0 = max(0, int(any_ground[0]) - 1)
+    rg = max(0, r0 - g)
+    white = ((a[r0:] & WHITE) != 0) & ground[r0:]
+    green = ((a[rg:] & FIELD) != 0).astype(np.uint8)
+    green_h = cv2.dilate(green[r0 - rg:], np.ones((1, 2 * g + 1), np.uint8)).astype(bool)
+    green_v = cv2.dilate(green, np.ones((2 * g + 1, 1), np.uint8))[r0 - rg:].astype(bool)
     across, down = _expected_width_px(frame, p.line_width_m)
     cap = p.max_width_px * k
-    max_h = np.minimum(cap, p.width_factor * across + p.width_slack_px * k)
+    max_h = np.minimum(cap, p.width_factor * across + p.width_slack_px * k)[r0:]
     max_v = np.minimum(cap, p.width_factor * down + p.width_slack_px * k)
     r1, c1, wide1 = _scan(white, green_h, max_h)
+    r1 += r0
     # columns: the transposed image's rows; the width limit is per image row, so look it up at the run's centre row
+    hc = h - r0
     wt, gt = np.ascontiguousarray(white.T), np.ascontiguousarray(green_v.T)
     cols, s, e = _runs(wt)
-    ok = (s > 0) & (e < h)
+    ok = (s > 0) & (e < hc)
     cols, s, e = cols[ok], s[ok], e[ok]
     ok = gt[cols, s - 1] & gt[cols, e]
-    cols, s, e = cols[ok], s[ok], e[ok]
+    cols, s, e = cols[ok], s[ok] + r0, e[ok] + r0
     centre_row = (s + e - 1) / 2.0
     narrow = (e - s) <= max_v[np.clip(np.round(centre_row).astype(int), 0, h - 1)]
     pts = np.concatenate([np.stack([c1, r1], axis=1),
@@ -305,15 +343,15 @@ def line_points(frame: VisionFrame, p: LineParams) -> tuple[np.ndarray, dict[str
 
 
 # ------------------------------------------------------------------ 2. Hough and refit
-def _fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+def _fit(pts: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], float, float]:
     """Principal axis of points: (centre, unit direction, t_min, t_max along it)."""
     c = pts.mean(axis=0)
     d = pts - c
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    (sxx, sxy), (_, syy) = (d.T @ d).tolist()
     a = 0.5 * math.atan2(2 * sxy, sxx - syy)
-    u = np.array([math.cos(a), math.sin(a)])
-    t = d @ u
-    return c, u, float(t.min()), float(t.max())
+    ux, uy = math.cos(a), math.sin(a)
+    t = d @ np.array([ux, uy])
+    return (float(c[0]), float(c[1])), (ux, uy), float(t.min()), float(t.max())
 
 
 def _collinear(fi, fj, conn: float, cos_max: float) -> bool:
@@ -329,8 +367,8 @@ def _collinear(fi, fj, conn: float, cos_max: float) -> bool:
     return True
 
 
-def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -> list[np.ndarray]:
-    """Indices into `pts` of each image segment's points (step 2)."""
+def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -> tuple[list[np.ndarray], list]:
+    """Indices into `pts` of each image segment's points (step 2), and each one's `_fit`."""
     w, h = size
     img = np.zeros((h, w), np.uint8)
     ij = np.round(pts).astype(int)
@@ -338,7 +376,7 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
     hough = cv2.HoughLinesP(img, 1, math.pi / 180, max(2, int(round(p.hough_votes * k))),
                             minLineLength=p.min_length_px * k, maxLineGap=p.max_gap_px * k)
     if hough is None:
-        return []
+        return [], []
     segs = hough.reshape(-1, 4).astype(float)
     length = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
     keep = length > 1e-6
@@ -356,12 +394,17 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
     near = (off <= tol) & (t >= -gap) & (t <= length[:, None] + gap)
     free = np.ones(len(pts), bool)
     sets: list[np.ndarray] = []
-    for row in near:  # longest first: a field line found twice keeps its points once
-        mine = row & free
-        if np.count_nonzero(mine) < 2:
+    seg_of, point = np.nonzero(near)  # grouped by segment, each group's points in ascending order
+    bounds = np.searchsorted(seg_of, np.arange(len(segs) + 1)).tolist()
+    for n in range(len(segs)):  # longest first: a field line found twice keeps its points once
+        mine = point[bounds[n]:bounds[n + 1]]
+        if len(mine) < 2:
             continue
-        sets.append(np.flatnonzero(mine))
-        free &= ~mine
+        mine = mine[free[mine]]
+        if len(mine) < 2:
+            continue
+        sets.append(mine)
+        free[mine] = False
     # join collinear pieces (connect_th)
     conn = max(p.connect_px * k, 0.5)
     cos_max = math.cos(math.radians(10.0))
@@ -380,25 +423,24 @@ def _segments(pts: np.ndarray, size: tuple[int, int], p: LineParams, k: float) -
                 j += 1
         if not joined:
             i += 1
-    return sets
+    return sets, fits
 
 
 # ------------------------------------------------------------------ 3.-5. ground, circle, corners
-def _ground_line(seg_pts: np.ndarray, ground_pts: np.ndarray, frame: VisionFrame) -> tuple[Line, bool]:
-    """The line through a segment's points, its ends projected; False if an end misses the ground."""
-    c, u, t0, t1 = _fit(seg_pts)
-    p1, p2 = c + t0 * u, c + t1 * u
-    gx, gy = frame.transform.project([p1[0], p2[0]], [p1[1] + ROW_SAMPLE_OFFSET, p2[1] + ROW_SAMPLE_OFFSET],
-                                     0.0, SCALE_A)
+def _ground_line(fit, gx: tuple[float, float], gy: tuple[float, float], ground_pts: np.ndarray) -> tuple[Line, bool]:
+    """The line through a segment's points (its fit, its ends projected: gx, gy); False if an end
+    misses the ground."""
+    (cx, cy), (ux, uy), t0, t1 = fit
     points = ground_pts[np.isfinite(ground_pts).all(axis=1)]
-    line = Line((float(p1[0]), float(p1[1])), (float(p2[0]), float(p2[1])),
-                (float(gx[0]), float(gy[0])), (float(gx[1]), float(gy[1])), points)
-    return line, bool(np.isfinite(gx).all() and np.isfinite(gy).all())
+    line = Line((cx + t0 * ux, cy + t0 * uy), (cx + t1 * ux, cy + t1 * uy),
+                (gx[0], gy[0]), (gx[1], gy[1]), points)
+    return line, all(math.isfinite(v) for v in (*gx, *gy))
 
 
 def _direction(ln: Line) -> np.ndarray:
-    d = np.subtract(ln.v2, ln.v1)
-    return d / max(np.linalg.norm(d), 1e-9)
+    dx, dy = ln.v2[0] - ln.v1[0], ln.v2[1] - ln.v1[1]
+    n = max(math.hypot(dx, dy), 1e-9)
+    return np.array([dx / n, dy / n])
 
 
 def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[Line]:
@@ -422,8 +464,9 @@ def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[
                 if lateral.max() > p.merge_dist_m or gap > p.merge_gap_m:
                     continue
                 pts = np.concatenate([a.points_m, b.points_m])
-                c, u, t0, t1 = _fit(pts) if len(pts) >= 2 else (va, ua, 0.0, a.length_m)
-                e1, e2 = c + t0 * u, c + t1 * u
+                c, u, t0, t1 = _fit(pts) if len(pts) >= 2 else (a.v1, (float(ua[0]), float(ua[1])), 0.0, a.length_m)
+                e1 = (c[0] + t0 * u[0], c[1] + t0 * u[1])
+                e2 = (c[0] + t1 * u[0], c[1] + t1 * u[1])
                 q = frame.transform.pixel_of([e1[0], e2[0]], [e1[1], e2[1]], 0.0, SCALE_A)
                 lines[i] = Line((float(q[0][0]), float(q[1][0]) - ROW_SAMPLE_OFFSET),
                                 (float(q[0][1]), float(q[1][1]) - ROW_SAMPLE_OFFSET),
@@ -437,21 +480,45 @@ def _merge_ground(lines: list[Line], frame: VisionFrame, p: LineParams) -> list[
 
 
 def _fit_circle(pts: np.ndarray) -> tuple[float, float, float, float]:
-    """Algebraic (Kåsa) circle fit: (cx, cy, r, rms distance)."""
-    a = np.column_stack([2 * pts[:, 0], 2 * pts[:, 1], np.ones(len(pts))])
-    b = (pts ** 2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    cx, cy = sol[0], sol[1]
-    r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
+    """Algebraic (Kåsa) circle fit: (cx, cy, r, rms distance). Solved about the points' mean (the
+    2x2 normal equations of the same least-squares problem); nearly collinear points fall back
+    to the minimum-norm least-squares solution."""
+    m = pts.mean(axis=0)
+    u, v = pts[:, 0] - m[0], pts[:, 1] - m[1]
+    uu, vv = u * u, v * v
+    suu, svv, suv = float(uu.sum()), float(vv.sum()), float(u @ v)
+    det = suu * svv - suv * suv
+    if det > 1e-9 * (suu + svv) ** 2:
+        bu, bv = 0.5 * float(u @ (uu + vv)), 0.5 * float(v @ (uu + vv))
+        a, b = (bu * svv - bv * suv) / det, (bv * suu - bu * suv) / det
+        cx, cy = a + float(m[0]), b + float(m[1])
+        r = math.sqrt(a * a + b * b + (suu + svv) / len(pts))
+    else:
+        lhs = np.column_stack([2 * pts[:, 0], 2 * pts[:, 1], np.ones(len(pts))])
+        sol, *_ = np.linalg.lstsq(lhs, (pts ** 2).sum(axis=1), rcond=None)
+        cx, cy = float(sol[0]), float(sol[1])
+        r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
     rms = float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r) ** 2)))
-    return float(cx), float(cy), r, rms
+    return cx, cy, r, rms
+
+
+def _median(v: np.ndarray) -> float:
+    """np.median of a short 1-d array (the same value; np.median's overhead is most of its time
+    here). NaN if any value is NaN or the array is empty."""
+    n = len(v)
+    if n == 0:
+        return math.nan
+    v = np.sort(v)
+    if math.isnan(v[-1]):
+        return math.nan
+    return float(v[n // 2]) if n % 2 else float((v[n // 2 - 1] + v[n // 2]) / 2)
 
 
 def _straight_residual(pts: np.ndarray) -> float:
     """Median distance of points from their own principal axis (how straight they are)."""
     c, u, _, _ = _fit(pts)
     d = pts - c
-    return float(np.median(np.abs(d[:, 0] * u[1] - d[:, 1] * u[0])))
+    return _median(np.abs(d[:, 0] * u[1] - d[:, 1] * u[0]))
 
 
 def _arc_span_deg(pts: np.ndarray, cx: float, cy: float) -> float:
@@ -479,7 +546,7 @@ def _centre_circle(lines: list[Line], p: LineParams) -> tuple[tuple[float, float
     def on_circle(cx: float, cy: float, r: float) -> set[int]:
         on = set()
         for i in cand:
-            off = float(np.median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r)))
+            off = _median(np.abs(np.hypot(pts[i][:, 0] - cx, pts[i][:, 1] - cy) - r))
             if off <= near and off <= p.circle_line_factor * straight[i] + p.circle_line_slack_m:
                 on.add(i)
         return on
@@ -565,12 +632,16 @@ def detect_lines(frame: VisionFrame, p: LineParams) -> LinePercept:
     if not check(out.rejected, "line", "too many line points", len(pts), "<=", p.max_points * k, whole):
         return out
     lines: list[Line] = []
-    sets = _segments(pts, (w, h), p, k)
+    sets, fits = _segments(pts, (w, h), p, k)
     if sets:
         gx, gy = frame.transform.project(pts[:, 0], pts[:, 1] + ROW_SAMPLE_OFFSET, 0.0, SCALE_A)
         ground = np.stack([gx, gy], axis=1)
-    for idx in sets:
-        line, on_ground = _ground_line(pts[idx], ground[idx], frame)
+        # both ends of every segment in one projection
+        ex = [c[0] + t * u[0] for c, u, t0, t1 in fits for t in (t0, t1)]
+        ey = [c[1] + t * u[1] + ROW_SAMPLE_OFFSET for c, u, t0, t1 in fits for t in (t0, t1)]
+        ends_x, ends_y = (v.tolist() for v in frame.transform.project(ex, ey, 0.0, SCALE_A))
+    for n, idx in enumerate(sets):
+        line, on_ground = _ground_line(fits[n], ends_x[2 * n:2 * n + 2], ends_y[2 * n:2 * n + 2], ground[idx])
         if not check(out.rejected, "line", "length in image", line.length_px, ">=", p.min_length_px * k, line.box):
             continue
         if not check(out.rejected, "line", "ends on the ground", float(on_ground), "==", 1.0, line.box):
@@ -585,7 +656,7 @@ def detect_lines(frame: VisionFrame, p: LineParams) -> LinePercept:
         out.circle = circle
         for i in sorted(on_circle):
             q = lines[i].points_m
-            off = float(np.median(np.abs(np.hypot(q[:, 0] - circle[0], q[:, 1] - circle[1]) - circle[2])))
+            off = _median(np.abs(np.hypot(q[:, 0] - circle[0], q[:, 1] - circle[1]) - circle[2]))
             out.rejected.append(Rejection("line", "on the centre circle", off, ">", 2 * p.circle_max_rms_m, lines[i].box))
         lines = [ln for i, ln in enumerate(lines) if i not in on_circle]
     lines.sort(key=lambda ln: -ln.length_m)
