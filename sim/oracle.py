@@ -28,6 +28,18 @@ The pose and the object positions are read from the same kinematics MuJoCo's ren
 reports. Positions are in the robot's ground frame (origin on the ground below the torso, x along
 the torso's heading, y left, z up), as the detectors' `v` vectors (runtime/vision/frame.py).
 
+Lines and the penalty spot (vcm.line, vcm.spot). The straight field lines (`field_lines`:
+sidelines, goal lines, centre line, penalty/goal-area lines; not the centre circle, which
+detect_lines drops) are sampled every `line.sample_step_m`; a sample is seen when it is in the image,
+within `line.max_range_m` and unblocked (ray cast as above). Each visible run of samples (runs of
+one field line with a hidden gap up to `merge_gap_m` joined) is a line, its ends refined by
+bisection to where it leaves the image, the range or the view; lines shorter than `min_length_px`
+in label A are dropped. They are ordered longest first, at most MAX_LINES, each missed with the
+probability at its nearer end's distance, each end noisy on its own; `v` and `angle` are the
+longest line's, as detect_lines gives them. The penalty mark nearest the robot is the spot when
+`min_visible_fraction` of its centre and four arm ends are seen and it is `min_size_px` wide.
+Their errors are modest defaults, not fitted by the vision benchmark yet.
+
 Errors (configs/vision/oracle.toml, `OracleParams`): per object kind, Gaussian noise on the
 horizontal range r and the bearing with standard deviations growing linearly with r, a miss
 probability growing linearly with r, and false positives (a ball, a single unknown post, an L
@@ -54,14 +66,15 @@ from pydantic import Field
 
 from runtime.config import Strict, load_config
 from runtime.motion import kinematics as K
-from runtime.vision.frame import SCALE_A
+from runtime.shm.tables import MAX_LINES
+from runtime.vision.frame import SCALE_A, SCALE_B
 from runtime.vision.head_transform import HeadTransform
 from runtime.vision.labels import Label
 from sim.field import LINE_THICKNESS, field_landmarks, post_centre_x, post_centre_y
 
 # the tables whose fields `percepts` fills (the cognition loop writes them; vcm.goal and vcm.corner
 # come with the vision tables of runtime/shm/tables.py)
-WRITES = ("vcm.ball", "vcm.goal", "vcm.corner")
+WRITES = ("vcm.ball", "vcm.goal", "vcm.corner", "vcm.line", "vcm.spot")
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "vision" / "oracle.toml"
 ORACLE_STREAM = 0x6F7263  # third seed word of the oracle's generators ("orc"): distinct from other streams
 GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT, GOAL_BOTH = 0, 1, 2, 3  # vcm.goal.type
@@ -119,6 +132,21 @@ class CornerOracleParams(NoiseParams):
     arm_m: float = _f(0.3, "m", 0.01, 3.0, "the corner's line ends (v1, v2) this far along its two lines")
 
 
+class LineOracleParams(NoiseParams):
+    sample_step_m: float = _f(0.1, "m", 0.01, 1.0, (
+        "a line is sampled this often along its length; the visible runs of samples (in the image, "
+        "unblocked, within max_range_m) are the reported lines, their ends refined by bisection"))
+    min_length_px: float = _f(10.0, "px", 0.0, 500.0,
+                              "shortest reported line in label A pixels (detect_lines min_length_px, top camera)")
+    merge_gap_m: float = _f(1.0, "m", 0.0, 10.0, (
+        "visible runs of one field line with a hidden gap of at most this are one line (detect_lines merge_gap_m)"))
+    false_length_m: float = _f(0.5, "m", 0.05, 5.0, "length of a false line (a random segment on the ground)")
+
+
+class SpotOracleParams(NoiseParams):
+    min_size_px: float = _f(2.0, "px", 0.0, 50.0, "smallest penalty mark seen, its cross's width in label A pixels")
+
+
 class VisibilityParams(Strict):
     min_visible_fraction: float = _f(0.5, "1", 0.0, 1.0, (
         "share of an object's sample points that must be in the image and unblocked ('ball >= half visible')"))
@@ -133,6 +161,10 @@ class OracleParams(Strict):
         miss_base=0.02, miss_per_m=0.02, max_range_m=12.0))
     corner: CornerOracleParams = Field(default_factory=lambda: CornerOracleParams(
         miss_base=0.05, miss_per_m=0.05, false_positive_rate=0.0, max_range_m=4.0))
+    line: LineOracleParams = Field(default_factory=lambda: LineOracleParams(
+        range_sd_frac=0.01, bearing_sd_base_deg=0.5, miss_per_m=0.05, false_positive_rate=0.0, max_range_m=5.0))
+    spot: SpotOracleParams = Field(default_factory=lambda: SpotOracleParams(
+        range_sd_frac=0.01, bearing_sd_base_deg=0.5, miss_per_m=0.05, false_positive_rate=0.0, max_range_m=4.0))
 
 
 def load_oracle_params(path: str | Path = DEFAULT_PATH) -> OracleParams:
@@ -174,6 +206,36 @@ def field_corners(cfg) -> list[Corner]:
     return out
 
 
+@dataclass(frozen=True)
+class FieldLine:
+    """A straight field line (centre of its width) in field coordinates."""
+
+    name: str
+    a: tuple[float, float]
+    b: tuple[float, float]
+
+
+def field_lines(cfg) -> list[FieldLine]:
+    """The straight lines a line detector reports (sim.field's boxes): sidelines, goal lines, the
+    centre line, the penalty (and goal) area lines. Not the centre circle (detect_lines drops it),
+    the centre mark or the penalty marks (shorter than a detected line; the marks are vcm.spot)."""
+    f = cfg.field
+    hl, hw = f.length_m / 2, f.width_m / 2
+    out = [FieldLine("centre", (0.0, -hw), (0.0, hw))]
+    boxes = [("penalty_area", f.penalty_area_depth_m, f.penalty_area_width_m)]
+    if f.goal_area_depth_m is not None and f.goal_area_width_m is not None:
+        boxes.append(("goal_area", f.goal_area_depth_m, f.goal_area_width_m))
+    for s, n in ((1, "pos"), (-1, "neg")):
+        out.append(FieldLine(f"sideline_{n}_y", (-hl, s * hw), (hl, s * hw)))
+        out.append(FieldLine(f"goal_line_{n}_x", (s * hl, -hw), (s * hl, hw)))
+        for box, depth, width in boxes:
+            x = s * (hl - depth)
+            out.append(FieldLine(f"{box}_{n}_x_front", (x, -width / 2), (x, width / 2)))
+            for sy, ny in ((1, "pos"), (-1, "neg")):
+                out.append(FieldLine(f"{box}_{n}_x_side_{ny}_y", (s * hl, sy * width / 2), (x, sy * width / 2)))
+    return out
+
+
 def _zeros(n: int) -> list[float]:
     return [0.0] * n
 
@@ -194,6 +256,29 @@ def empty_goal() -> dict:
 def empty_corner() -> dict:
     return {"detect": 0.0, "type": 0.0, "vc0": _zeros(4), "v10": _zeros(4), "v20": _zeros(4),
             "v": _zeros(4), "v1": _zeros(4), "v2": _zeros(4)}
+
+
+def empty_line() -> dict:
+    out = {"detect": 0.0, "nLines": 0.0}
+    for key in ("v1x", "v1y", "v2x", "v2y", "endpoint11", "endpoint12", "endpoint21", "endpoint22",
+                "lengths", "angles"):
+        out[key] = _zeros(MAX_LINES)
+    out.update(v=_zeros(4), angle=0.0)
+    return out
+
+
+def empty_spot() -> dict:
+    return {"detect": 0.0, "color": 0.0, "v": _zeros(4), "bboxB": _zeros(4), "centroid": _zeros(2)}
+
+
+def _line_angle(dx: float, dy: float) -> float:
+    """Direction of a line (no sense) in (-pi/2, pi/2], as detect_lines' Line.angle_rad."""
+    a = math.atan2(dy, dx)
+    if a <= -math.pi / 2:
+        a += math.pi
+    elif a > math.pi / 2:
+        a -= math.pi
+    return a
 
 
 class OracleSource:
@@ -228,6 +313,11 @@ class OracleSource:
             self.goals[nx] = (posts, m.geom(f"goal_{nx}_x_crossbar").id)
         self.corners = field_corners(cfg)
         self.corner_xyz = np.array([[c.xy[0], c.xy[1], LINE_THICKNESS + 1e-3] for c in self.corners])
+        self.lines = field_lines(cfg)
+        self.line_z = LINE_THICKNESS + 1e-3
+        hl = cfg.field.length_m / 2 - cfg.field.penalty_mark_distance_m
+        self.spots = [(hl, 0.0), (-hl, 0.0)]
+        self.spot_size = cfg.field.penalty_mark_size_m
         self.post_mid = np.array([[*xy, self.post_top / 2] for posts, _ in self.goals.values() for xy, _ in posts])
 
     # ------------------------------------------------------------ frames
@@ -306,9 +396,16 @@ class OracleSource:
         origin = self.world.data.cam_xpos[self.world.camera_ids[(self.robot_id, camera)]].copy()
         u = self.rng.random(16)
         n = self.rng.standard_normal(12)
+        # drawn after the first ones, so ball/goal/corner keep their sequences of before
+        u_line = self.rng.random(MAX_LINES + 4)
+        n_line = self.rng.standard_normal(4 * MAX_LINES)
+        u_spot = self.rng.random(4)
+        n_spot = self.rng.standard_normal(2)
         out = {"vcm.ball": self._ball(ht, origin, w2g, u[0:4], n[0:2]),
                "vcm.goal": self._goal(ht, origin, w2g, u[4:12], n[2:10]),
-               "vcm.corner": self._corner(ht, origin, w2g, u[12:16], n[10:12])}
+               "vcm.corner": self._corner(ht, origin, w2g, u[12:16], n[10:12]),
+               "vcm.line": self._line(ht, origin, w2g, u_line, n_line),
+               "vcm.spot": self._spot(ht, origin, w2g, u_spot, n_spot)}
         return {table: {k: [float(a) for a in v] if isinstance(v, list) else float(v) for k, v in fields.items()}
                 for table, fields in out.items()}
 
@@ -517,4 +614,154 @@ class OracleSource:
             out[key] = [float(cx), float(cy), 0.0, 0.0]
         for key, pt in zip(("v", "v1", "v2"), ground):
             out[key] = [float(pt[0]), float(pt[1]), 0.0, 1.0]
+        return out
+
+    # ------------------------------------------------------------ lines and the penalty spot
+    def _line_point_seen(self, ht, origin, w2g, g2w, xy_ground, max_range) -> bool:
+        """A ground-frame point of a field line: in the image, within range and unblocked."""
+        x, y = xy_ground
+        if math.hypot(x, y) > max_range:
+            return False
+        px, py = ht.pixel_of(x, y, self.line_z)
+        if not (np.isfinite(px) and ht.in_image(px, py)):
+            return False
+        world = g2w[:3, :3] @ np.array([x, y, self.line_z]) + g2w[:3, 3]
+        return self._unblocked(origin, world, ())
+
+    def _visible_runs(self, ht, origin, w2g, g2w, a, b, p) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The visible pieces (ground ends) of the ground-frame segment a-b."""
+        length = float(np.linalg.norm(b - a))
+        k = max(2, int(math.ceil(length / p.sample_step_m)) + 1)
+        ts = np.linspace(0.0, 1.0, k)
+        pts = a[None, :] + ts[:, None] * (b - a)[None, :]
+        # cheap cull first: in the image and in range (vectorised), then the ray casts
+        px, py = ht.pixel_of(pts[:, 0], pts[:, 1], self.line_z)
+        cand = np.isfinite(px) & ht.in_image(px, py) & (np.hypot(pts[:, 0], pts[:, 1]) <= p.max_range_m)
+        if not cand.any():
+            return []
+        seen = [bool(cand[i]) and self._line_point_seen(ht, origin, w2g, g2w, pts[i], p.max_range_m)
+                for i in range(k)]
+        runs, i = [], 0
+        while i < k:
+            if not seen[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < k and seen[j + 1]:
+                j += 1
+            runs.append([i, j])
+            i = j + 1
+        # one field line hidden in the middle (a robot) is still one line when the gap is short
+        merged = []
+        for r in runs:
+            if merged and (ts[r[0]] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
+                merged[-1][1] = r[1]
+            else:
+                merged.append(r)
+
+        def refine(t_in: float, t_out: float) -> float:  # bisection towards the last visible point
+            for _ in range(8):
+                mid = (t_in + t_out) / 2
+                if self._line_point_seen(ht, origin, w2g, g2w, a + mid * (b - a), p.max_range_m):
+                    t_in = mid
+                else:
+                    t_out = mid
+            return t_in
+
+        out = []
+        for i, j in merged:
+            t0 = refine(ts[i], ts[i - 1]) if i > 0 else 0.0
+            t1 = refine(ts[j], ts[j + 1]) if j < k - 1 else 1.0
+            out.append((a + t0 * (b - a), a + t1 * (b - a)))
+        return out
+
+    def _line(self, ht, origin, w2g, u, n) -> dict:
+        p = self.params.line
+        out = empty_line()
+        g2w = np.linalg.inv(w2g)
+        rot, shift = w2g[:2, :2], w2g[:2, 3]
+        found = []  # (true ground end 1, end 2)
+        for ln in self.lines:
+            a = rot @ np.array(ln.a) + shift
+            b = rot @ np.array(ln.b) + shift
+            for e1, e2 in self._visible_runs(ht, origin, w2g, g2w, a, b, p):
+                p1 = ht.pixel_of(e1[0], e1[1], 0.0, SCALE_A)
+                p2 = ht.pixel_of(e2[0], e2[1], 0.0, SCALE_A)
+                if math.hypot(float(p2[0] - p1[0]), float(p2[1] - p1[1])) >= p.min_length_px * ht.size_px(SCALE_A)[0] / 320:
+                    found.append((e1, e2))
+        found.sort(key=lambda e: -float(np.linalg.norm(e[1] - e[0])))  # longest first, as detect_lines
+        lines = []
+        for rank, (e1, e2) in enumerate(found[:MAX_LINES]):
+            near = min(math.hypot(*e1), math.hypot(*e2))
+            if u[rank] < p.miss_probability(near):
+                continue
+            v1 = self._noisy(p, float(e1[0]), float(e1[1]), n[4 * rank], n[4 * rank + 1])[:2]
+            v2 = self._noisy(p, float(e2[0]), float(e2[1]), n[4 * rank + 2], n[4 * rank + 3])[:2]
+            lines.append((v1, v2, e1, e2))
+        if not found and u[MAX_LINES] < p.false_positive_rate:
+            spot = self._random_ground(ht, u[MAX_LINES + 1], u[MAX_LINES + 2], 0.0, p.max_range_m)
+            if spot is not None:
+                ang = math.pi * u[MAX_LINES + 3]
+                d = 0.5 * p.false_length_m * np.array([math.cos(ang), math.sin(ang)])
+                e1, e2 = np.array(spot) - d, np.array(spot) + d
+                lines.append((tuple(e1), tuple(e2), e1, e2))
+        if not lines:
+            return out
+        lines.sort(key=lambda ln: -math.hypot(ln[1][0] - ln[0][0], ln[1][1] - ln[0][1]))
+        out.update(detect=1.0, nLines=float(len(lines)))
+        for i, (v1, v2, e1, e2) in enumerate(lines):
+            p1 = ht.pixel_of(e1[0], e1[1], 0.0, SCALE_A)
+            p2 = ht.pixel_of(e2[0], e2[1], 0.0, SCALE_A)
+            out["v1x"][i], out["v1y"][i], out["v2x"][i], out["v2y"][i] = v1[0], v1[1], v2[0], v2[1]
+            out["endpoint11"][i], out["endpoint12"][i] = float(p1[0]), float(p1[1])
+            out["endpoint21"][i], out["endpoint22"][i] = float(p2[0]), float(p2[1])
+            out["lengths"][i] = math.hypot(v2[0] - v1[0], v2[1] - v1[1])
+            out["angles"][i] = _line_angle(v2[0] - v1[0], v2[1] - v1[1])
+        v1, v2 = lines[0][0], lines[0][1]
+        out["v"] = [(v1[0] + v2[0]) / 2, (v1[1] + v2[1]) / 2, 0.0, 1.0]
+        out["angle"] = out["angles"][0]
+        return out
+
+    def _spot_image(self, ht, x, y) -> tuple[list[float], list[float], float]:
+        """(label B box x0, x1, y0, y1; label A centroid; width in label A px) of a mark at ground (x, y)."""
+        h = self.spot_size / 2
+        xs = np.array([x - h, x + h, x, x])
+        ys = np.array([y, y, y - h, y + h])
+        bx, by = ht.pixel_of(xs, ys, 0.0, SCALE_A * SCALE_B)
+        ax, ay = ht.pixel_of(xs, ys, 0.0, SCALE_A)
+        cx, cy = ht.pixel_of(x, y, 0.0, SCALE_A)
+        width = float(max(ax.max() - ax.min(), ay.max() - ay.min()))
+        return ([float(bx.min()), float(bx.max()), float(by.min()), float(by.max())],
+                [float(cx), float(cy)], width)
+
+    def _spot(self, ht, origin, w2g, u, n) -> dict:
+        p = self.params.spot
+        out = empty_spot()
+        h = self.spot_size / 2
+        best = None  # the nearest mark seen
+        for sx, sy in self.spots:
+            g = w2g[:3, :3] @ np.array([sx, sy, 0.0]) + w2g[:3, 3]
+            r = math.hypot(g[0], g[1])
+            if r > p.max_range_m or (best is not None and r >= best[0]):
+                continue
+            _, _, width = self._spot_image(ht, g[0], g[1])
+            if not (np.isfinite(width) and width >= p.min_size_px):
+                continue
+            pts = np.array([[sx + dx, sy + dy, self.line_z]
+                            for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))])
+            share, _ = self._seen(ht, origin, w2g, pts, ())
+            if share >= self.params.visibility.min_visible_fraction:
+                best = (r, float(g[0]), float(g[1]))
+        if best is not None and u[0] >= p.miss_probability(best[0]):
+            x_true, y_true = best[1], best[2]
+            x, y, _ = self._noisy(p, x_true, y_true, n[0], n[1])
+        elif best is None and u[1] < p.false_positive_rate:
+            spot = self._random_ground(ht, u[2], u[3], 0.0, p.max_range_m)
+            if spot is None:
+                return out
+            x_true, y_true = x, y = spot
+        else:
+            return out
+        box, centroid, _ = self._spot_image(ht, x_true, y_true)
+        out.update(detect=1.0, color=float(Label.WHITE), v=[x, y, 0.0, 1.0], bboxB=box, centroid=centroid)
         return out

@@ -9,8 +9,11 @@ import pytest
 
 from runtime.config import ConfigError
 from sim.ground_truth import PixelClass, PixelClasses
+from runtime.shm.tables import MAX_LINES
+from runtime.vision.labels import Label
 from sim.oracle import (CORNER_L, DEFAULT_PATH, GOAL_BOTH, GOAL_LEFT, GOAL_RIGHT, BallOracleParams,
-                        GoalOracleParams, OracleParams, OracleSource, load_oracle_params, oracle_rng)
+                        GoalOracleParams, LineOracleParams, OracleParams, OracleSource, SpotOracleParams,
+                        load_oracle_params, oracle_rng)
 from sim.scene import load_scene
 from sim.world import World
 
@@ -20,7 +23,8 @@ EXACT = dict(range_sd_base_m=0.0, range_sd_frac=0.0, bearing_sd_base_deg=0.0, be
 
 def exact_params() -> OracleParams:
     """No noise, no misses, no false positives: the oracle reports ground truth of what is seen."""
-    return OracleParams(ball=BallOracleParams(**EXACT), goal=GoalOracleParams(**EXACT))
+    return OracleParams(ball=BallOracleParams(**EXACT), goal=GoalOracleParams(**EXACT),
+                        line=LineOracleParams(**EXACT, max_range_m=5.0), spot=SpotOracleParams(**EXACT))
 
 
 def two_robot_world() -> World:
@@ -52,7 +56,7 @@ def test_a_ball_in_front_is_reported_where_it_is_and_where_the_renderer_draws_it
     place(world, ball=(1.5, 0.3))
     out = OracleSource(world, "blue1", exact_params()).percepts("top")
     ball = out["vcm.ball"]
-    assert set(out) == {"vcm.ball", "vcm.goal", "vcm.corner"}
+    assert set(out) == {"vcm.ball", "vcm.goal", "vcm.corner", "vcm.line", "vcm.spot"}
     assert ball["detect"] == 1
     r, a = relative(world, (1.5, 0.3))
     assert ball["r"] == pytest.approx(r, abs=0.01)
@@ -205,3 +209,83 @@ def test_a_field_corner_ahead_is_an_l_corner_with_its_two_lines(world):
     assert corner["v"][:2] == pytest.approx(ground(4.5, 3.0), abs=0.02)
     assert corner["v1"][:2] == pytest.approx(ground(4.5 - arm, 3.0), abs=0.02)  # along the sideline
     assert corner["v2"][:2] == pytest.approx(ground(4.5, 3.0 - arm), abs=0.02)  # along the goal line
+
+
+def to_ground(world: World, fx: float, fy: float) -> tuple[float, float]:
+    """A field point in blue1's ground frame (ground truth)."""
+    x, y, yaw = world.torso_pose("blue1")
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * (fx - x) + s * (fy - y), -s * (fx - x) + c * (fy - y)
+
+
+def lines_of(line: dict) -> list[tuple[float, float, float, float]]:
+    n = int(line["nLines"])
+    assert all(line[k][n:] == [0.0] * (MAX_LINES - n) for k in ("v1x", "v2x", "lengths"))
+    return [(line["v1x"][i], line["v1y"][i], line["v2x"][i], line["v2y"][i]) for i in range(n)]
+
+
+def test_the_centre_line_ahead_is_reported_on_the_true_line(world):
+    place(world, robot=(-2.0, 0.3, 0.0), ball=(-4.0, 2.5), other=(3.0, 3.5, 180.0))
+    out = OracleSource(world, "blue1", exact_params()).percepts("top")
+    line = out["vcm.line"]
+    assert line["detect"] == 1
+    cx, _ = to_ground(world, 0.0, 0.0)  # the centre line runs along y at ground x = cx
+    found = lines_of(line)
+    centre = [ln for ln in found if abs(ln[0] - cx) < 1e-6 and abs(ln[2] - cx) < 1e-6]
+    assert len(centre) == 1, found
+    x1, y1, x2, y2 = centre[0]
+    assert abs(y2 - y1) > 1.0  # a long piece of it, within the field (|y| <= 3 in the field)
+    _, ly = to_ground(world, 0.0, -3.0)
+    _, hy = to_ground(world, 0.0, 3.0)
+    assert ly - 1e-6 <= min(y1, y2) and max(y1, y2) <= hy + 1e-6
+    # ordered longest first, angles and lengths as vision gives them; v and angle of the longest
+    lengths = line["lengths"][:len(found)]
+    assert lengths == sorted(lengths, reverse=True)
+    i = found.index(centre[0])
+    assert line["lengths"][i] == pytest.approx(abs(y2 - y1)) and line["angles"][i] == pytest.approx(math.pi / 2)
+    a = found[0]
+    assert line["v"] == pytest.approx([(a[0] + a[2]) / 2, (a[1] + a[3]) / 2, 0.0, 1.0])
+    # the pixel ends are in the image (label A) and project back to the ground ends
+    src = OracleSource(world, "blue1", exact_params())
+    ht = src.view("top")
+    px = [line["endpoint11"][i], line["endpoint21"][i]]
+    py = [line["endpoint12"][i], line["endpoint22"][i]]
+    assert ht.in_image(np.array(px), np.array(py), 2).all()
+    gx, gy = ht.project(px, py, 0.0, 2)
+    assert gx == pytest.approx([x1, x2], abs=0.01) and gy == pytest.approx([y1, y2], abs=0.01)
+
+
+def test_a_line_behind_the_robot_is_not_reported(world):
+    place(world, robot=(1.0, 0.0, 0.0), ball=(-4.0, 2.5), other=(3.0, 3.5, 180.0))
+    src = OracleSource(world, "blue1", exact_params())
+    for cam in ("top", "bottom"):
+        for x1, _, x2, _ in lines_of(src.percepts(cam)["vcm.line"]):
+            assert x1 > 0 and x2 > 0  # the centre line (1 m behind) and the far goal line never show
+    place(world, robot=(2.0, 0.0, 180.0), ball=(-4.0, 2.5), other=(3.0, 3.5, 180.0))
+    cx, _ = to_ground(world, 0.0, 0.0)
+    found = lines_of(src.percepts("top")["vcm.line"])
+    assert any(abs(ln[0] - cx) < 1e-6 for ln in found)  # turned round, it is seen
+
+
+def test_the_penalty_spot_ahead_is_reported_where_it_is(world):
+    place(world, robot=(1.0, 0.2, 0.0), ball=(-4.0, 2.5), other=(3.0, 3.5, 180.0))
+    src = OracleSource(world, "blue1", exact_params())
+    spot = src.percepts("top")["vcm.spot"]
+    mark_x = world.field.field.length_m / 2 - world.field.field.penalty_mark_distance_m
+    assert spot["detect"] == 1 and spot["color"] == Label.WHITE
+    assert spot["v"] == pytest.approx([*to_ground(world, mark_x, 0.0), 0.0, 1.0], abs=1e-6)
+    ht = src.view("top")
+    assert spot["centroid"] == pytest.approx([float(c) for c in ht.pixel_of(*spot["v"][:2], 0.0, 2)])
+    x0, x1, y0, y1 = spot["bboxB"]
+    assert x0 < spot["centroid"][0] / 4 < x1 and y0 <= spot["centroid"][1] / 4 <= y1
+    # with the default noise it is near its place
+    noisy = OracleSource(world, "blue1", load_oracle_params(), oracle_rng(2, 0))
+    seen = [s for s in (noisy.percepts("top")["vcm.spot"] for _ in range(20)) if s["detect"]]
+    assert seen and all(math.dist(s["v"][:2], spot["v"][:2]) < 0.3 for s in seen)
+
+
+def test_a_robot_in_between_hides_the_spot(world):
+    place(world, robot=(1.0, 0.0, 0.0), ball=(-4.0, 2.5), other=(1.9, 0.0, 180.0))
+    assert OracleSource(world, "blue1", exact_params()).percepts("top")["vcm.spot"]["detect"] == 0
+    place(world, robot=(1.0, 0.0, 0.0), ball=(-4.0, 2.5), other=(1.9, 1.5, 180.0))
+    assert OracleSource(world, "blue1", exact_params()).percepts("top")["vcm.spot"]["detect"] == 1
