@@ -406,7 +406,7 @@ class World:
     # ---------------------------------------------------------------- sensing
     def _sense(self) -> None:
         """Compute every robot's sensor readings for this tick (vectorised over robots)."""
-        m, d = self.model, self.data
+        d = self.data
         n = len(self.robot_ids)
         i3 = np.arange(3)
         gyro = d.sensordata[self.gyro_adr[:, None] + i3].copy()

@@ -50,7 +50,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from pydantic import Field
 
 from runtime.config import Strict, load_config

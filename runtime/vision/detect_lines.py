@@ -304,10 +304,7 @@ def line_points(frame: VisionFrame, p: LineParams) -> tuple[np.ndarray, dict[str
     a = frame.label_a
     h, w = a.shape
     k = w / REFERENCE_WIDTH_PX
-    ht = frame.transform
-    horizon = ht.horizon_row(np.arange(w, dtype=float), SCALE_A)
-    with np.errstate(invalid="ignore"):
-        ground = np.arange(h, dtype=float)[:, None] > horizon[None, :] + p.horizon_margin_px * k
+    ground = frame.below_horizon(p.horizon_margin_px * k)
     # only the rows below the horizon's highest point can hold white: scan from one row above
     # them (so a run starting on the first ground row still sees the row above it) and dilate the
     # green from g rows above that (the dilation of the rows kept is then that of the full frame)

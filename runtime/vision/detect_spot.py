@@ -88,9 +88,7 @@ def detect_spot(frame: VisionFrame, p: SpotParams) -> SpotPercept:
     h, w = a.shape
     k = w / REFERENCE_WIDTH_PX
     ht = frame.transform
-    horizon = ht.horizon_row(np.arange(w, dtype=float), SCALE_A)
-    with np.errstate(invalid="ignore"):
-        ground = np.arange(h, dtype=float)[:, None] > horizon[None, :] + p.horizon_margin_px * k
+    ground = frame.below_horizon(p.horizon_margin_px * k)
     # white only below the horizon's highest point: label the regions of those rows only
     any_ground = np.flatnonzero(ground.any(axis=1))
     r0 = int(any_ground[0]) if len(any_ground) else h

@@ -93,6 +93,13 @@ class VisionFrame:
         b = label_b(a, SCALE_B)
         return cls(camera, time_s, yuyv, a, b, transform, color_count(a))
 
+    def below_horizon(self, margin_px: float = 0.0) -> np.ndarray:
+        """(H/2, W/2) bool: label A pixels more than `margin_px` rows below the horizon (the ground)."""
+        h, w = self.label_a.shape
+        horizon = self.transform.horizon_row(np.arange(w, dtype=float), SCALE_A)
+        with np.errstate(invalid="ignore"):
+            return np.arange(h, dtype=float)[:, None] > horizon[None, :] + margin_px
+
     @property
     def size_a(self) -> tuple[int, int]:
         """(width, height) of label A."""

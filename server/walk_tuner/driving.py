@@ -20,7 +20,6 @@ import numpy as np
 
 from runtime.motion.walk import Walk
 from runtime.nao import JOINT_NAMES
-from server.walk_tuner.metrics import FALL_STATES
 from server.walk_tuner.params import requested
 
 PATTERNS = ("forward", "backward", "sideways", "turn", "random")
