@@ -975,6 +975,7 @@ def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, h
         ldet = sum(len(f.line_ok) for f in frames)
         lright = sum(sum(f.line_ok) for f in frames)
         fig["line_rate"] = ratio(lhit, len(lf))
+        fig["line_precision"] = ratio(lright, ldet)
         print(figure_line("line_rate", fig["line_rate"], f"{lhit}/{len(lf)} frames with a field line in view "
                           f"found one; {lright}/{ldet} detected lines on a field line"))
         cvis = chit = cdet = cright = ctype = 0
@@ -1010,7 +1011,8 @@ def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, h
         fig["corner_recall"] = ratio(chit, cvis)
         print(figure_line("corner_recall", fig["corner_recall"], f"{chit}/{cvis} frames with a corner in view "
                           f"<= {MAX_RANGE_M:g} m found one"))
-        print(figure_line("corner_precision", ratio(cright, cdet), f"{cright}/{cdet} detected corners at a field "
+        fig["corner_precision"] = ratio(cright, cdet)
+        print(figure_line("corner_precision", fig["corner_precision"], f"{cright}/{cdet} detected corners at a field "
                           f"corner; type right {ctype}/{cright}"))
     else:
         print("vision line_rate: not available (runtime/vision/detect_lines.py missing)")
@@ -1027,6 +1029,7 @@ def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, h
                 svis += 1
                 shit += det is not None and matches(det, xy, 0.3, 0.15)
         fig["spot_rate"] = ratio(shit, svis)
+        fig["spot_precision"] = ratio(sright, sdet)
         print(figure_line("spot_rate", fig["spot_rate"], f"{shit}/{svis} penalty spots in view found; "
                           f"{sright}/{sdet} detections at a spot"))
     else:
@@ -1045,7 +1048,9 @@ def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, h
     print(oracle_toml(fits, oracle_params))
 
     keys = ["top_ms", "bottom_ms", "ball_recall", "ball_precision", "ball_dist_err_pct", "ball_bearing_err_deg",
-            "post_recall", "post_precision", "post_type_acc", "corner_recall", "line_rate", "spot_rate"]
+            "post_recall", "post_precision", "post_type_acc", "corner_recall", "line_rate", "spot_rate",
+            # additive: a detector that fires everywhere must look worse too
+            "corner_precision", "line_precision", "spot_precision"]
     return "vision " + " ".join(f"{k}={_fmt(fig[k]) if k in fig else 'na'}" for k in keys)
 
 
