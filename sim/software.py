@@ -109,13 +109,8 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
 
 def oracle_source(world: World, robot_id: str) -> PerceptSource:
     """The ground-truth percept source of a robot (sim/oracle.py)."""
-    try:
-        from sim.oracle import OracleSource
-    except ModuleNotFoundError as err:
-        if err.name != "sim.oracle":
-            raise
-        raise ValueError(f"{robot_id}: perception 'oracle' needs sim/oracle.py (OracleSource), "
-                         f"which is not there yet; use perception = \"vision\" or \"off\"") from None
+    from sim.oracle import OracleSource  # ray casts and ground truth: only where a scene asks for it
+
     return OracleSource(world, robot_id).percepts
 
 

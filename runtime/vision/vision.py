@@ -10,11 +10,10 @@ colortable (`VisionFrame.make`), then every enabled detector of `DETECTORS`, eac
 it; it never touches the ports itself.
 
 Detectors plug in by name: `DETECTORS` maps a name to (module, detect function, params loader
-names, tables). A detector whose module does not exist yet is left out with one info line (its
-tables stay cleared); the others run. The contract (VISION.md, runtime/vision/frame.py):
+names, tables); `vision.toml`'s `detectors` says which run. The contract (runtime/vision/frame.py):
 `detect_x(frame, params) -> percept` with `percept.to_vcm()` giving exactly the fields of its
-table (runtime/shm/tables.py lists them), or `{table: fields}` for a detector of several tables
-(lines and corners).
+table (runtime/shm/tables.py lists them), or `percept.vcm_tables()` giving `{table: fields}` for a
+detector of several tables (lines and corners).
 
 Bad input never stops the loop:
 - a detector that raises on a frame: its tables are cleared for that frame, `vcm.status.errors`
@@ -74,7 +73,7 @@ DETECTORS: dict[str, DetectorSpec] = {
     "ball": DetectorSpec("runtime.vision.detect_ball", "detect_ball", ("load_ball_params",), ("vcm.ball",)),
     "goal": DetectorSpec("runtime.vision.detect_goal", "detect_goal", ("load_goal_params",), ("vcm.goal",)),
     "lines": DetectorSpec("runtime.vision.detect_lines", "detect_lines",
-                          ("load_lines_params", "load_line_params"), ("vcm.line", "vcm.corner")),
+                          ("load_lines_params",), ("vcm.line", "vcm.corner")),
     "spot": DetectorSpec("runtime.vision.detect_spot", "detect_spot", ("load_spot_params",), ("vcm.spot",)),
 }
 
@@ -213,13 +212,7 @@ class Vision:
         return None
 
     def _import(self, name: str, spec: DetectorSpec) -> _Detector | None:
-        try:
-            module = importlib.import_module(spec.module)
-        except ModuleNotFoundError as err:
-            if err.name != spec.module:
-                raise  # the detector exists but imports something missing: a real bug
-            log.info("vision: detector %s is not available yet (%s); its tables stay cleared", name, spec.module)
-            return None
+        module = importlib.import_module(spec.module)
         fn = getattr(module, spec.function, None)
         loader = next((getattr(module, n) for n in spec.loaders if hasattr(module, n)), None)
         if fn is None or loader is None:

@@ -57,7 +57,7 @@ first `SHOTS_PER_KIND` ball misses, false balls and post misses.
 
 Colortable: the shipped one (configs/vision/colortable.raw, sim.colortable_training.default_colortable).
 Detectors: those of runtime/vision (ball, goal, lines and corners, spot) with their configs/vision
-params; one whose module is missing is left out and its figures print "not available".
+params.
 """
 
 import importlib
@@ -490,16 +490,10 @@ class TruthMaker:
 
 
 # ============================================================== detectors
-def _optional(module: str, fn: str, loaders: tuple[str, ...]):
-    """(detect function, params) of a detector module, or None when the module is not there yet."""
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        if err.name != module:
-            raise
-        return None
-    loader = next(getattr(mod, name) for name in loaders if hasattr(mod, name))
-    return getattr(mod, fn), loader()
+def _detector(module: str, fn: str, loader: str):
+    """(detect function, params from its configs/vision file) of a detector module."""
+    mod = importlib.import_module(module)
+    return getattr(mod, fn), getattr(mod, loader)()
 
 
 @dataclass
@@ -612,15 +606,8 @@ def run(scenes: int = 200, seed: int = 0, shots: str = "") -> str:
     t_start = time.monotonic()
     lut = default_colortable()
     print(f"vision colortable: {getattr(lut, 'source', '') or type(lut).__name__}")
-    ball_det = _optional("runtime.vision.detect_ball", "detect_ball", ("load_ball_params",))
-    goal_det = _optional("runtime.vision.detect_goal", "detect_goal", ("load_goal_params",))
-    lines_det = _optional("runtime.vision.detect_lines", "detect_lines", ("load_lines_params", "load_line_params"))
-    spot_det = _optional("runtime.vision.detect_spot", "detect_spot", ("load_spot_params",))
-    for name, det in (("lines/corners", lines_det), ("spot", spot_det)):
-        if det is None:
-            print(f"vision {name}: not available (its detector module is not there yet)")
-    detectors = [(n, d) for n, d in (("ball", ball_det), ("goal", goal_det), ("lines", lines_det), ("spot", spot_det))
-                 if d is not None]
+    detectors = [(name, _detector(f"runtime.vision.detect_{name}", f"detect_{name}", f"load_{name}_params"))
+                 for name in ("ball", "goal", "lines", "spot")]
     shot_dir = Path(shots) if shots else None
     shot_counts: dict[str, int] = {}
     frames: list[Frame] = []
@@ -665,7 +652,7 @@ def run(scenes: int = 200, seed: int = 0, shots: str = "") -> str:
         print(f"vision scenes {g0}..{min(g0 + SCENES_PER_WORLD, seed + scenes) - 1}: lighting "
               f"{scene.lighting.intensity:.2f} tint {tuple(round(c, 2) for c in scene.lighting.tint_rgb)}  "
               f"[{time.monotonic() - t_start:.0f} s wall so far]")
-    summary = report(frames, oracle_params, lines_det is not None, spot_det is not None)
+    summary = report(frames, oracle_params)
     print(f"vision bench: {len(frames)} frames of {scenes} scenes, {time.monotonic() - t_start:.0f} s wall")
     return summary
 
@@ -810,7 +797,7 @@ def _maybe_shot(shot_dir: Path, counts: dict, vf: VisionFrame, fr: Frame, lighti
             save_shot(shot_dir / f"{kind}_{counts[kind]}_scene{fr.scene_seed}_{fr.camera}.png", vf, fr, title)
 
 
-def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, have_spot: bool) -> str:
+def report(frames: list[Frame], oracle_params: OracleParams) -> str:
     """Print every figure (with PASS/FAIL against its bar) and the oracle fit; the summary line."""
     fig = {}
     for cam in CAMERAS:
@@ -969,80 +956,72 @@ def report(frames: list[Frame], oracle_params: OracleParams, have_lines: bool, h
 
     # ---- lines, corners, spot
     corner = KindStats()
-    if have_lines:
-        lf = [f for f in frames if f.truth.lines_in_view]
-        lhit = sum(any(f.line_ok) for f in lf)
-        ldet = sum(len(f.line_ok) for f in frames)
-        lright = sum(sum(f.line_ok) for f in frames)
-        fig["line_rate"] = ratio(lhit, len(lf))
-        fig["line_precision"] = ratio(lright, ldet)
-        print(figure_line("line_rate", fig["line_rate"], f"{lhit}/{len(lf)} frames with a field line in view "
-                          f"found one; {lright}/{ldet} detected lines on a field line"))
-        cvis = chit = cdet = cright = ctype = 0
-        for f in frames:
-            t = f.truth
-            c = getattr(f.lines, "corner", None)
-            detected = c is not None and c.detect
-            ok = False
-            if detected:
-                cdet += 1
+    lf = [f for f in frames if f.truth.lines_in_view]
+    lhit = sum(any(f.line_ok) for f in lf)
+    ldet = sum(len(f.line_ok) for f in frames)
+    lright = sum(sum(f.line_ok) for f in frames)
+    fig["line_rate"] = ratio(lhit, len(lf))
+    fig["line_precision"] = ratio(lright, ldet)
+    print(figure_line("line_rate", fig["line_rate"], f"{lhit}/{len(lf)} frames with a field line in view "
+                      f"found one; {lright}/{ldet} detected lines on a field line"))
+    cvis = chit = cdet = cright = ctype = 0
+    for f in frames:
+        t = f.truth
+        c = getattr(f.lines, "corner", None)
+        detected = c is not None and c.detect
+        ok = False
+        if detected:
+            cdet += 1
+            xy = (float(c.v[0]), float(c.v[1]))
+            near = [tc for tc in t.corners_all if matches(xy, tc[1], 0.3, 0.15)]
+            ok = bool(near)
+            cright += ok
+            ctype += ok and int(c.type) == near[0][0]
+        if t.corners:
+            cvis += 1
+            hit_c = detected and any(matches((float(c.v[0]), float(c.v[1])), tc[2], 0.3, 0.15) for tc in t.corners)
+            chit += hit_c
+            nearest = min(t.corners, key=lambda tc: tc[3])
+            corner.r_seen.append(nearest[3])
+            corner.missed.append(0 if hit_c else 1)
+            if hit_c:
                 xy = (float(c.v[0]), float(c.v[1]))
-                near = [tc for tc in t.corners_all if matches(xy, tc[1], 0.3, 0.15)]
-                ok = bool(near)
-                cright += ok
-                ctype += ok and int(c.type) == near[0][0]
-            if t.corners:
-                cvis += 1
-                hit_c = detected and any(matches((float(c.v[0]), float(c.v[1])), tc[2], 0.3, 0.15) for tc in t.corners)
-                chit += hit_c
-                nearest = min(t.corners, key=lambda tc: tc[3])
-                corner.r_seen.append(nearest[3])
-                corner.missed.append(0 if hit_c else 1)
-                if hit_c:
-                    xy = (float(c.v[0]), float(c.v[1]))
-                    tc = min(t.corners, key=lambda tc: math.hypot(xy[0] - tc[2][0], xy[1] - tc[2][1]))
-                    corner.r_hit.append(tc[3])
-                    corner.range_err.append(math.hypot(*xy) - tc[3])
-                    d = math.atan2(xy[1], xy[0]) - math.atan2(tc[2][1], tc[2][0])
-                    corner.bearing_err.append(math.degrees((d + math.pi) % (2 * math.pi) - math.pi))
-            else:
-                corner.empty_frames += 1
-                corner.false_frames += detected and not ok
-        fig["corner_recall"] = ratio(chit, cvis)
-        print(figure_line("corner_recall", fig["corner_recall"], f"{chit}/{cvis} frames with a corner in view "
-                          f"<= {MAX_RANGE_M:g} m found one"))
-        fig["corner_precision"] = ratio(cright, cdet)
-        print(figure_line("corner_precision", fig["corner_precision"], f"{cright}/{cdet} detected corners at a field "
-                          f"corner; type right {ctype}/{cright}"))
-    else:
-        print("vision line_rate: not available (runtime/vision/detect_lines.py missing)")
-        print("vision corner_recall: not available (runtime/vision/detect_lines.py missing)")
-    if have_spot:
-        svis = shit = sdet = sright = 0
-        for f in frames:
-            s = f.spot
-            det = (float(s.v[0]), float(s.v[1])) if s is not None and s.detect else None
-            if det is not None:
-                sdet += 1
-                sright += any(matches(det, xy, 0.3, 0.15) for xy in f.truth.spot_all)
-            for xy, r in f.truth.spots:
-                svis += 1
-                shit += det is not None and matches(det, xy, 0.3, 0.15)
-        fig["spot_rate"] = ratio(shit, svis)
-        fig["spot_precision"] = ratio(sright, sdet)
-        print(figure_line("spot_rate", fig["spot_rate"], f"{shit}/{svis} penalty spots in view found; "
-                          f"{sright}/{sdet} detections at a spot"))
-    else:
-        print("vision spot_rate: not available (runtime/vision/detect_spot.py missing)")
+                tc = min(t.corners, key=lambda tc: math.hypot(xy[0] - tc[2][0], xy[1] - tc[2][1]))
+                corner.r_hit.append(tc[3])
+                corner.range_err.append(math.hypot(*xy) - tc[3])
+                d = math.atan2(xy[1], xy[0]) - math.atan2(tc[2][1], tc[2][0])
+                corner.bearing_err.append(math.degrees((d + math.pi) % (2 * math.pi) - math.pi))
+        else:
+            corner.empty_frames += 1
+            corner.false_frames += detected and not ok
+    fig["corner_recall"] = ratio(chit, cvis)
+    print(figure_line("corner_recall", fig["corner_recall"], f"{chit}/{cvis} frames with a corner in view "
+                      f"<= {MAX_RANGE_M:g} m found one"))
+    fig["corner_precision"] = ratio(cright, cdet)
+    print(figure_line("corner_precision", fig["corner_precision"], f"{cright}/{cdet} detected corners at a field "
+                      f"corner; type right {ctype}/{cright}"))
+    svis = shit = sdet = sright = 0
+    for f in frames:
+        s = f.spot
+        det = (float(s.v[0]), float(s.v[1])) if s is not None and s.detect else None
+        if det is not None:
+            sdet += 1
+            sright += any(matches(det, xy, 0.3, 0.15) for xy in f.truth.spot_all)
+        for xy, r in f.truth.spots:
+            svis += 1
+            shit += det is not None and matches(det, xy, 0.3, 0.15)
+    fig["spot_rate"] = ratio(shit, svis)
+    fig["spot_precision"] = ratio(sright, sdet)
+    print(figure_line("spot_rate", fig["spot_rate"], f"{shit}/{svis} penalty spots in view found; "
+                      f"{sright}/{sdet} detections at a spot"))
     for name in ("top_ms", "bottom_ms"):
         print(figure_line(name, fig[name], "median, label A+B and detection"))
 
     # ---- oracle fit
     fits = {"ball": fitted_noise(ball, oracle_params.ball), "goal": fitted_noise(post, oracle_params.goal)}
-    if have_lines:
-        fits["corner"] = fitted_noise(corner, oracle_params.corner)
+    fits["corner"] = fitted_noise(corner, oracle_params.corner)
     print(f"vision oracle noise model fitted from {len(ball.r_hit)} ball and {len(post.r_hit)} post detections"
-          + (f", {len(corner.r_hit)} corners" if have_lines else " (corner: not available, current values)")
+          + f", {len(corner.r_hit)} corners"
           + f"; mean range error ball {_fmt(float(np.mean(ball.range_err)) if ball.range_err else float('nan'))} m"
           + " (the oracle has no bias term). Paste into configs/vision/oracle.toml:")
     print(oracle_toml(fits, oracle_params))

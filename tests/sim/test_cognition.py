@@ -290,13 +290,6 @@ def test_perception_oracle_publishes_ground_truth_percepts_flagged_as_oracle(tmp
     scene = (ROOT / "configs/scenes/vision.toml").read_text().replace('perception = "vision"', 'perception = "oracle"')
     path = tmp_path / "oracle.toml"
     path.write_text(scene)
-    try:
-        import sim.oracle  # noqa: F401
-    except ModuleNotFoundError:
-        with World(path) as world, pytest.raises(ValueError, match="needs sim/oracle.py"):
-            install_software(world, ns)
-        return
-    # with sim/oracle.py: the cognition loop publishes ground-truth percepts, flagged as such
     with World(path) as world, install_software(world, ns):
         world.move_ball(1.0, 0.0)  # 1 m ahead of blue1
         world.step(60)

@@ -14,7 +14,7 @@ from runtime.vision.head_transform import HeadTransform
 from runtime.vision.label import color_count, label_b
 from sim.field import field_landmarks, load_field
 from sim.world import World
-from tests.sim.lines_colortable import line_test_colortable, place
+from tests.sim.vision_table import frame, place
 
 ROBOT = "blue1"
 LANDMARKS = field_landmarks(load_field("configs/field/spl2013.toml"))
@@ -37,8 +37,7 @@ def params():
 
 def frame_at(world, x, y, yaw_deg, head_pitch_deg, cam="top", head_yaw_deg=0.0) -> VisionFrame:
     place(world, ROBOT, x, y, yaw_deg, head_pitch_deg, head_yaw_deg)
-    r = world.robots[ROBOT]
-    return VisionFrame.make(cam, world.time_s, r.image_yuyv(cam), line_test_colortable(), HeadTransform.measure(r, r, cam))
+    return frame(world, ROBOT, cam)
 
 
 def to_robot(world, xy) -> np.ndarray:
