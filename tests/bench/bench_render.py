@@ -13,6 +13,8 @@ import numpy as np
 
 from sim.camera import rgb_to_yuyv
 from harness import bench_world
+from sim.camera_model import CameraModel
+from sim.robot_config import CameraSettings
 
 
 QUICK = None  # no robot software runs here: nothing to inject a fault into (tests/server/test_bench_faults.py)
@@ -68,10 +70,23 @@ def run(frames: int = 100) -> str:
             print(f"render {cam:6s} {w}x{h}: {rgb_ms:6.2f} ms/frame RGB, +{yuyv_ms:5.2f} ms to YUYV "
                   f"(OpenCV; numpy before: {numpy_ms:5.2f} ms, {numpy_ms / yuyv_ms:4.1f}x; max difference {diff}; "
                   f"OpenCV one-call studio range: {studio_ms:4.2f} ms)")
-            figures[cam] = (rgb_ms + yuyv_ms, yuyv_ms, numpy_ms)
+            # what the robot's camera delivers: the camera model (exposure, gain, white balance,
+            # noise) and the YUYV packing, at UPenn's defaults and with two controls moved
+            model_ms = []
+            for settings in ({}, {"exposure": 200, "white_balance_rgb": (1.1, 1.0, 0.9)}):
+                model = CameraModel(CameraSettings(**settings), w, h)
+                model.capture(rgb)  # the noise bank is drawn once
+                t0 = time.perf_counter()
+                for k in range(frames):
+                    model.capture(rgb, frame=k)
+                model_ms.append((time.perf_counter() - t0) / frames * 1000)
+            print(f"render {cam:6s} {w}x{h}: camera model to YUYV {model_ms[0]:5.2f} ms at the defaults, "
+                  f"{model_ms[1]:5.2f} ms with exposure and white balance moved")
+            figures[cam] = (rgb_ms + yuyv_ms, yuyv_ms, numpy_ms, max(model_ms))
     return (f"render render_top_ms={figures['top'][0]:.2f} render_bottom_ms={figures['bottom'][0]:.2f} "
             f"yuyv_top_ms={figures['top'][1]:.2f} yuyv_bottom_ms={figures['bottom'][1]:.2f} "
-            f"yuyv_numpy_top_ms={figures['top'][2]:.2f} yuyv_numpy_bottom_ms={figures['bottom'][2]:.2f}")
+            f"yuyv_numpy_top_ms={figures['top'][2]:.2f} yuyv_numpy_bottom_ms={figures['bottom'][2]:.2f} "
+            f"camera_model_top_ms={figures['top'][3]:.2f} camera_model_bottom_ms={figures['bottom'][3]:.2f}")
 
 
 if __name__ == "__main__":

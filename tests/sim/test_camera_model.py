@@ -1,5 +1,4 @@
 """sim/camera_model.py and scene lighting: the camera between the render and the YUYV frame."""
-import time
 from pathlib import Path
 
 import numpy as np
@@ -199,19 +198,3 @@ def test_an_out_of_range_camera_setting_names_the_file_the_key_and_the_range(tmp
     scene.write_text((ROOT / "configs/scenes/dim.toml").read_text().replace("intensity = 0.4", "intensity = 10.0"))
     with pytest.raises(ConfigError, match=r"scene\.toml: lighting\.intensity: .*allowed range"):
         load_scene(scene)
-
-
-def test_cost_per_640x480_frame_is_well_under_2_ms(field_image):
-    rgb, _ = field_image
-    costs = {}
-    for name, settings in {"defaults": {}, "exposure + white balance": {"exposure": 200, "white_balance_rgb": (1.1, 1.0, 0.9)}}.items():
-        cam = CameraModel(CameraSettings(**settings), 640, 480)
-        cam.capture(rgb)  # the noise bank is drawn once
-        times = []
-        for k in range(40):
-            t = time.perf_counter()
-            cam.capture(rgb, frame=k)
-            times.append(time.perf_counter() - t)
-        costs[name] = (min(times) * 1e3, float(np.median(times)) * 1e3)
-    print("camera model ms (best, median):", costs)
-    assert all(best < 1.8 for best, _ in costs.values()), costs

@@ -2,7 +2,6 @@
 known spots): right distance and bearing in both cameras, nothing where there is no ball, every
 rejection named, no exception on degenerate frames."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -165,17 +164,3 @@ def test_degenerate_frames_do_not_raise(world, params):
         ball = detect_ball(f, params)
         assert ball.detect in (0, 1)
         assert all(r.check in CHECKS for r in ball.rejected)
-
-
-def test_time_per_top_frame(world, params):
-    """Measured, printed (not asserted: the machine is shared)."""
-    head(world, 0, 0)
-    put_ball(world, 2.0, 10)
-    f = frame(world, ROBOT, "top")
-    detect_ball(f, params)
-    times = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        detect_ball(f, params)
-        times.append(time.perf_counter() - t0)
-    print(f"\ndetect_ball top frame: median {1000 * np.median(times):.3f} ms, p95 {1000 * np.percentile(times, 95):.3f} ms")

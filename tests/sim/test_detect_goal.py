@@ -3,7 +3,6 @@ places before the +x goal): a post left of the crossbar is typed left and one ri
 two posts in view are both found, each within 10 % of its true place; lines and robots are not
 posts; every rejection is named; degenerate frames do not raise."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -134,18 +133,3 @@ def test_degenerate_frames_do_not_raise(world, params):
                                params)
             assert goal.detect in (0, 1)
             assert_named(goal)
-
-
-def test_time_per_top_frame(world, params):
-    """Measured, printed (not asserted: the machine is shared)."""
-    world.place_robot(ROBOT, 1.5, 0.0, 0.0)
-    world.step(30)
-    f = frame(world, ROBOT, "top")
-    detect_goal(f, params)
-    times = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        detect_goal(f, params)
-        times.append(time.perf_counter() - t0)
-    print(f"\ndetect_goal top frame (both posts): median {1000 * np.median(times):.3f} ms, "
-          f"p95 {1000 * np.percentile(times, 95):.3f} ms")

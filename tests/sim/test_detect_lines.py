@@ -3,7 +3,6 @@ its camera image through the camera model, labelled with the test colortable, me
 HeadTransform, against the field's own line and junction positions (sim.field) moved into the
 robot's ground frame."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -176,14 +175,3 @@ def test_degenerate_frames_do_not_raise_and_name_their_checks(world, params):
     small = np.zeros((120, 160), np.uint8)
     f = VisionFrame("bottom", 0.0, np.zeros((240, 640), np.uint8), small, label_b(small), looking_down, color_count(small))
     assert detect_lines(f, params).detect == 0
-
-
-def test_time_per_top_frame(world, params):
-    f = frame_at(world, 3.0, 0.5, 0.0, 20.0)
-    detect_lines(f, params)
-    times = []
-    for _ in range(20):
-        t = time.perf_counter()
-        detect_lines(f, params)
-        times.append(time.perf_counter() - t)
-    print(f"detect_lines top frame: median {1000 * np.median(times):.2f} ms, best {1000 * min(times):.2f} ms")

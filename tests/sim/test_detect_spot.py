@@ -1,6 +1,5 @@
 """The penalty spot on rendered frames: robots placed where the 2013 penalty marks (x = ±2.7 m)
 are in view, against their true position in the robot's ground frame; no spot where none is."""
-import time
 
 import numpy as np
 import pytest
@@ -72,13 +71,3 @@ def test_degenerate_frames_do_not_raise(world, params):
     small = np.zeros((120, 160), np.uint8)
     f = VisionFrame("bottom", 0.0, np.zeros((240, 640), np.uint8), small, label_b(small), transform, color_count(small))
     assert detect_spot(f, params).detect == 0
-
-
-def test_time_per_top_frame(world, params):
-    f = frame_at(world, 1.2, 0.0, 0.0, 15.0)
-    times = []
-    for _ in range(20):
-        t = time.perf_counter()
-        detect_spot(f, params)
-        times.append(time.perf_counter() - t)
-    print(f"detect_spot top frame: median {1000 * np.median(times):.2f} ms, best {1000 * min(times):.2f} ms")
