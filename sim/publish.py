@@ -2,10 +2,10 @@
 
 Attached to a world by its owner (`ShmPublisher(world, namespace)`), it writes each robot's
 `dcm.sensor` and `dcm.actuator` tables after every tick, reset and restore (as UPenn's NaoQi
-module does every 10 ms) and the ground truth in `wcm.robot.gps*`, so that any process
+module does every 10 ms) and the ground truth in `dcm.gps` (Webots' GPS), so that any process
 (`touchline shm`, the dashboard, the robot's own software) can read a running simulation.
 
-Writes: dcm.sensor, dcm.actuator, wcm.robot (time, gpspose, gps_ball, battery_level).
+Writes: dcm.sensor, dcm.actuator, dcm.gps.
 Reads: the world's `SensorState`, servo state, devices and ground truth.
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ from sim.robot import motor_current_a
 if TYPE_CHECKING:
     from sim.world import World
 
-SIM_TABLES = ("dcm.sensor", "dcm.actuator", "wcm.robot")
+SIM_TABLES = ("dcm.sensor", "dcm.actuator", "dcm.gps")
 READS: tuple[str, ...] = ()
 WRITES = SIM_TABLES
 ECHOES = 10
@@ -79,9 +79,9 @@ class ShmPublisher:
             pose = w.torso_pose(rid)
             c, s = np.cos(pose[2]), np.sin(pose[2])
             rel = ball - np.array([pose[0], pose[1], 0.0])
-            board["wcm.robot"].write_many({
-                "time": t, "gpspose": pose, "battery_level": charge,
-                "gps_ball": np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]]),
+            board["dcm.gps"].write_many({
+                "time": t, "pose": pose, "ball": ball,
+                "ballRel": np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]]),
             })
 
     def close(self) -> None:

@@ -91,6 +91,14 @@ DCM_ACTUATOR = register(TableSchema("dcm", "actuator", (
     array("ledEarsRight", 10, "0..1", "right ear LED intensities"),
 ), "device commands, written by motion and read by the platform"))
 
+DCM_GPS = register(TableSchema("dcm", "gps", (
+    scalar("time", "s", "simulation time of this sample"),
+    array("pose", 3, "m, m, rad", "true torso pose on the field x, y, heading"),
+    array("ball", 3, "m", "true ball centre in the field frame"),
+    array("ballRel", 3, "m", "true ball centre relative to the robot (x ahead, y left, z up)"),
+), "ground truth (simulation only; Webots' GPS, UPenn's gpspose): benchmarks and the field view "
+   "compare the world model with it; robot software never reads it"))
+
 # ---- vcm: vision ------------------------------------------------------------------------------------
 #
 # Written by the cognition loop (runtime/cognition.py: vcm.camera, vcm.image metadata) and the
@@ -233,19 +241,28 @@ VCM_STATUS = register(TableSchema("vcm", "status", (
 # ---- wcm: world model -------------------------------------------------------------------------------
 
 WCM_ROBOT = register(TableSchema("wcm", "robot", (
-    array("pose", 3, "m, m, rad", "estimated field pose x, y, heading"),
+    array("pose", 3, "m, m, rad", "estimated field pose x, y, heading (the pose filter's estimate)"),
+    array("poseStd", 3, "m, m, rad", "spread of the particles around the estimate: std of x, y, heading"),
+    array("poseCov", 3, "m^2", "position covariance of the estimate: xx, yy, xy"),
     array("uTorso", 3, "m, m, rad", "torso pose in the walk frame"),
     scalar("battery_level", "0..1", "battery charge as reported to teammates"),
     scalar("is_fall_down", "", "1 while fallen"),
     scalar("time", "s", "time of the last world update"),
     scalar("penalty", "", "1 while penalised"),
-    array("gpspose", 3, "m, m, rad", "ground-truth field pose x, y, heading (simulation only)"),
-    scalar("gps_attackbearing", "rad", "ground-truth bearing to the attacked goal"),
-    array("gps_ball", 3, "m", "ground-truth ball position relative to the robot"),
     array("odomScale", 3, "", "odometry scale factors x, y, heading"),
     array("team_ball", 3, "m, m, s", "team-shared ball estimate x, y and its age"),
     scalar("team_ball_score", "", "confidence of the team ball"),
-), "robot pose and status"))
+), "robot pose and status (ground truth, UPenn's gps fields, is in dcm.gps: simulation only)"))
+
+MAX_PARTICLES = 1000  # wcm.particle arrays hold up to this many; `n` says how many are in use
+
+WCM_PARTICLE = register(TableSchema("wcm", "particle", (
+    scalar("n", "", f"number of particles in use (the first n entries; at most {MAX_PARTICLES})"),
+    array("x", MAX_PARTICLES, "m", "particle field x"),
+    array("y", MAX_PARTICLES, "m", "particle field y"),
+    array("a", MAX_PARTICLES, "rad", "particle heading"),
+    array("w", MAX_PARTICLES, "", "particle log-weight (0 = best)"),
+), "the pose filter's particles"))
 
 WCM_BALL = register(TableSchema("wcm", "ball", (
     scalar("x", "m", "ball x relative to the robot"),
@@ -256,8 +273,50 @@ WCM_BALL = register(TableSchema("wcm", "ball", (
     scalar("dodge", "", "1 if the goalie should dive for the ball"),
     scalar("locked_on", "", "1 while the ball is tracked steadily"),
     scalar("p", "0..1", "ball filter confidence"),
-    array("v_inf", 2, "m", "predicted resting point of the ball (x, y)"),
+    array("v_inf", 2, "m", "predicted resting point of the ball relative to the robot (x, y)"),
+    # ---- Touchline additions: the same estimate in the field frame (through the pose estimate)
+    array("field", 2, "m", "ball position in the field frame"),
+    array("fieldVel", 2, "m/s", "ball velocity in the field frame"),
+    array("std", 2, "m", "position uncertainty of the estimate (robot frame x, y)"),
+    scalar("age", "s", "time since the ball was last seen"),
 ), "filtered ball estimate"))
+
+WCM_GOAL = register(TableSchema("wcm", "goal", (
+    scalar("t", "s", "time a goal post was last seen"),
+    array("attack", 3, "m, m, rad", "attacked goal centre in the field frame (x, y, 0)"),
+    array("defend", 3, "m, m, rad", "defended goal centre in the field frame (x, y, 0)"),
+    scalar("attack_bearing", "rad", "bearing of the attacked goal centre from the robot"),
+    scalar("attack_angle", "rad", "field direction from the robot to the attacked goal centre"),
+    scalar("defend_angle", "rad", "field direction from the robot to the defended goal centre"),
+    array("attack_post1", 2, "m", "attacked goal's left post (seen from the field) in the field frame"),
+    array("attack_post2", 2, "m", "attacked goal's right post in the field frame"),
+    scalar("attack_angle2", "rad", "bearing of the attacked goal centre from the ball (field frame)"),
+    scalar("daPost2", "rad", "angle the attacked goal's posts span seen from the ball"),
+    # ---- Touchline additions
+    scalar("defend_bearing", "rad", "bearing of the defended goal centre from the robot"),
+    scalar("attack_distance", "m", "distance from the robot to the attacked goal centre"),
+    scalar("defend_distance", "m", "distance from the robot to the defended goal centre"),
+    scalar("ball_attack_bearing", "rad", "bearing of the attacked goal from the ball, relative to the robot's heading"),
+    scalar("since_post", "s", "time since a goal post was last seen"),
+    scalar("since_corner", "s", "time since a line corner was last seen"),
+    scalar("since_line", "s", "time since a field line was last seen"),
+    scalar("since_ball", "s", "time since the ball was last seen"),
+), "goals as the world model sees them (from the pose estimate and the team's side)"))
+
+WCM_STATUS = register(TableSchema("wcm", "status", (
+    text("filter", FSM_STATE_WIDTH, "pose filter in use"),
+    text("mode", FSM_STATE_WIDTH, "what the filter does now: sidelines, placement, tracking, ..."),
+    scalar("updates", "", "world updates since start"),
+    scalar("observations", "", "landmark observations used since start"),
+    scalar("dropped", "", "detections dropped as bad input (NaN, absurd range or height)"),
+    scalar("resets", "", "filter re-initialisations since start (game state, fall, kidnap, NaN)"),
+    text("lastReset", STATUS_TEXT, "why and when the filter last re-initialised"),
+    scalar("resamples", "", "resampling steps since start"),
+    scalar("ess", "0..1", "effective sample size of the particles as a share of their number"),
+    scalar("agreement", "0..1", "how well recent observations fit the estimate (low: lost or kidnapped)"),
+    scalar("injections", "", "times particles were injected because the observations stopped agreeing"),
+    scalar("odomJumps", "", "odometry jumps ignored (the walk was restarted)"),
+), "Touchline addition: the world model's health and what it is doing"))
 
 # ---- gcm: game state --------------------------------------------------------------------------------
 

@@ -74,7 +74,7 @@ def _writer(argv: list[str]) -> int:
     if "gcm.fsm" in bb:
         bb["gcm.fsm"].write(body_state="bodySearch", game_state="gamePlaying")
     if "wcm.robot" in bb:
-        bb["wcm.robot"].write(pose=[1.0, -0.5, 0.25], gpspose=[1.0, -0.5, 0.25], time=0.0)
+        bb["wcm.robot"].write(pose=[1.0, -0.5, 0.25], poseStd=[1.0, -0.5, 0.25], time=0.0)
     if "dcm.sensor" in bb and "--sigterm-mid-write" not in argv:
         bb["dcm.sensor"].write(time=0.0)  # written at least once when "ready" is read (a busy machine)
     print("ready", flush=True)

@@ -100,7 +100,7 @@ def test_schema_introspection():
     actuator = TABLES["dcm.actuator"]
     assert actuator.field("ledFaceLeft").shape == (24,) and actuator.field("ledEarsRight").shape == (10,)
     robot = TABLES["wcm.robot"]
-    assert robot.field("gpspose").shape == (3,) and "odomScale" in robot and "is_fall_down" in robot
+    assert robot.field("pose").shape == (3,) and "odomScale" in robot and "is_fall_down" in robot
     assert TABLES["gcm.game"].field("penalty").shape == (5,)
     assert {TABLES["gcm.fsm"].field(n).dtype for n in TABLES["gcm.fsm"].field_names} == {"|S32"}
     for schema in TABLES.values():
@@ -192,7 +192,7 @@ def test_snapshot_restore(ns):
 
 def test_segment_layout_is_self_describing(ns):
     with Blackboard("blue1", ns, ["wcm.robot"]) as bb:
-        bb["wcm.robot"].write(gpspose=[1, 2, 3])
+        bb["wcm.robot"].write(poseStd=[1, 2, 3])
         name = segment_name(ns, "blue1", "wcm.robot")
         assert os.path.exists(f"/dev/shm/{name}")
         raw = Path(SHM_DIR, name).read_bytes()
@@ -204,7 +204,7 @@ def test_segment_layout_is_self_describing(ns):
         assert header.data_offset % 64 == 0
         schema = json.loads(raw[header.schema_offset:header.schema_offset + header.schema_size])
         assert schema["module"] == "wcm" and schema["name"] == "robot"
-        gps = next(f for f in schema["fields"] if f["name"] == "gpspose")
+        gps = next(f for f in schema["fields"] if f["name"] == "poseStd")
         start = header.data_offset + gps["offset"]
         np.testing.assert_array_equal(np.frombuffer(raw[start:start + 24], "<f8"), [1, 2, 3])
 

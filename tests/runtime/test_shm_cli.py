@@ -68,7 +68,7 @@ def test_get_table_prints_units(live):
     assert r.stdout.startswith(f"blue1 wcm.robot  (ns {ns}")
     pose = next(line for line in r.stdout.splitlines() if line.strip().startswith("pose[3]"))
     assert "[ 1.   -0.5   0.25]" in pose and pose.endswith("m, m, rad")
-    assert any(line.strip().startswith("gpspose[3]") for line in r.stdout.splitlines())
+    assert any(line.strip().startswith("poseStd[3]") for line in r.stdout.splitlines())
 
 
 def test_get_field_and_json_are_consistent(live):

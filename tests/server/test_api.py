@@ -126,7 +126,7 @@ def test_camera_jpeg(client):
 
 def test_shared_memory_tables_are_generic_with_units(client):
     segs = client.get("/api/shm").json()
-    assert segs["namespace"] == NS and set(segs["robots"]["blue1"]) >= {"dcm.sensor", "dcm.actuator", "wcm.robot"}
+    assert segs["namespace"] == NS and set(segs["robots"]["blue1"]) >= {"dcm.sensor", "dcm.actuator", "dcm.gps"}
     tables = client.get("/api/shm/blue1").json()["tables"]
     sensor = next(t for t in tables if t["table"] == "dcm.sensor")
     fsr = next(f for f in sensor["fields"] if f["name"] == "fsrLeft")

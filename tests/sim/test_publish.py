@@ -28,9 +28,10 @@ def test_world_publishes_sensor_actuator_and_ground_truth(namespace):
         assert sensor["imuAcc"][2] == pytest.approx(9.81, abs=0.3)
         actuator = attach("blue1", "dcm.actuator", namespace).read()
         assert np.all(actuator["hardness"] == 1.0)
-        truth = attach("blue1", "wcm.robot", namespace).read()
-        assert truth["gpspose"] == pytest.approx([0.0, 0.0, 0.0], abs=0.02)
-        assert truth["gps_ball"][0] == pytest.approx(0.5, abs=0.02)  # the ball 0.5 m ahead
+        truth = attach("blue1", "dcm.gps", namespace).read()
+        assert truth["pose"] == pytest.approx([0.0, 0.0, 0.0], abs=0.02)
+        assert truth["ballRel"][0] == pytest.approx(0.5, abs=0.02)  # the ball 0.5 m ahead
+        assert truth["ball"][:2] == pytest.approx([0.5, 0.0], abs=0.02)
         w.robots["blue1"].press_chest_button()
         w.step(1)
         assert attach("blue1", "dcm.sensor", namespace).read_field("button") == 1.0
