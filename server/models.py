@@ -112,3 +112,65 @@ class BallPushed(BallInfo):
 
 class RobotPushed(RobotInfo):
     push: PushOutcome
+
+
+class FieldLine(BaseModel):
+    name: str
+    p1: tuple[float, float] = Field(description="one end (m, field frame)")
+    p2: tuple[float, float] = Field(description="the other end (m)")
+
+
+class FieldCircle(BaseModel):
+    x: float
+    y: float
+    radius_m: float
+
+
+class FieldMark(BaseModel):
+    x: float
+    y: float
+    size: float = Field(description="arm length of the cross (m)")
+
+
+class FieldPoint(BaseModel):
+    name: str
+    x: float
+    y: float
+
+
+class FieldGoal(BaseModel):
+    name: str
+    x: float = Field(description="x of the post centres (m)")
+    back_x: float = Field(description="x of the goal's back frame (m)")
+    half_width: float = Field(description="|y| of the post centres (m)")
+
+
+class FieldLandmark(FieldPoint):
+    kind: str = Field(description="post, L, T, X, penalty_mark or centre")
+
+
+class FieldColors(BaseModel):
+    carpet: str
+    line: str
+    goal: str
+    ball: str
+
+
+class FieldGeometry(BaseModel):
+    """The loaded scene's field for the 2D field view (field frame: origin at the centre spot, +x towards
+    the red half, +y left; every dimension to line centres)."""
+    name: str
+    length_m: float
+    width_m: float
+    border_m: float = Field(description="carpet outside the lines on every side (m)")
+    line_width_m: float
+    lines: list[FieldLine] = Field(description="every straight field line (sidelines, goal lines, centre line, "
+                                               "penalty and goal areas, centre mark)")
+    centre_circle: FieldCircle
+    penalty_marks: list[FieldMark]
+    goal_posts: list[FieldPoint] = Field(description="post centres")
+    post_diameter_m: float
+    goals: list[FieldGoal]
+    landmarks: list[FieldLandmark] = Field(description="named points for localisation (sim.field.field_landmarks)")
+    ball_radius_m: float
+    colors: FieldColors = Field(description="#rrggbb of carpet, lines, goals and ball")

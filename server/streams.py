@@ -11,7 +11,9 @@ Server -> client:
     `wall_s` (time.time()) is when the tick finished for status, shm and scene3d messages, and
     when rendering finished for camera images, whose `tick_wall_s` is when the rendered tick did.
 
-Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`.
+Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`,
+`field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
+percepts; with a robot, also its particles and filter status; message format in server/field_view.py).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 """
@@ -24,6 +26,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from server import scene3d
+from server.field_view import FieldFeed
 from server.shm_view import NotFound, ShmView
 
 if TYPE_CHECKING:
@@ -32,7 +35,7 @@ if TYPE_CHECKING:
     from server.session import Event, Session
 
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
-            "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0)}  # default, min, max
+            "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0)}  # default, min, max
 EVENT_BACKLOG = 50
 JPEG_QUALITY = 80
 
@@ -61,6 +64,7 @@ class Hub:
         self.session = session
         self.loop = loop
         self.shm = ShmView(session.shm_namespace)
+        self.field = FieldFeed(session, self.shm)
         self.clients: set[Client] = set()
         self._jpeg_cache: dict[tuple[str, str], tuple[int, bytes]] = {}
         self._geometry: tuple[int, bytes] | None = None
@@ -167,6 +171,10 @@ class Subscription:
         elif self.kind == "shm" and len(parts) == 3:
             self.key = (parts[1], parts[2])
             client.hub.shm.reader(*self.key)  # NotFound -> error reply
+        elif self.kind == "field" and len(parts) <= 2:
+            if len(parts) == 2:
+                client.hub.field.check_robot(parts[1])  # NotFound -> error reply
+                self.key = parts[1]
         elif self.kind == "camera" and len(parts) == 3:
             if parts[1] not in session.world.robots:
                 raise NotFound(f"unknown robot {parts[1]!r}; robots: {', '.join(session.world.robot_ids)}")
@@ -175,7 +183,7 @@ class Subscription:
             self.key = (parts[1], parts[2])
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, "
-                           f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>")
+                           f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -216,6 +224,10 @@ class Subscription:
                     if frame.tick != last_tick or frame.generation != last_gen:
                         client.offer(self.channel, hub.shm_message(self.key, frame))
                         last_tick, last_gen = frame.tick, frame.generation
+                elif self.kind == "field":
+                    if frame is not last_frame:  # every new frame, also a placement while paused
+                        client.offer(self.channel, hub.field.message(frame, self.key))
+                        last_frame = frame
                 elif self.kind == "camera":
                     image = session.images.get(self.key)
                     if image is not None and (image.tick, frame.generation) != (last_tick, last_gen):

@@ -1,0 +1,142 @@
+"""The 2D field view's server side against the real app: GET /api/field and the `field` websocket channels
+(real MuJoCo world, real shared memory: the world-model and percept tables of one robot are written here
+by a blackboard of the test's own, as the robot's cognition loop would)."""
+import json
+import math
+import uuid
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from runtime.shm import Blackboard
+from server.app import create_app
+
+NS = f"f{uuid.uuid4().hex[:8]}"
+
+
+@pytest.fixture(scope="module")
+def client():
+    app = create_app("default", shm_namespace=NS)
+    with TestClient(app) as c:
+        c.post("/api/sim/pause")
+        yield c
+
+
+@pytest.fixture(scope="module")
+def blue2_tables(client):
+    """blue2's wcm and vcm tables, as its world model and oracle would write them."""
+    tables = ["wcm.robot", "wcm.ball", "wcm.particle", "wcm.status", "vcm.ball", "vcm.goal", "vcm.corner",
+              "vcm.line", "vcm.spot"]
+    with Blackboard("blue2", NS, tables, reclaim=False) as bb:
+        bb["wcm.robot"].write_many({"pose": [-0.4, 0.1, 0.05], "poseStd": [0.1, 0.08, 0.04],
+                                    "poseCov": [0.01, 0.0064, 0.001], "time": 1.5})
+        bb["wcm.ball"].write_many({"x": 0.45, "y": -0.02, "p": 0.9, "age": 0.1, "field": [0.06, 0.08]})
+        n = 200
+        rng = np.random.default_rng(1)
+        x, y, a = np.zeros(1000), np.zeros(1000), np.zeros(1000)
+        x[:n], y[:n], a[:n] = rng.normal(-0.4, 0.1, n), rng.normal(0.1, 0.1, n), rng.normal(0, 0.05, n)
+        x[n:] = 99.0  # beyond n: never sent
+        bb["wcm.particle"].write_many({"n": n, "x": x, "y": y, "a": a, "w": -rng.random(1000)})
+        bb["wcm.status"].write_many({"mode": "tracking", "filter": "particle", "ess": 0.7, "agreement": 0.9,
+                                     "resets": 1, "lastReset": "initial at 0.0 s"})
+        bb["vcm.ball"].write_many({"detect": 1, "v": [0.5, 0.0, 0.03, 1.0]})
+        bb["vcm.goal"].write_many({"detect": 1, "type": 3, "v1": [4.0, 0.8, 0, 1], "v2": [4.0, -0.8, 0, 1]})
+        bb["vcm.corner"].write_many({"detect": 0, "type": 1, "v": [1.0, 1.0, 0, 1]})
+        v1x, v1y, v2x, v2y = (np.zeros(12) for _ in range(4))
+        v1x[:2], v1y[:2], v2x[:2], v2y[:2] = [0.5, 1.0], [3.0, -1.0], [0.5, 2.0], [-3.0, -1.0]
+        bb["vcm.line"].write_many({"detect": 1, "nLines": 2, "v1x": v1x, "v1y": v1y, "v2x": v2x, "v2y": v2y})
+        bb["vcm.spot"].write_many({"detect": 0})
+        yield bb
+
+
+def receive(ws, pred, limit=300):
+    for _ in range(limit):
+        msg = json.loads(ws.receive_text())
+        if pred(msg):
+            return msg
+    raise AssertionError("expected message did not arrive")
+
+
+def test_field_geometry_endpoint_matches_the_2013_field(client):
+    g = client.get("/api/field").json()
+    assert (g["length_m"], g["width_m"], g["name"]) == (9.0, 6.0, "SPL 2013")
+    lines = {ln["name"]: ln for ln in g["lines"]}
+    assert lines["sideline_pos_y"]["p1"] == [-4.5, 3.0] and lines["sideline_pos_y"]["p2"] == [4.5, 3.0]
+    assert lines["penalty_area_pos_x_front"]["p1"] == [3.9, -1.1]  # 0.6 m deep, 2.2 m wide
+    assert not any(n.startswith("goal_area") for n in lines)  # none in 2013
+    assert g["centre_circle"]["radius_m"] == 0.75
+    posts = sorted((p["x"], p["y"]) for p in g["goal_posts"])
+    assert np.allclose(posts, [(-4.53, -0.8), (-4.53, 0.8), (4.53, -0.8), (4.53, 0.8)])
+    assert sorted(m["x"] for m in g["penalty_marks"]) == pytest.approx([-2.7, 2.7])
+    kinds = {lm["kind"] for lm in g["landmarks"]}
+    assert {"post", "L", "T", "X", "penalty_mark", "centre"} <= kinds
+    assert g["colors"]["goal"] == "#ffd900"  # yellow goals
+    api = client.get("/openapi.json").json()
+    assert "/api/field" in api["paths"] and "FieldGeometry" in api["components"]["schemas"]
+
+
+def test_field_channel_sends_truth_for_every_robot_and_estimates_where_tables_exist(client, blue2_tables):
+    with client.websocket_connect("/ws") as ws:
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "field", "rate_hz": 30}))
+        assert receive(ws, lambda m: m["type"] == "subscribed")["rate_hz"] == 30
+        msg = receive(ws, lambda m: m["type"] == "field")
+    robots = {r["id"]: r for r in msg["robots"]}
+    assert len(robots) == 10 and msg["channel"] == "field" and "particles" not in msg
+    truth = {r["id"]: r for r in client.get("/api/robots").json()}
+    for rid, r in robots.items():
+        assert r["pose"][:2] == pytest.approx([truth[rid]["x_m"], truth[rid]["y_m"]], abs=2e-3)
+        assert math.degrees(r["pose"][2]) == pytest.approx(truth[rid]["yaw_deg"], abs=0.2)
+        assert r["team"] == rid[:-1] and r["number"] == int(rid[-1])
+    ball = client.get("/api/ball").json()
+    assert msg["ball"] == pytest.approx([ball["x_m"], ball["y_m"]], abs=2e-3)
+    b2 = robots["blue2"]
+    assert b2["est"]["pose"] == pytest.approx([-0.4, 0.1, 0.05]) and b2["est"]["std"] == pytest.approx([0.1, 0.08, 0.04])
+    assert b2["ball"]["field"] == pytest.approx([0.06, 0.08]) and b2["ball"]["p"] == pytest.approx(0.9)
+    sees = b2["sees"]
+    assert sees["ball"] == pytest.approx([0.5, 0.0])
+    assert sees["posts"] == [pytest.approx([4.0, 0.8]), pytest.approx([4.0, -0.8])] and sees["postType"] == 3
+    assert "corner" not in sees and "spot" not in sees  # detect = 0: not seen now
+    assert sees["lines"] == [pytest.approx([0.5, 3.0, 0.5, -3.0]), pytest.approx([1.0, -1.0, 2.0, -1.0])]
+    for rid in ("blue1", "red3"):  # perception off: truth only
+        assert not {"est", "ball", "sees"} & set(robots[rid]), robots[rid]
+
+
+def test_selected_robot_channel_adds_its_particles_and_status(client, blue2_tables):
+    with client.websocket_connect("/ws") as ws:
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "field/blue2"}))
+        msg = receive(ws, lambda m: m["type"] == "field")
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "field/red4"}))
+        other = receive(ws, lambda m: m["type"] == "field" and m["channel"] == "field/red4")
+    assert msg["selected"] == "blue2" and msg["channel"] == "field/blue2"
+    p = msg["particles"]
+    assert p["n"] == 200 and len(p["x"]) == len(p["y"]) == len(p["a"]) == len(p["w"]) == 200
+    assert max(p["x"]) < 10  # the unused entries are not sent
+    assert np.mean(p["x"]) == pytest.approx(-0.4, abs=0.05)
+    assert msg["status"]["mode"] == "tracking" and msg["status"]["ess"] == pytest.approx(0.7)
+    assert other["selected"] == "red4" and "particles" not in other  # red4 has no world model
+    assert len(json.dumps(msg)) < 12_000, "one robot's 200 particles and 10 robots must stay a small message"
+
+
+def test_a_robot_placed_while_paused_moves_in_the_next_message(client):
+    with client.websocket_connect("/ws") as ws:
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "field"}))
+        receive(ws, lambda m: m["type"] == "field")
+        client.post("/api/robots/red4/place", json={"x_m": 2.5, "y_m": -1.5, "yaw_deg": 90})
+        msg = receive(ws, lambda m: m["type"] == "field" and
+                      next(r for r in m["robots"] if r["id"] == "red4")["pose"][0] == pytest.approx(2.5, abs=0.01))
+    red4 = next(r for r in msg["robots"] if r["id"] == "red4")
+    assert red4["pose"][1] == pytest.approx(-1.5, abs=0.01) and red4["pose"][2] == pytest.approx(math.pi / 2, abs=0.01)
+    assert red4["upright"] > 0.99
+
+
+def test_field_channel_errors_are_replies(client):
+    with client.websocket_connect("/ws") as ws:
+        for bad, words in [({"channel": "field/blue9"}, ["blue9", "blue1"]),
+                           ({"channel": "field", "rate_hz": 500}, ["rate_hz", "60"]),
+                           ({"channel": "field/blue1/x"}, ["field/<robot>"])]:
+            ws.send_text(json.dumps({"op": "subscribe", **bad}))
+            msg = receive(ws, lambda m: m["type"] == "error")
+            assert all(w in msg["message"] for w in words), (bad, msg)
+        ws.send_text(json.dumps({"op": "ping", "id": 1}))
+        assert receive(ws, lambda m: m["type"] == "pong")["id"] == 1
