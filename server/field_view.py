@@ -30,7 +30,9 @@ import math
 import time
 from typing import TYPE_CHECKING, Any
 
-from runtime.shm import ShmError
+import numpy as np
+
+from runtime.shm import ShmError, TableReader
 from sim.field import FieldConfig, field_landmarks, post_centre_x, post_centre_y
 from server.shm_view import NotFound, ShmView
 
@@ -95,7 +97,12 @@ def _r(v: float, digits: int = 3) -> float | None:
 
 
 def _rl(a, digits: int = 3) -> list[float | None]:
-    return [_r(v, digits) for v in a]
+    if len(a) <= 8:  # numpy's per-call cost is more than this loop for a pose or a point
+        return [_r(v, digits) for v in a]
+    r = np.round(np.asarray(a, dtype=float), digits)
+    if np.isfinite(r).all():
+        return r.tolist()
+    return [v if math.isfinite(v) else None for v in r.tolist()]
 
 
 def percepts(tables: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -157,6 +164,7 @@ class FieldFeed:
         self.shm = shm
         self._layout: tuple[int, list[tuple[str, str, int, int]], int] | None = None
         self._present: dict[str, set[str]] = {}
+        self._readers: dict[tuple[str, str], TableReader] = {}  # checked for currency at each presence refresh
         self._present_at = -1e9
         self._cache: dict[str | None, tuple[Any, str]] = {}
 
@@ -178,18 +186,22 @@ class FieldFeed:
         if now - self._present_at > PRESENCE_REFRESH_S:
             self._present = {r: set(t) for r, t in self.shm.segments().items()}
             self._present_at = now
+            self._readers.clear()  # the view's reader() looks again whether each segment is still the same
         return self._present
 
     def _read(self, rid: str, table: str) -> dict[str, Any] | None:
         if table not in self._tables().get(rid, ()):
             return None
         try:
-            r = self.shm.reader(rid, table)
+            r = self._readers.get((rid, table))
+            if r is None or r.closed:
+                r = self._readers[(rid, table)] = self.shm.reader(rid, table)
             if r.write_count == 0:  # created, never written: nothing to show yet
                 return None
             return r.read()
-        except (NotFound, ShmError):
+        except (NotFound, ShmError, ValueError):  # gone meanwhile (ValueError: its mapping was closed)
             self._present.get(rid, set()).discard(table)
+            self._readers.pop((rid, table), None)
             return None
 
     def check_robot(self, rid: str) -> None:

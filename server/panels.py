@@ -10,6 +10,8 @@ PANELS = [
     {"id": "shm", "title": "Shared memory", "description": "every table of the selected robot, live"},
     {"id": "robots", "title": "Robots", "description": "teams, numbers, selection"},
     {"id": "events", "title": "Events", "description": "log lines, warnings and errors"},
+    {"id": "field", "title": "Field view", "description": "2D field: true poses, estimates, particles, ball "
+                                                         "estimates and what the selected robot sees; drag to place"},
     {"id": "keyframes", "title": "Keyframes", "description": "keyframe motion editor: timeline, joints, mirror, "
                                                           "ghost preview, tests in physics"},
     {"id": "walk", "title": "Walk tuner", "description": "walk parameters live, presets and A/B, driving, "

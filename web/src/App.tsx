@@ -26,6 +26,7 @@ const DEFAULT_LAYOUT: IJsonModel = {
               { type: "tab", name: "Keyframes", component: "keyframes" },
               // the widest slot: driving, metrics and plots beside the parameters without scrolling
               { type: "tab", name: "Walk tuner", component: "walk" },
+              { type: "tab", name: "Field view", component: "field" },
             ],
           },
         ],

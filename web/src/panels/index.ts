@@ -3,6 +3,7 @@
 import type { ComponentType } from "react";
 import Cameras from "./cameras/Cameras";
 import Events from "./events/Events";
+import FieldView from "./field/FieldView";
 import Keyframes from "./keyframes/Keyframes";
 import Robots from "./robots/Robots";
 import Scene3D from "./scene3d/Scene3D";
@@ -19,6 +20,7 @@ export const PANELS: PanelDef[] = [
   { id: "shm", title: "Shared memory", component: ShmPanel },
   { id: "robots", title: "Robots", component: Robots },
   { id: "events", title: "Events", component: Events },
+  { id: "field", title: "Field view", component: FieldView },
   { id: "keyframes", title: "Keyframes", component: Keyframes },
   { id: "walk", title: "Walk tuner", component: WalkPanel },
 ];
