@@ -192,6 +192,7 @@ export type Shape =
 
 export type Drag = { kind: "robot"; id: string; x: number; y: number; a: number } | { kind: "ball"; x: number; y: number };
 
+export const PARTICLE_COLOR = "#f2f2f2";
 export const PERCEPT_COLORS = { ball: "#ff8c1a", post: "#ffd900", corner: "#7df07d", line: "#ff4a4a", spot: "#b9a4ff" };
 
 /** Rays from a robot to what it sees now, its percepts put on the field through `pose`. */
@@ -225,9 +226,7 @@ export function frameShapes(msg: FieldMsg, selected: string, o: Options, drag: D
 
   if (o.particles && msg.particles && msg.selected === selected) {
     const p = msg.particles;
-    const sel = msg.robots.find((r) => r.id === selected);
-    out.push({ k: "particles", role: "particles", x: p.x, y: p.y, a: p.a, alpha: p.w.map(particleAlpha),
-               color: sel ? teamColor(sel.team) : "#ffffff" });
+    out.push({ k: "particles", role: "particles", x: p.x, y: p.y, a: p.a, alpha: p.w.map(particleAlpha), color: PARTICLE_COLOR });
   }
   for (const r of robots) {
     if (!r.est || !o.estimates) continue;
@@ -376,7 +375,12 @@ function arrow(ctx: CanvasRenderingContext2D, v: View, s: Extract<Shape, { k: "a
   ctx.arc(0, 0, r, 0.55, 2 * Math.PI - 0.55);
   ctx.closePath();
   if (s.hollow) {
-    ctx.setLineDash([3, 2]);
+    ctx.strokeStyle = "#0b0d10"; // a dark edge keeps the dashes visible over particles and lines
+    ctx.lineWidth = 4;
+    ctx.globalAlpha = 0.6;
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+    ctx.setLineDash([4, 2]);
     ctx.strokeStyle = s.color;
     ctx.lineWidth = 2;
     ctx.stroke();
@@ -457,9 +461,9 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
       case "ellipse": {
         const [x, y] = toCanvas(v, s.x, s.y);
         ctx.strokeStyle = s.color;
-        ctx.globalAlpha = 0.7;
-        ctx.lineWidth = 1;
-        ctx.setLineDash([2, 2]);
+        ctx.globalAlpha = 0.9;
+        ctx.lineWidth = 1.5;
+        ctx.setLineDash([3, 2]);
         ctx.beginPath();
         ctx.ellipse(x, y, Math.max(1, s.a * v.scale), Math.max(1, s.b * v.scale), canvasAngle(v, s.angle), 0, 2 * Math.PI);
         ctx.stroke();
