@@ -278,7 +278,7 @@ export function readout(msg: FieldMsg, selected: string): string {
   const pose = (p: Pose) => `(${p[0].toFixed(2)}, ${p[1].toFixed(2)}) m ${deg(p[2]).toFixed(0)}°`;
   const parts = [`${r.id} true ${pose(r.pose)}`];
   if (!r.est) {
-    parts.push("no world model (perception off)");
+    parts.push(r.sees ? "no estimate: its world model is not running" : "no world model (perception off)");
   } else {
     const e = poseError(r.pose, r.est.pose);
     parts.push(`est ${pose(r.est.pose)}`, `error ${(e.dist * 100).toFixed(0)} cm ${deg(e.heading).toFixed(1)}°`,
