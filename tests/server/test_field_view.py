@@ -140,3 +140,29 @@ def test_field_channel_errors_are_replies(client):
             assert all(w in msg["message"] for w in words), (bad, msg)
         ws.send_text(json.dumps({"op": "ping", "id": 1}))
         assert receive(ws, lambda m: m["type"] == "pong")["id"] == 1
+
+
+def test_oracle_percepts_of_a_real_cognition_loop_land_on_the_field_through_the_true_pose():
+    """The localize scene's robots run their cognition loop on oracle percepts: what the field channel says
+    they see, put on the field through their true pose (as the browser does), lies where the goal posts are."""
+    ns = f"fo{uuid.uuid4().hex[:8]}"
+    app = create_app("localize", shm_namespace=ns)
+    with TestClient(app) as c:
+        c.post("/api/sim/pause")
+        c.post("/api/robots/blue2/place", json={"x_m": 2.0, "y_m": 0.0, "yaw_deg": 0.0})  # facing the +x goal
+        c.post("/api/sim/step", json={"ticks": 12})
+        posts = {(round(p["x"], 2), round(p["y"], 2)) for p in c.get("/api/field").json()["goal_posts"]}
+        with c.websocket_connect("/ws") as ws:
+            ws.send_text(json.dumps({"op": "subscribe", "channel": "field/blue2"}))
+            for _ in range(50):
+                msg = receive(ws, lambda m: m["type"] == "field")
+                b2 = next(r for r in msg["robots"] if r["id"] == "blue2")
+                if b2.get("sees", {}).get("posts"):
+                    break
+                c.post("/api/sim/step", json={"ticks": 3})
+    x, y, a = b2["pose"]
+    seen = [(x + math.cos(a) * px - math.sin(a) * py, y + math.sin(a) * px + math.cos(a) * py) for px, py in b2["sees"]["posts"]]
+    assert seen, b2
+    for sx, sy in seen:
+        nearest = min(math.hypot(sx - qx, sy - qy) for qx, qy in posts)
+        assert nearest < 0.3 and sx > 4, (seen, posts)

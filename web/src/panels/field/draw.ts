@@ -413,18 +413,27 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
     ctx.globalAlpha = 1;
     switch (s.k) {
       case "particles": {
+        // one path per opacity level: 1000 particles cost a few canvas calls, not thousands
+        const LEVELS = 6;
+        const len = Math.max(5, 0.12 * v.scale);
         ctx.fillStyle = s.color;
         ctx.strokeStyle = s.color;
         ctx.lineWidth = 1;
-        const len = Math.max(5, 0.12 * v.scale);
-        for (let i = 0; i < s.x.length; i++) {
-          const [px, py] = toCanvas(v, s.x[i], s.y[i]);
-          const a = canvasAngle(v, s.a[i]);
-          ctx.globalAlpha = s.alpha[i];
-          ctx.fillRect(px - 1.5, py - 1.5, 3, 3);
+        for (let level = 0; level < LEVELS; level++) {
           ctx.beginPath();
-          ctx.moveTo(px, py);
-          ctx.lineTo(px + len * Math.cos(a), py + len * Math.sin(a));
+          let any = false;
+          for (let i = 0; i < s.x.length; i++) {
+            if (Math.min(LEVELS - 1, Math.floor(s.alpha[i] * LEVELS)) !== level) continue;
+            const [px, py] = toCanvas(v, s.x[i], s.y[i]);
+            const a = canvasAngle(v, s.a[i]);
+            ctx.rect(px - 1.5, py - 1.5, 3, 3);
+            ctx.moveTo(px, py);
+            ctx.lineTo(px + len * Math.cos(a), py + len * Math.sin(a));
+            any = true;
+          }
+          if (!any) continue;
+          ctx.globalAlpha = (level + 1) / LEVELS;
+          ctx.fill();
           ctx.stroke();
         }
         break;
