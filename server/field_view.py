@@ -210,11 +210,14 @@ class FieldFeed:
             robots = ", ".join(w.robot_ids) if w is not None else ""
             raise NotFound(f"unknown robot {rid!r} for the field view; robots: {robots}")
 
-    def message(self, frame: "Frame", selected: str | None = None) -> str:
-        """The message for this frame (JSON text), built once per frame and selection for every client."""
+    def message(self, frame: "Frame", selected: str | None = None) -> str | None:
+        """The message for this frame (JSON text), built once per frame and selection for every client;
+        None for a frame of a scene that is being replaced (its world is gone)."""
         cached = self._cache.get(selected)
         if cached is not None and cached[0] is frame:
             return cached[1]
+        if frame.generation != self.session.generation:
+            return None
         robots, ball_i = self._robots(frame)
         out_robots = []
         for rid, team, number, i in robots:

@@ -226,8 +226,10 @@ class Subscription:
                         last_tick, last_gen = frame.tick, frame.generation
                 elif self.kind == "field":
                     if frame is not last_frame:  # every new frame, also a placement while paused
-                        client.offer(self.channel, hub.field.message(frame, self.key))
-                        last_frame = frame
+                        text = hub.field.message(frame, self.key)
+                        if text is not None:  # None: the scene is being replaced; the next frame is the new one
+                            client.offer(self.channel, text)
+                            last_frame = frame
                 elif self.kind == "camera":
                     image = session.images.get(self.key)
                     if image is not None and (image.tick, frame.generation) != (last_tick, last_gen):

@@ -160,6 +160,9 @@ def test_oracle_percepts_of_a_real_cognition_loop_land_on_the_field_through_the_
                 if b2.get("sees", {}).get("posts"):
                     break
                 c.post("/api/sim/step", json={"ticks": 3})
+            c.post("/api/scenes/load", json={"name": "single"})  # the channel goes on with the new scene's robots
+            after = receive(ws, lambda m: m["type"] == "field" and m["generation"] > msg["generation"])
+            assert [r["id"] for r in after["robots"]] == ["blue1"] and "sees" not in after["robots"][0]
     x, y, a = b2["pose"]
     seen = [(x + math.cos(a) * px - math.sin(a) * py, y + math.sin(a) * px + math.cos(a) * py) for px, py in b2["sees"]["posts"]]
     assert seen, b2
