@@ -11,7 +11,7 @@ import { selectRobot, useStore } from "../../store";
 import { stream } from "../../stream";
 import {
   DEFAULT_OPTIONS, NO_ZOOM, fitView, frameShapes, hitBall, hitRobot, paintField, paintShapes, readout, robotRadiusPx, toField,
-  wrapAngle, zoomAbout, zoomedView, type Drag, type FieldMsg, type Geometry, type Options, type View, type Zoom,
+  emptyTrail, extendTrail, wrapAngle, zoomAbout, zoomedView, type Drag, type FieldMsg, type Geometry, type Options, type View, type Zoom,
 } from "./draw";
 import "./field.css";
 
@@ -32,6 +32,7 @@ const TOGGLES: [keyof Options, string, string][] = [
   ["balls", "ball estimates", "each robot's ball estimate (hollow, team colour)"],
   ["rays", "rays", "what the selected robot sees now: rays to the ball, posts, corners, spot; seen lines"],
   ["allRays", "all rays", "rays of every robot with perception, not only the selected one"],
+  ["trail", "trail", "the selected robot's true path (solid) and estimated path (dashed) over the last 10 s"],
   ["labels", "numbers", "player numbers on the robots"],
   ["flip", "flip", "look from the other side (+x to the left)"],
 ];
@@ -48,6 +49,7 @@ export default function FieldView() {
   const canvasRef = useRef<HTMLCanvasElement>(null);
   const readoutRef = useRef<HTMLDivElement>(null);
   const msgRef = useRef<FieldMsg | null>(null);
+  const trailRef = useRef(emptyTrail());
   const geomRef = useRef<Geometry | null>(null);
   const viewRef = useRef<View | null>(null);
   const dragRef = useRef<DragState | null>(null);
@@ -79,6 +81,7 @@ export default function FieldView() {
     dirty.current = true;
     return stream.subscribe(`field/${selected}`, (m) => {
       msgRef.current = m as FieldMsg;
+      trailRef.current = extendTrail(trailRef.current, m as FieldMsg, selected);
       dirty.current = true;
     }, 30);
   }, [selected]);
@@ -120,7 +123,7 @@ export default function FieldView() {
       paintField(ctx, g, v);
       const msg = msgRef.current;
       if (msg) {
-        paintShapes(ctx, v, frameShapes(msg, sel, o, dragRef.current?.moved ? dragRef.current.drag : null));
+        paintShapes(ctx, v, frameShapes(msg, sel, o, dragRef.current?.moved ? dragRef.current.drag : null, trailRef.current));
         if (readoutRef.current) readoutRef.current.textContent = readout(msg, sel);
         canvas.dataset.tick = String(msg.tick);
         canvas.dataset.robots = String(msg.robots.length);
@@ -282,6 +285,7 @@ export default function FieldView() {
             <div><span className="sw err" /> error</div>
             <div><span className="sw spread" /> 2σ spread</div>
             <div><span className="sw particle" /> particles (selected)</div>
+            <div><span className="sw trail" /> trail (10 s)</div>
             <div><span className="sw ball" /> ball (true)</div>
             <div><span className="sw ballest" /> ball estimate</div>
             <div className="fv-rays">

@@ -161,3 +161,28 @@ describe("zoom and pan", () => {
     }
   });
 });
+
+describe("trail", () => {
+  it("keeps the selected robot's last 10 s of truth and estimate, and starts again for another robot or a reset", async () => {
+    const { extendTrail, emptyTrail, TRAIL_S } = await import("./draw");
+    let t = emptyTrail();
+    for (let k = 0; k <= 30; k++) {
+      const m = msg();
+      m.sim_time_s = k * 0.5;
+      m.robots[1].pose = [k * 0.1, 0, 0];
+      if (k % 10 === 5) delete m.robots[1].est; // no estimate then
+      t = extendTrail(t, m, "blue2");
+    }
+    expect(t.t[0]).toBeGreaterThanOrEqual(15 - TRAIL_S);
+    expect(t.t).toHaveLength(21);
+    expect(t.truth.slice(-2)).toEqual([3, 0]);
+    expect(t.est.filter(Number.isNaN)).toHaveLength(4); // k = 15 and 25
+    const shapes = frameShapes(msg(), "blue2", DEFAULT_OPTIONS, null, t).filter((s) => s.role === "trail");
+    expect(shapes).toHaveLength(2);
+    expect(frameShapes(msg(), "red3", DEFAULT_OPTIONS, null, t).filter((s) => s.role === "trail")).toHaveLength(0);
+    const back = msg();
+    back.sim_time_s = 1; // a reset: time went back
+    expect(extendTrail(t, back, "blue2").t).toEqual([1]);
+    expect(extendTrail(t, back, "red3").robot).toBe("red3");
+  });
+});

@@ -64,11 +64,40 @@ export type Options = {
   labels: boolean;
   allRays: boolean; // rays of every robot, not only the selected one
   flip: boolean; // look from the other side: +x to the left
+  trail: boolean; // the selected robot's true and estimated path over the last TRAIL_S seconds
 };
+
+export const TRAIL_S = 10;
+
+/** The selected robot's recent true and estimated positions (sim time, truth x y, estimate x y or NaN). */
+export type Trail = { robot: string; generation: number; t: number[]; truth: number[]; est: number[] };
+
+export const emptyTrail = (robot = "", generation = 0): Trail => ({ robot, generation, t: [], truth: [], est: [] });
+
+/** The trail with this message's sample added and samples older than TRAIL_S dropped (a new robot,
+ * scene or a jump back in time, e.g. a reset, starts a new trail). */
+export function extendTrail(trail: Trail, msg: FieldMsg, robot: string): Trail {
+  const r = msg.robots.find((q) => q.id === robot);
+  let t = trail;
+  const last = t.t.length ? t.t[t.t.length - 1] : -Infinity;
+  if (t.robot !== robot || t.generation !== msg.generation || msg.sim_time_s < last) t = emptyTrail(robot, msg.generation);
+  if (!r || msg.sim_time_s === last) return t;
+  t.t.push(msg.sim_time_s);
+  t.truth.push(r.pose[0], r.pose[1]);
+  t.est.push(r.est ? r.est.pose[0] : NaN, r.est ? r.est.pose[1] : NaN);
+  let drop = 0;
+  while (drop < t.t.length && t.t[drop] < msg.sim_time_s - TRAIL_S) drop++;
+  if (drop) {
+    t.t.splice(0, drop);
+    t.truth.splice(0, 2 * drop);
+    t.est.splice(0, 2 * drop);
+  }
+  return t;
+}
 
 export const DEFAULT_OPTIONS: Options = {
   particles: true, rays: true, raysFrom: "truth", estimates: true, spread: true, balls: true, labels: true,
-  allRays: false, flip: false,
+  allRays: false, flip: false, trail: true,
 };
 
 export const TEAM_COLORS: Record<string, string> = { blue: "#3ba7f0", red: "#f05aa8" };
@@ -180,7 +209,7 @@ export const robotRadiusPx = (v: View) => Math.max(7, 0.15 * v.scale);
 
 // ------------------------------------------------------------------------------------------ shapes
 
-export type Role = "truth" | "estimate" | "error" | "spread" | "ball" | "ballEstimate" | "particles" | "ray" | "percept" | "label" | "drag";
+export type Role = "trail" | "truth" | "estimate" | "error" | "spread" | "ball" | "ballEstimate" | "particles" | "ray" | "percept" | "label" | "drag";
 
 export type Shape =
   | { k: "arrow"; role: Role; x: number; y: number; a: number; color: string; hollow: boolean; selected?: boolean; fallen?: boolean; id?: string }
@@ -188,7 +217,8 @@ export type Shape =
   | { k: "dot"; role: Role; x: number; y: number; rPx: number; color: string; fill: boolean; alpha?: number; id?: string; what?: string }
   | { k: "ellipse"; role: Role; x: number; y: number; a: number; b: number; angle: number; color: string; id?: string }
   | { k: "particles"; role: Role; x: number[]; y: number[]; a: number[]; alpha: number[]; color: string }
-  | { k: "text"; role: Role; x: number; y: number; text: string; color: string };
+  | { k: "text"; role: Role; x: number; y: number; text: string; color: string }
+  | { k: "path"; role: Role; xy: number[]; color: string; widthPx: number; dash?: number[]; alpha?: number };
 
 export type Drag = { kind: "robot"; id: string; x: number; y: number; a: number } | { kind: "ball"; x: number; y: number };
 
@@ -218,8 +248,15 @@ export function perceptShapes(id: string, pose: Pose, sees: Sees): Shape[] {
 }
 
 /** Everything of one message to draw, back to front, in field coordinates. */
-export function frameShapes(msg: FieldMsg, selected: string, o: Options, drag: Drag | null = null): Shape[] {
+export function frameShapes(msg: FieldMsg, selected: string, o: Options, drag: Drag | null = null,
+                            trail: Trail | null = null): Shape[] {
   const out: Shape[] = [];
+  if (o.trail && trail && trail.robot === selected && trail.t.length > 1) {
+    const sel = msg.robots.find((r) => r.id === selected);
+    const c = sel ? teamColor(sel.team) : "#ffffff";
+    out.push({ k: "path", role: "trail", xy: trail.truth, color: c, widthPx: 2, alpha: 0.55 });
+    out.push({ k: "path", role: "trail", xy: trail.est, color: c, widthPx: 1.5, dash: [4, 3], alpha: 0.8 });
+  }
   const robots = msg.robots.map((r) =>
     drag?.kind === "robot" && drag.id === r.id ? { ...r, pose: [drag.x, drag.y, drag.a] as Pose } : r);
   const ball = drag?.kind === "ball" ? ([drag.x, drag.y] as Vec2) : msg.ball;
@@ -482,6 +519,27 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
       case "arrow":
         arrow(ctx, v, s);
         break;
+      case "path": {
+        ctx.globalAlpha = s.alpha ?? 1;
+        ctx.strokeStyle = s.color;
+        ctx.lineWidth = s.widthPx;
+        ctx.setLineDash(s.dash ?? []);
+        ctx.beginPath();
+        let pen = false;
+        for (let i = 0; i < s.xy.length; i += 2) {
+          if (!Number.isFinite(s.xy[i])) {
+            pen = false; // no estimate then: a gap
+            continue;
+          }
+          const [px, py] = toCanvas(v, s.xy[i], s.xy[i + 1]);
+          if (pen) ctx.lineTo(px, py);
+          else ctx.moveTo(px, py);
+          pen = true;
+        }
+        ctx.stroke();
+        ctx.setLineDash([]);
+        break;
+      }
       case "text": {
         const [x, y] = toCanvas(v, s.x, s.y);
         ctx.font = `bold ${Math.max(9, Math.round(robotRadiusPx(v) * 1.1))}px system-ui, sans-serif`;
