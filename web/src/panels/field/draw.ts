@@ -232,8 +232,8 @@ export function perceptShapes(id: string, pose: Pose, sees: Sees): Shape[] {
     const [x, y] = robotToField(pose, p);
     out.push({ k: "line", role: "ray", x1: pose[0], y1: pose[1], x2: x, y2: y, color: PERCEPT_COLORS[what], widthPx: 1.2,
                alpha: 0.85, id, what });
-    out.push({ k: "dot", role: "percept", x, y, rPx: what === "ball" ? 4 : 3.5, color: PERCEPT_COLORS[what], fill: what !== "corner",
-               id, what });
+    // rings: a percept is where the robot saw something, not the thing (the true ball is the filled dot)
+    out.push({ k: "dot", role: "percept", x, y, rPx: 3.5, color: PERCEPT_COLORS[what], fill: false, id, what });
   };
   if (sees.ball) ray("ball", sees.ball);
   for (const p of sees.posts ?? []) ray("post", p);
