@@ -180,6 +180,11 @@ describe("trail", () => {
     const shapes = frameShapes(msg(), "blue2", DEFAULT_OPTIONS, null, t).filter((s) => s.role === "trail");
     expect(shapes).toHaveLength(2);
     expect(frameShapes(msg(), "red3", DEFAULT_OPTIONS, null, t).filter((s) => s.role === "trail")).toHaveLength(0);
+    const jump = msg();
+    jump.sim_time_s = 15.5;
+    jump.robots[1].pose = [-3, 0, 0]; // kidnapped: 6 m in one message
+    const j = extendTrail(t, jump, "blue2");
+    expect(j.truth.slice(-4)).toEqual([NaN, NaN, -3, 0]); // a gap, then the new place
     const back = msg();
     back.sim_time_s = 1; // a reset: time went back
     expect(extendTrail(t, back, "blue2").t).toEqual([1]);

@@ -68,6 +68,7 @@ export type Options = {
 };
 
 export const TRAIL_S = 10;
+export const TRAIL_JUMP_M = 0.5; // farther than this between two messages: a jump, not a path
 
 /** The selected robot's recent true and estimated positions (sim time, truth x y, estimate x y or NaN). */
 export type Trail = { robot: string; generation: number; t: number[]; truth: number[]; est: number[] };
@@ -82,9 +83,21 @@ export function extendTrail(trail: Trail, msg: FieldMsg, robot: string): Trail {
   const last = t.t.length ? t.t[t.t.length - 1] : -Infinity;
   if (t.robot !== robot || t.generation !== msg.generation || msg.sim_time_s < last) t = emptyTrail(robot, msg.generation);
   if (!r || msg.sim_time_s === last) return t;
+  // a jump (a robot placed by hand, a filter reset) breaks the line instead of drawing it
+  const jumped = (xy: number[], x: number, y: number) =>
+    xy.length >= 2 && Math.hypot(x - xy[xy.length - 2], y - xy[xy.length - 1]) > TRAIL_JUMP_M;
+  const ex = r.est ? r.est.pose[0] : NaN;
+  const ey = r.est ? r.est.pose[1] : NaN;
+  const gapTruth = jumped(t.truth, r.pose[0], r.pose[1]);
+  const gapEst = jumped(t.est, ex, ey);
+  if (gapTruth || gapEst) {
+    t.t.push(msg.sim_time_s);
+    t.truth.push(gapTruth ? NaN : r.pose[0], gapTruth ? NaN : r.pose[1]);
+    t.est.push(gapEst ? NaN : ex, gapEst ? NaN : ey);
+  }
   t.t.push(msg.sim_time_s);
   t.truth.push(r.pose[0], r.pose[1]);
-  t.est.push(r.est ? r.est.pose[0] : NaN, r.est ? r.est.pose[1] : NaN);
+  t.est.push(ex, ey);
   let drop = 0;
   while (drop < t.t.length && t.t[drop] < msg.sim_time_s - TRAIL_S) drop++;
   if (drop) {
