@@ -216,7 +216,11 @@ export default function FieldView() {
     const d = dragRef.current;
     if (!d) return;
     canvasRef.current!.releasePointerCapture(e.pointerId);
-    const drag = d.drag;
+    const g = geomRef.current;
+    const hx = g ? g.length_m / 2 + g.border_m : 10;
+    const hy = g ? g.width_m / 2 + g.border_m : 10;
+    // dropped beyond the carpet: onto its edge
+    const drag = { ...d.drag, x: Math.max(-hx, Math.min(hx, d.drag.x)), y: Math.max(-hy, Math.min(hy, d.drag.y)) };
     try {
       if (drag.kind === "robot") {
         selectRobot(drag.id);
