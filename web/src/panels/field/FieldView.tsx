@@ -271,35 +271,35 @@ export default function FieldView() {
         </button>
       </div>
       <div className="fv-main">
-      <div className="fv-inner">
-      <div className="fv-canvas">
-        <canvas
-          ref={canvasRef}
-          data-testid="field-canvas"
-          onPointerDown={onPointerDown}
-          onPointerMove={onPointerMove}
-          onPointerUp={onPointerUp}
-          onWheel={onWheel}
-        />
-      </div>
-        {legend && (
-          <div className="fv-legend" data-testid="fv-legend">
-            <div><span className="sw truth" /> true pose</div>
-            <div><span className="sw est" /> estimate</div>
-            <div><span className="sw err" /> error</div>
-            <div><span className="sw spread" /> 2σ spread</div>
-            <div><span className="sw particle" /> particles (selected)</div>
-            <div><span className="sw trail" /> trail (10 s)</div>
-            <div><span className="sw ball" /> ball (true)</div>
-            <div><span className="sw ballest" /> ball estimate</div>
-            <div className="fv-rays">
-              rays: <span className="c-ball">ball</span> <span className="c-post">post</span> <span className="c-corner">corner</span>{" "}
-              <span className="c-line">line</span> <span className="c-spot">spot</span>
-            </div>
-            <div className="muted">click: select · drag a robot: place it (wheel turns it) · wheel: zoom · drag: pan</div>
+        <div className="fv-inner">
+          <div className="fv-canvas">
+            <canvas
+              ref={canvasRef}
+              data-testid="field-canvas"
+              onPointerDown={onPointerDown}
+              onPointerMove={onPointerMove}
+              onPointerUp={onPointerUp}
+              onWheel={onWheel}
+            />
           </div>
-        )}
-      </div>
+          {legend && (
+            <div className="fv-legend" data-testid="fv-legend">
+              <div><span className="sw truth" /> true pose</div>
+              <div><span className="sw est" /> estimate</div>
+              <div><span className="sw err" /> error</div>
+              <div><span className="sw spread" /> 2σ spread</div>
+              <div><span className="sw particle" /> particles (selected)</div>
+              <div><span className="sw trail" /> trail (10 s)</div>
+              <div><span className="sw ball" /> ball (true)</div>
+              <div><span className="sw ballest" /> ball estimate</div>
+              <div className="fv-rays">
+                rays: <span className="c-ball">ball</span> <span className="c-post">post</span> <span className="c-corner">corner</span>{" "}
+                <span className="c-line">line</span> <span className="c-spot">spot</span>
+              </div>
+              <div className="muted">click: select · drag a robot: place it (wheel turns it) · wheel: zoom · drag: pan</div>
+            </div>
+          )}
+        </div>
       </div>
       <div className="fv-readout" ref={readoutRef} data-testid="fv-readout">waiting for the field stream…</div>
       {note && <div className="fv-note muted" data-testid="fv-note">{note}</div>}
