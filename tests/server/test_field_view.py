@@ -4,6 +4,7 @@ by a blackboard of the test's own, as the robot's cognition loop would)."""
 import json
 import math
 import uuid
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -169,3 +170,24 @@ def test_oracle_percepts_of_a_real_cognition_loop_land_on_the_field_through_the_
     for sx, sy in seen:
         nearest = min(math.hypot(sx - qx, sy - qy) for qx, qy in posts)
         assert nearest < 0.3 and sx > 4, (seen, posts)
+
+
+def test_the_world_models_estimate_and_particles_reach_the_field_channel():
+    """With the world model in the cognition loop (issue 14), an oracle robot's estimate, ball estimate and
+    particles arrive on its field channel, and the estimate is near the truth after a few seconds."""
+    # by path: the shared venv's editable install would import a missing subpackage from another checkout
+    if not (Path(__file__).resolve().parents[2] / "runtime" / "world" / "world_model.py").exists():
+        pytest.skip("the world model has not landed on this branch yet")
+    ns = f"fw{uuid.uuid4().hex[:8]}"
+    app = create_app("localize", shm_namespace=ns)
+    with TestClient(app) as c:
+        c.post("/api/sim/pause")
+        c.post("/api/sim/step", json={"ticks": 400})  # 4 s: from the sidelines initialisation to the robot's pose
+        with c.websocket_connect("/ws") as ws:
+            ws.send_text(json.dumps({"op": "subscribe", "channel": "field/blue2"}))
+            msg = receive(ws, lambda m: m["type"] == "field")
+    b2 = next(r for r in msg["robots"] if r["id"] == "blue2")
+    assert {"est", "ball", "sees"} <= set(b2), b2
+    assert math.dist(b2["est"]["pose"][:2], b2["pose"][:2]) < 0.5, b2
+    p = msg["particles"]
+    assert p["n"] > 0 and len(p["x"]) == p["n"] and "mode" in msg["status"]
