@@ -23,7 +23,8 @@ ball's apparent displacement)² (UPenn: "odometry adds 10 % of the motion to the
 Confidence p (UPenn World.lua, γ = `gamma`): one frame = from one `predict` to the next; `predict`
 moves p toward 0 (p ← (1 − γ)·p), the frame's first used detection moves it toward 1 instead
 (p ← (1 − γ)·p + γ). `locked_on`: the ball was used in at least `lock_min_seen` of the last
-`lock_window` frames.
+`lock_window` frames (4 of 10: the cameras alternate top, top, bottom, bottom, so a ball only one
+camera sees is in 4 to 6 of any 10 frames).
 
 Outliers: a detection whose innovation is beyond the gate (Mahalanobis² > `gate_chi2`) is not used
 and counted (`outliers`); `reinit_after` consecutive outliers that agree with each other (within
@@ -71,10 +72,10 @@ class BallFilterParams(Strict):
                            "decel_linear_below_m_s", gt=0.0, le=20.0)
     decel_linear_below_m_s: float = _f(0.3, "m/s", "below this speed the friction is proportional to the speed "
                                        "(exponential decay, time constant this / decel_m_s2)", gt=0.0, le=5.0)
-    accel_sd_m_s2: float = _f(1.0, "m/s^2", "process noise: white acceleration of the ball", ge=0.0, le=50.0)
+    accel_sd_m_s2: float = _f(0.5, "m/s^2", "process noise: white acceleration of the ball", ge=0.0, le=50.0)
     max_speed_m_s: float = _f(6.0, "m/s", "the estimated speed is capped here (a hard kick is about 3 m/s)",
                               gt=0.0, le=50.0)
-    init_vel_sd_m_s: float = _f(1.0, "m/s", "velocity uncertainty of a filter (re)started at a detection",
+    init_vel_sd_m_s: float = _f(2.0, "m/s", "velocity uncertainty of a filter (re)started at a detection",
                                 gt=0.0, le=20.0)
     max_pos_sd_m: float = _f(10.0, "m", "the position uncertainty grows no further than this", gt=0.0, le=100.0)
     max_dt_s: float = _f(5.0, "s", "longest time step predicted at once (a clock jump is cut to this)",
@@ -90,7 +91,7 @@ class BallFilterParams(Strict):
     gamma: float = _f(0.3, "1", "p moves this share toward 1 in a frame with the ball, toward 0 without",
                       gt=0.0, le=1.0)
     lock_window: int = _f(10, "frames", "frames looked back for locked_on", ge=1, le=60)
-    lock_min_seen: int = _f(6, "frames", "locked_on when the ball was used in at least this many of them",
+    lock_min_seen: int = _f(4, "frames", "locked_on when the ball was used in at least this many of them",
                             ge=1, le=60)
     lost_after_s: float = _f(3.0, "s", "a detection after the ball was unseen this long restarts the filter",
                              gt=0.0, le=600.0)
@@ -330,24 +331,20 @@ class BallFilter:
             self.dropped += 1
             return False
         self._advance(t)
-        # detection covariance: diag(dr², (r·da)²) in range/bearing, rotated into x/y
-        c, s = x / r, y / r
-        floor = p.obs_min_sd_m ** 2
-        vr = max((p.obs_dr_frac * r) ** 2, floor)
-        va = max((r * math.radians(p.obs_da_deg)) ** 2, floor)
-        rxx, rxy, ryy = c * c * vr + s * s * va, c * s * (vr - va), s * s * vr + c * c * va
         lost = self.initialised and self.time is not None and self.time - self.t_seen > p.lost_after_s
         if not self.initialised or lost:
             self.reinits += lost
-            self._start(t, x, y, rxx, rxy, ryy)
+            self._start(t, x, y, *self._detection_cov(x, y))
             return self._used(t)
+        # the detection's error where the ball is predicted (a far-off detection must not widen its own gate)
+        rxx, rxy, ryy = self._detection_cov(self.x, self.y)
         # innovation and its covariance S = P + R
         nx, ny = x - self.x, y - self.y
         sxx, sxy, syy = self.pxx + rxx, self.pxy + rxy, self.pyy + ryy
         det = sxx * syy - sxy * sxy
         if not det > TINY:
             self.resets += 1
-            self._start(t, x, y, rxx, rxy, ryy)
+            self._start(t, x, y, *self._detection_cov(x, y))
             return self._used(t)
         ixx, ixy, iyy = syy / det, -sxy / det, sxx / det  # S⁻¹
         d2 = nx * (ixx * nx + ixy * ny) + ny * (ixy * nx + iyy * ny)
@@ -360,7 +357,7 @@ class BallFilter:
             self.ox, self.oy = x, y
             if self.streak >= p.reinit_after:
                 self.reinits += 1
-                self._start(t, x, y, rxx, rxy, ryy)
+                self._start(t, x, y, *self._detection_cov(x, y))
                 return self._used(t)
             return False
         self.streak = 0
@@ -392,6 +389,17 @@ class BallFilter:
         self.pxx, self.pyy = max(self.pxx, TINY), max(self.pyy, TINY)
         self.vxx, self.vyy = max(self.vxx, TINY), max(self.vyy, TINY)
         return self._used(t)
+
+    def _detection_cov(self, x: float, y: float) -> tuple[float, float, float]:
+        """(xx, xy, yy) covariance of a detection of a ball at (x, y): diag(dr², (r·da)²) in
+        range/bearing, rotated into x/y, each at least obs_min_sd_m²."""
+        p = self.params
+        r = math.hypot(x, y)
+        c, s = (x / r, y / r) if r > 1e-9 else (1.0, 0.0)
+        floor = p.obs_min_sd_m ** 2
+        vr = max((p.obs_dr_frac * r) ** 2, floor)
+        va = max((r * math.radians(p.obs_da_deg)) ** 2, floor)
+        return c * c * vr + s * s * va, c * s * (vr - va), s * s * vr + c * c * va
 
     def _used(self, t: float) -> bool:
         self.updates += 1
