@@ -6,8 +6,8 @@
                  f.fields(t)                         # the wcm.ball fields (x, y, t, velx, vely, p, ...)
 
 Model. A constant-velocity Kalman filter over (x, y, vx, vy) with rolling friction: the speed falls
-by `decel_m_s2` while above `decel_linear_below_m_s` and exponentially below it (MuJoCo's rolling
-friction, and a carpet's, behave this way), so a ball left unseen comes to rest, and `v_inf` is
+by `decel_m_s2` while above `decel_linear_below_m_s` and exponentially below it (as our simulated
+ball does: measured in MuJoCo, configs/world/ball.toml), so a ball left unseen comes to rest, and `v_inf` is
 the point where it will stop. Process noise: white acceleration `accel_sd_m_s2`. The covariance is
 propagated with the motion's scalar factors (a linearisation; exact for the mean).
 
@@ -26,10 +26,11 @@ moves p toward 0 (p ← (1 − γ)·p), the frame's first used detection moves i
 `lock_window` frames (4 of 10: the cameras alternate top, top, bottom, bottom, so a ball only one
 camera sees is in 4 to 6 of any 10 frames).
 
-Outliers: a detection whose innovation is beyond the gate (Mahalanobis² > `gate_chi2`) is not used
-and counted (`outliers`); `reinit_after` consecutive outliers that agree with each other (within
-`reinit_agree_m`, carried through odometry) mean the ball was moved: the filter restarts at the last
-one (`reinits`). A detection after the ball was unseen for `lost_after_s` also restarts it.
+Outliers: a detection whose innovation is beyond the gate (Mahalanobis² > `gate_chi2`, with the
+detection error taken at the predicted position, so a far-off detection cannot widen its own gate)
+is not used and counted (`outliers`); `reinit_after` consecutive outliers that agree with each other
+(within `reinit_agree_m`, carried through odometry) mean the ball was moved: the filter restarts at
+the last one, at rest (`reinits`; that outlier is counted too). A detection after the ball was unseen for `lost_after_s` also restarts it.
 
 Bad input: a detection with NaN/inf, a range beyond `max_range_m` or nearer than `min_range_m` (inside
 the robot's legs) is dropped and counted (`dropped`); bad odometry (NaN/inf, a step above
