@@ -1,8 +1,9 @@
 """A robot's cognition loop, as UPenn's run_cognition.lua (reference §1.3, the paper's Fig. 1):
-at each camera frame, camera -> vision -> (next issue) world model.
+at each camera frame, camera -> vision -> world model.
 
     cognition = Cognition("blue1", body, camera, blackboard)   # Vision from configs/vision/vision.toml
-    cognition.update()          # one frame: choose the camera, capture, label, detect, write vcm
+    cognition.update()          # one frame: choose the camera, capture, label, detect, write vcm;
+                                # then the world model (runtime/world), if given, writes wcm
 
 It talks to the main loop only through the blackboard: it reads `vcm.camera.command` (set by
 behaviour or the dashboard) and writes vcm (camera, image, ball, goal, line, corner, spot,
@@ -41,12 +42,16 @@ from runtime.ports import Body, Camera
 from runtime.vision.frame import SCALE_A, SCALE_B
 from runtime.vision.head_transform import HEAD_PITCH, HEAD_YAW, HeadTransform
 from runtime.vision.vision import PERCEPT_TABLES, Vision, VisionParams, cleared, load_vision_params
+from runtime.world import world_model
+from runtime.world.world_model import WorldModel
 
 log = logging.getLogger(__name__)
 
 READS = ("vcm.camera",)
 WRITES = ("vcm.camera", "vcm.image", "vcm.status") + PERCEPT_TABLES
 TABLES = tuple(dict.fromkeys(READS + WRITES))  # what a cognition loop needs on its blackboard
+# with a world model, the loop also reads what it reads and writes wcm (runtime/world/world_model.py)
+WORLD_READS, WORLD_WRITES = world_model.READS, world_model.WRITES
 
 CAMERAS = ("top", "bottom")  # vcm.camera.select 0, 1
 PerceptSource = Callable[[str], Mapping[str, Mapping[str, Any]]]
@@ -55,7 +60,8 @@ PerceptSource = Callable[[str], Mapping[str, Mapping[str, Any]]]
 class Cognition:
     def __init__(self, robot_id: str, body: Body, camera: Camera, blackboard, *,
                  params: VisionParams | None = None, vision: Vision | None = None,
-                 percepts: PerceptSource | None = None):
+                 percepts: PerceptSource | None = None,
+                 world: WorldModel | None = None):
         if blackboard is None:
             raise ValueError("the cognition loop writes only to shared memory: it needs a blackboard")
         self.robot_id = robot_id
@@ -79,6 +85,7 @@ class Cognition:
                                            yuyvType=1)
         status = self.vision.status() if self.vision is not None else {}
         blackboard["vcm.status"].write_many(dict(status, oracle=float(self.source == "oracle"), source=self.source))
+        self.world = world  # runs after perception on every processed frame, on the same blackboard
 
     @property
     def period_ticks(self) -> int:
@@ -133,6 +140,8 @@ class Cognition:
             bb["vcm.camera"].write(select=select, ncamera=len(CAMERAS), yuyvType=1,
                                    height=float(transform.position_m[2]), bodyHeight=transform.torso_height_m,
                                    rollAngle=float(imu[0]), bodyTilt=float(imu[1]))
+            if self.world is not None:
+                self.world.update()
 
     def _publish_percepts(self, given: Mapping[str, Mapping[str, Any]], meta: dict[str, Any]) -> None:
         """Oracle mode: the percept tables from `given` (all fields else 0); vcm.image without an

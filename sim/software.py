@@ -38,6 +38,8 @@ from __future__ import annotations
 
 import itertools
 import os
+
+import numpy as np
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
@@ -46,10 +48,16 @@ from runtime.motion.motion import Motion
 from runtime.motion.walk import Walk
 from runtime.motion.walk_params import WalkParams
 from runtime.cognition import Cognition, PerceptSource
+from runtime.world.field_map import FieldMap
+from runtime.world.world_model import BLUE, RED, WorldModel
 from runtime.robot import RobotRuntime
 from runtime.shm import Blackboard
 from sim.robot import SimRobot
 from sim.world import World
+
+# the GameController stand-in (`game_stand_in`) writes these until the behaviour issue's GameController
+READS: tuple[str, ...] = ()
+WRITES = ("gcm.game", "gcm.team")
 
 # the tables the robot's modules declare they write, created on its blackboard
 SOFTWARE_TABLES = tuple(dict.fromkeys(motion_module.WRITES + walk_module.WRITES))
@@ -87,24 +95,41 @@ class Loops:
 
 def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    walk_params: WalkParams | None = None, perception: str = "off",
-                   percepts: PerceptSource | None = None) -> RobotSoftware:
+                   percepts: PerceptSource | None = None, field: FieldMap | None = None,
+                   seed: int = 0) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
-    on the same blackboard."""
+    on the same blackboard, with the world model on `field` (its pose filter seeded by
+    (`seed`, robot index))."""
     walk = Walk(robot, blackboard, params=walk_params)
     motion = Motion(robot, blackboard, walk=walk)
     runtime = RobotRuntime(robot.robot_id, robot, robot, blackboard)
     runtime.add(motion)
     cognition = None
-    if perception == "oracle":
-        if percepts is None:
-            raise ValueError(f"{robot.robot_id}: perception 'oracle' needs a percept source")
-        cognition = Cognition(robot.robot_id, robot, robot, blackboard, percepts=percepts)
-    elif perception == "vision":
-        cognition = Cognition(robot.robot_id, robot, robot, blackboard)
-    elif perception != "off":
+    if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
+    if perception == "oracle" and percepts is None:
+        raise ValueError(f"{robot.robot_id}: perception 'oracle' needs a percept source")
+    if perception != "off":
+        if field is None:
+            raise ValueError(f"{robot.robot_id}: a cognition loop needs the field map for its world model")
+        game_stand_in(blackboard, robot.team, robot.number)
+        world = WorldModel(robot.robot_id, robot, blackboard, field,
+                           rng=np.random.default_rng([seed, robot.index, 14]),
+                           color=BLUE if robot.team == "blue" else RED, player=robot.number)
+        cognition = Cognition(robot.robot_id, robot, robot, blackboard,
+                              percepts=percepts if perception == "oracle" else None, world=world)
     return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, runtime.tick)
+
+
+def game_stand_in(blackboard: Blackboard, team: str, number: int) -> None:
+    """gcm.team from the robot's team and number, and gcm.game "playing": what a GameController
+    will write (the behaviour issue); until then the robots' world models track at once."""
+    for table in ("gcm.game", "gcm.team"):
+        if table not in blackboard:
+            blackboard.create(table)
+    blackboard["gcm.team"].write(color=0.0 if team == "blue" else 1.0, player_id=float(number), number=1.0)
+    blackboard["gcm.game"].write(state=3.0, nplayers=5.0, half=1.0, kickoff=float(team == "blue"))
 
 
 def oracle_source(world: World, robot_id: str) -> PerceptSource:
@@ -124,6 +149,7 @@ class InstalledSoftware:
         self._robots: dict[str, RobotSoftware] = {}
         self._taken: set[str] = set()
         self._private_ns: str | None = None
+        self.field_map = FieldMap.from_config(world.field)
         try:
             for rid in robots if robots is not None else world.robot_ids:
                 perception = world.scene.perception_of(rid)
@@ -145,7 +171,8 @@ class InstalledSoftware:
     def _build(self, rid: str, board: Blackboard | None, walk_params: WalkParams | None,
                perception: str) -> RobotSoftware:
         percepts = oracle_source(self.world, rid) if perception == "oracle" else None
-        software = build_software(self.world.robots[rid], board, walk_params, perception, percepts)
+        software = build_software(self.world.robots[rid], board, walk_params, perception, percepts,
+                                  field=self.field_map, seed=self.world.scene.scene.seed)
         if software.cognition is not None:
             software.controller = Loops(self.world, software.runtime.tick, software.cognition)
         return software

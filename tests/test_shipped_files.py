@@ -9,6 +9,7 @@ from runtime.motion.motion import load_motion_params
 from runtime.motion.walk_params import load_walk_params
 from runtime.vision.colortable import Colortable
 from runtime.world.ball_filter import load_ball_filter_params
+from runtime.world.params import load_localization_params
 from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
@@ -41,7 +42,8 @@ LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_param
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
            "configs/server": load_dashboard_config, "configs/vision": load_vision_file,
            # files of a folder with another schema than the folder's: by their own path
-           "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params}
+           "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
+           "configs/world/localization.toml": load_localization_params}
 
 
 def loader(path: Path):
