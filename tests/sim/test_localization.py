@@ -43,7 +43,8 @@ def run(world, software, rid, seconds, command, every=0.5):
 
 def walk(software, rid, vx=0.0, vy=0.0, va=0.0):
     m = software[rid].motion
-    if m.state != "walk" and software[rid].blackboard["mcm.motion"].read()["request"] != "walk":
+    asked = software[rid].blackboard["mcm.motion"].read()["request"]
+    if m.state != "walk" and (asked != "walk" or m.state == "stance"):   # again after a get-up
         m.request("walk")
     m.set_velocity(vx, vy, va)
 
@@ -99,10 +100,8 @@ def test_a_kidnapped_robot_recovers(sideline_walker):
 
 
 def test_a_fall_randomises_the_heading_and_the_robot_relocalises(sideline_walker):
-    """Into the field first: right beside the sideline a spinning robot can settle 180 degrees off
-    (a known weakness, see the README; `touchline bench localize` counts falls)."""
     world, software = sideline_walker
-    run(world, software, "blue2", 14.0, lambda t: walk(software, "blue2", 0.15, 0.0, 0.0))
+    run(world, software, "blue2", 4.0, lambda t: walk(software, "blue2", 0.1, 0.0, 0.0))
     x, y, a = world.torso_pose("blue2")
     world.place_robot("blue2", x, y, math.degrees(a), posture="front")   # falls on the spot
     wm = software["blue2"].cognition.world
