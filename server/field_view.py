@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from runtime.shm import ShmError, TableReader
-from sim.field import FieldConfig, field_landmarks, post_centre_x, post_centre_y
+from runtime.field import FieldConfig, field_landmarks, post_centre_x, post_centre_y
 from server.shm_view import NotFound, ShmView
 
 if TYPE_CHECKING:
