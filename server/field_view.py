@@ -21,7 +21,7 @@ Message (JSON text; floats rounded to mm and mrad):
                            "corner"?: {"v": [x, y], "type": 1 L | 2 T},
                            "lines"?: [[x1, y1, x2, y2], ...], "spot"?: [x, y]}}],
      "selected"?: robot, "particles"?: {"n", "x": [...], "y": [...], "a": [...], "w": [...]},
-     "status"?: {"mode", "ess", "agreement", "resets", "lastReset"}}
+     "status"?: {"mode", "filter", "ess", "agreement", "resets", "lastReset", "dropped", "injections"}}
 """
 from __future__ import annotations
 
@@ -153,7 +153,8 @@ def particles(p: dict[str, Any]) -> dict[str, Any]:
 
 def filter_status(s: dict[str, Any]) -> dict[str, Any]:
     return {"mode": s["mode"], "filter": s["filter"], "ess": _r(s["ess"]), "agreement": _r(s["agreement"]),
-            "resets": int(s["resets"]), "lastReset": s["lastReset"], "dropped": int(s["dropped"])}
+            "resets": int(s["resets"]), "lastReset": s["lastReset"], "dropped": int(s["dropped"]),
+            "injections": int(s["injections"])}
 
 
 class FieldFeed:

@@ -40,7 +40,7 @@ def blue2_tables(client):
         x[n:] = 99.0  # beyond n: never sent
         bb["wcm.particle"].write_many({"n": n, "x": x, "y": y, "a": a, "w": -rng.random(1000)})
         bb["wcm.status"].write_many({"mode": "tracking", "filter": "particle", "ess": 0.7, "agreement": 0.9,
-                                     "resets": 1, "lastReset": "initial at 0.0 s"})
+                                     "resets": 1, "lastReset": "initial at 0.0 s", "injections": 2})
         bb["vcm.ball"].write_many({"detect": 1, "v": [0.5, 0.0, 0.03, 1.0]})
         bb["vcm.goal"].write_many({"detect": 1, "type": 3, "v1": [4.0, 0.8, 0, 1], "v2": [4.0, -0.8, 0, 1]})
         bb["vcm.corner"].write_many({"detect": 0, "type": 1, "v": [1.0, 1.0, 0, 1]})
@@ -115,6 +115,7 @@ def test_selected_robot_channel_adds_its_particles_and_status(client, blue2_tabl
     assert max(p["x"]) < 10  # the unused entries are not sent
     assert np.mean(p["x"]) == pytest.approx(-0.4, abs=0.05)
     assert msg["status"]["mode"] == "tracking" and msg["status"]["ess"] == pytest.approx(0.7)
+    assert msg["status"]["injections"] == 2 and msg["status"]["lastReset"] == "initial at 0.0 s"
     assert other["selected"] == "red4" and "particles" not in other  # red4 has no world model
     assert len(json.dumps(msg)) < 12_000, "one robot's 200 particles and 10 robots must stay a small message"
 

@@ -124,7 +124,10 @@ export default function FieldView() {
       const msg = msgRef.current;
       if (msg) {
         paintShapes(ctx, v, frameShapes(msg, sel, o, dragRef.current?.moved ? dragRef.current.drag : null, trailRef.current));
-        if (readoutRef.current) readoutRef.current.textContent = readout(msg, sel);
+        if (readoutRef.current) {
+          readoutRef.current.textContent = readout(msg, sel);
+          readoutRef.current.title = msg.status && msg.selected === sel ? `last reset: ${msg.status.lastReset || "none"}` : "";
+        }
         canvas.dataset.tick = String(msg.tick);
         canvas.dataset.robots = String(msg.robots.length);
         canvas.dataset.particles = String(msg.selected === sel && msg.particles && o.particles ? msg.particles.n : 0);

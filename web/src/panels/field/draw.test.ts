@@ -26,7 +26,7 @@ function msg(): FieldMsg {
       },
     ],
     particles: { n: 3, x: [1, 1.1, 1.2], y: [2, 2, 2], a: [0, 0, 0], w: [0, -1, -50] },
-    status: { mode: "tracking", filter: "particle", ess: 0.5, agreement: 0.8, resets: 2, lastReset: "", dropped: 0 },
+    status: { mode: "tracking", filter: "particle", ess: 0.5, agreement: 0.8, resets: 2, lastReset: "", dropped: 0, injections: 3 },
   };
 }
 const of = (shapes: Shape[], role: string, id?: string) => shapes.filter((s) => s.role === role && (id === undefined || ("id" in s && s.id === id)));
@@ -140,7 +140,7 @@ describe("frame shapes", () => {
   it("sums the selected robot up in one line", () => {
     const text = readout(msg(), "blue2");
     expect(text).toContain("error 50 cm 5.7°");
-    expect(text).toContain("tracking · ESS 0.50");
+    expect(text).toContain("tracking · ESS 0.50 · fit 0.80 · resets 2 · injections 3");
     expect(text).toContain("ball err 14 cm");
     expect(readout(msg(), "blue1")).toContain("no world model");
   });

@@ -51,7 +51,7 @@ export type FieldMsg = {
   robots: FieldRobot[];
   selected?: string;
   particles?: { n: number; x: number[]; y: number[]; a: number[]; w: number[] };
-  status?: { mode: string; filter: string; ess: number; agreement: number; resets: number; lastReset: string; dropped: number };
+  status?: { mode: string; filter: string; ess: number; agreement: number; resets: number; lastReset: string; dropped: number; injections: number };
 };
 
 export type Options = {
@@ -335,7 +335,8 @@ export function readout(msg: FieldMsg, selected: string): string {
                `σ ${(r.est.std[0] * 100).toFixed(0)}/${(r.est.std[1] * 100).toFixed(0)} cm ${deg(r.est.std[2]).toFixed(0)}°`);
   }
   if (msg.status && msg.selected === r.id) {
-    parts.push(`${msg.status.mode} · ESS ${msg.status.ess.toFixed(2)} · fit ${msg.status.agreement.toFixed(2)} · resets ${msg.status.resets}`);
+    const st = msg.status;
+    parts.push(`${st.mode} · ESS ${st.ess.toFixed(2)} · fit ${st.agreement.toFixed(2)} · resets ${st.resets} · injections ${st.injections}`);
   }
   if (r.ball && msg.ball) {
     const d = Math.hypot(r.ball.field[0] - msg.ball[0], r.ball.field[1] - msg.ball[1]);
