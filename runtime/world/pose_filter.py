@@ -172,17 +172,31 @@ class PoseFilter:
         rows = np.arange(len(x))
         return err[rows, k], k, b_pred[rows, k]
 
+    def _with(self, probe):
+        """The particles' x, y, a with the probe pose (x, y, a) appended (one vectorised pass
+        scores both), or the particles alone."""
+        if probe is None:
+            return self.x, self.y, self.a
+        return np.append(self.x, probe[0]), np.append(self.y, probe[1]), np.append(self.a, probe[2])
+
     def observe_landmark(self, r: float, bearing: float, candidates: np.ndarray, r_sigma: float, a_sigma: float,
-                         filt: tuple[float, float]) -> None:
-        err, k, b_pred = self.landmark_error(self.x, self.y, self.a, r, bearing, candidates, r_sigma, a_sigma)
+                         filt: tuple[float, float], probe=None) -> float:
+        """Weigh and nudge the particles by a landmark seen at (r, bearing) that is one of
+        `candidates`; the error of the `probe` pose (nan without one)."""
+        err, k, b_pred = self.landmark_error(*self._with(probe), r, bearing, candidates, r_sigma, a_sigma)
+        n = self.n
+        probe_err = float(err[n]) if probe is not None else math.nan
+        err, k, b_pred = err[:n], k[:n], b_pred[:n]
         self.w -= np.minimum(err, self.params.error_cap)
         # nudge: toward where the observation puts the particle, given its heading (UPenn rFilter/aFilter)
-        ca = np.cos(self.a + bearing)
-        sa = np.sin(self.a + bearing)
-        self.x += filt[0] * (candidates[k, 0] - r * ca - self.x)
-        self.y += filt[0] * (candidates[k, 1] - r * sa - self.y)
+        if filt[0]:
+            ca = np.cos(self.a + bearing)
+            sa = np.sin(self.a + bearing)
+            self.x += filt[0] * (candidates[k, 0] - r * ca - self.x)
+            self.y += filt[0] * (candidates[k, 1] - r * sa - self.y)
         self.a = wrap(self.a + filt[1] * wrap(b_pred - bearing))
         self.observed = True
+        return probe_err
 
     def goal_candidates(self, left: tuple[float, float], right: tuple[float, float]) -> np.ndarray:
         """The robot poses (2, 3) that put the two posts seen at `left`, `right` (robot frame) on
@@ -209,35 +223,49 @@ class PoseFilter:
         return err[np.arange(len(x)), k], k
 
     def observe_goal_pose(self, candidates: np.ndarray, r_sigma: float, a_sigma: float,
-                          filt: tuple[float, float]) -> None:
-        err, k = self.pose_error(self.x, self.y, self.a, candidates, r_sigma, a_sigma)
+                          filt: tuple[float, float], probe=None) -> float:
+        err, k = self.pose_error(*self._with(probe), candidates, r_sigma, a_sigma)
+        n = self.n
+        probe_err = float(err[n]) if probe is not None else math.nan
+        err, k = err[:n], k[:n]
         self.w -= np.minimum(err, self.params.error_cap)
         c = candidates[k]
         self.x += filt[0] * (c[:, 0] - self.x)
         self.y += filt[0] * (c[:, 1] - self.y)
         self.a = wrap(self.a + filt[1] * wrap(c[:, 2] - self.a))
         self.observed = True
+        return probe_err
 
-    def line_error(self, x, y, a, e1: tuple[float, float], e2: tuple[float, float], sigma: float):
-        """Per pose: err of a seen line (ends e1, e2 in the robot frame) against the nearest field line."""
-        c, s = np.cos(a), np.sin(a)
-        ends = []
-        for ex, ey in (e1, e2):
-            fx = x + c * ex - s * ey
-            fy = y + s * ex + c * ey
-            rx = fx[:, None] - self._seg_a[:, 0][None, :]
-            ry = fy[:, None] - self._seg_a[:, 1][None, :]
-            along = rx * self._seg_u[:, 0] + ry * self._seg_u[:, 1]
-            across = rx * self._seg_u[:, 1] - ry * self._seg_u[:, 0]
-            over = np.maximum(0.0, -along) + np.maximum(0.0, along - self._seg_len)
-            ends.append(across ** 2 + over ** 2)
-        err = (ends[0] + ends[1]) / sigma ** 2
-        return err.min(axis=1)
+    def line_errors(self, x, y, a, ends: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
+        """Per pose and seen line: err of the line (ends (L, 2, 2) in the robot frame: line, end,
+        x/y) against the nearest straight field line: both ends' distance from it and how far they
+        overshoot its ends, over sigma^2. Shape (poses, L)."""
+        c, s = np.cos(a)[:, None, None], np.sin(a)[:, None, None]
+        ex, ey = ends[None, :, :, 0], ends[None, :, :, 1]
+        fx = (x[:, None, None] + c * ex - s * ey)[..., None]   # (P, L, 2, 1)
+        fy = (y[:, None, None] + s * ex + c * ey)[..., None]
+        rx = fx - self._seg_a[:, 0]
+        ry = fy - self._seg_a[:, 1]
+        ux, uy = self._seg_u[:, 0], self._seg_u[:, 1]
+        along = rx * ux + ry * uy                              # (P, L, 2, S)
+        across = rx * uy - ry * ux
+        over = np.maximum(0.0, -along) + np.maximum(0.0, along - self._seg_len)
+        d2 = (across * across + over * over).sum(axis=2)       # (P, L, S)
+        return d2.min(axis=2) / (sigmas * sigmas)
 
-    def observe_line(self, e1: tuple[float, float], e2: tuple[float, float], sigma: float) -> None:
-        err = self.line_error(self.x, self.y, self.a, e1, e2, sigma)
-        self.w -= self.params.line_weight * np.minimum(err, self.params.error_cap)
+    def line_error(self, x, y, a, e1: tuple[float, float], e2: tuple[float, float], sigma: float) -> np.ndarray:
+        """Per pose: err of one seen line (ends e1, e2 in the robot frame)."""
+        return self.line_errors(x, y, a, np.array([[e1, e2]], float), np.array([sigma]))[:, 0]
+
+    def observe_lines(self, ends: np.ndarray, sigmas: np.ndarray, probe=None) -> np.ndarray:
+        """Weigh the particles by seen lines (ends (L, 2, 2), sigmas (L,)); the probe pose's
+        weighted, capped error per line (empty without a probe)."""
+        err = self.params.line_weight * np.minimum(self.line_errors(*self._with(probe), ends, sigmas),
+                                                    self.params.error_cap)
+        n = self.n
+        self.w -= err[:n].sum(axis=1)
         self.observed = True
+        return err[n] if probe is not None else np.empty(0)
 
     # ---- upkeep ---------------------------------------------------------------------------------
 

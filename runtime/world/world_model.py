@@ -85,6 +85,7 @@ class WorldModel:
         for table in WRITES:
             if table not in blackboard:
                 blackboard.create(table)
+        self._views: dict[str, dict[str, np.ndarray]] = {}
         self.updates = self.observations = self.dropped = self.resets = self.injections = 0
         self.odom_jumps = 0
         self.last_reset = ""
@@ -147,8 +148,17 @@ class WorldModel:
     # ---- inputs ----------------------------------------------------------------------------------
 
     def _read(self, table: str) -> dict[str, Any] | None:
-        bb = self.blackboard
-        return bb[table].read() if table in bb else None
+        """The numeric fields of a table as views into shared memory (no copy: read them before
+        anything else writes; the cognition loop is one thread), or None if it is not there."""
+        views = self._views.get(table)
+        if views is None:
+            bb = self.blackboard
+            if table not in bb:
+                return None
+            writer = bb[table]
+            views = {f.name: writer.view(f.name) for f in writer.schema.fields if not f.dtype.startswith("|S")}
+            self._views[table] = views
+        return views
 
     def _game(self) -> tuple[int, bool, bool]:
         game, team = self._read("gcm.game"), self._read("gcm.team")
@@ -180,7 +190,7 @@ class WorldModel:
     def _lifted(self, t: float) -> bool:
         """True on the frame a robot that was lifted is put down again."""
         left, right = self.body.fsr_kg()
-        up = bool(np.all(left < self.params.lifted_kg) and np.all(right < self.params.lifted_kg))
+        up = max(left.max(), right.max()) < self.params.lifted_kg
         if up:
             if self.lifted_since is None:
                 self.lifted_since = t
@@ -262,7 +272,6 @@ class WorldModel:
 
     def _observe(self, t: float) -> None:
         pf, p, f = self.filter, self.params, self.field
-        est = np.array([self.pose[0]]), np.array([self.pose[1]]), np.array([self.pose[2]])
         errors: list[float] = []
         seeds: list[np.ndarray] = []   # poses consistent with this frame's observations, for a kidnap
         rs, ra = p.single_r_sigma, math.radians(p.single_a_sigma_deg)
@@ -270,8 +279,7 @@ class WorldModel:
         def landmark(x: float, y: float, candidates: np.ndarray, filt) -> None:
             r, b = math.hypot(x, y), math.atan2(y, x)
             sr = rs[0] * r + rs[1]
-            pf.observe_landmark(r, b, candidates, sr, ra, filt)
-            errors.append(float(pf.landmark_error(*est, r, b, candidates, sr, ra)[0][0]))
+            errors.append(pf.observe_landmark(r, b, candidates, sr, ra, filt, probe=self.pose))
             seeds.append(pf.poses_from_landmark(self._seed_count, r, b, candidates))
 
         goal = self._read("vcm.goal")
@@ -290,8 +298,7 @@ class WorldModel:
                     cands = pf.goal_candidates(left, right)
                     sr = p.goal_r_sigma[0] * dist + p.goal_r_sigma[1]
                     sa = math.radians(p.goal_a_sigma_deg)
-                    pf.observe_goal_pose(cands, sr, sa, p.goal_filter)
-                    errors.append(float(pf.pose_error(*est, cands, sr, sa)[0][0]))
+                    errors.append(pf.observe_goal_pose(cands, sr, sa, p.goal_filter, probe=self.pose))
                     m = self._seed_count
                     seeds.append(cands[self.filter.rng.integers(0, 2, m)]
                                  + self.filter.rng.normal(0.0, 1.0, (m, 3)) * (0.2, 0.2, 0.05))
@@ -316,20 +323,19 @@ class WorldModel:
             n = min(int(line["nLines"]), len(line["v1x"]))
             ends = [((float(line["v1x"][i]), float(line["v1y"][i])), (float(line["v2x"][i]), float(line["v2y"][i])))
                     for i in range(n)]
-            used = 0
+            used = []
             for e1, e2 in sorted(ends, key=lambda e: -math.dist(e[0], e[1])):
-                if used >= p.line_max:
+                if len(used) >= p.line_max:
                     break
                 if not (self._valid(*e1) and self._valid(*e2)) or math.dist(e1, e2) < p.line_min_length_m:
                     continue
-                r = math.hypot((e1[0] + e2[0]) / 2, (e1[1] + e2[1]) / 2)
-                sigma = p.line_sigma[0] * r + p.line_sigma[1]
-                pf.observe_line(e1, e2, sigma)
-                errors.append(p.line_weight * float(pf.line_error(*est, e1, e2, sigma)[0]))
-                used += 1
+                used.append((e1, e2))
             if used:
+                arr = np.array(used, float)
+                r = np.hypot(arr[:, :, 0].mean(axis=1), arr[:, :, 1].mean(axis=1))
+                errors.extend(pf.observe_lines(arr, p.line_sigma[0] * r + p.line_sigma[1], probe=self.pose).tolist())
                 self.seen["line"] = t
-                self.observations += used
+                self.observations += len(used)
         self._observe_ball_only(t)
         self._kidnap(t, errors, seeds)
 
