@@ -154,3 +154,44 @@ def test_garbage_detections_are_dropped_and_never_reach_the_pose(sideline_walker
     assert wm.dropped - before >= 3 * 4
     assert bb["wcm.status"].read()["dropped"] >= wm.dropped
     assert error(world, software, "blue2")[0] < 0.5
+
+
+def hold_in_the_air(world, rid, ticks):
+    """A referee's hand: the robot's root held 0.3 m above where it stands for `ticks` ticks."""
+    k = world.robot_ids.index(rid)
+    a, b = world.root_qadr[k], world.root_dadr[k]
+    z = world.data.qpos[a + 2] + 0.3
+    for _ in range(ticks):
+        world.data.qpos[a + 2] = z
+        world.data.qvel[b:b + 6] = 0.0
+        world.step(1)
+
+
+def test_game_states_initial_penalised_and_a_manual_placement_in_set(sideline_walker):
+    world, software = sideline_walker
+    bb, wm = software["blue2"].blackboard, software["blue2"].cognition.world
+    bb["gcm.game"].write(state=0)                     # initial: on the sidelines, both of them
+    world.step(30)
+    status = bb["wcm.status"].read()
+    assert status["mode"] == "sidelines" and bb["wcm.robot"].read()["poseStd"][1] > 2.0
+    bb["gcm.game"].write(state=3)                     # playing: it finds its sideline
+    world.step(300)
+    assert bb["wcm.status"].read()["mode"] == "tracking" and error(world, software, "blue2")[0] < 0.3
+    penalty = np.zeros(5)
+    penalty[1] = 1                                    # player 2 penalised
+    bb["gcm.game"].write(penalty=penalty)
+    world.step(30)
+    assert bb["wcm.status"].read()["mode"] == "penalised" and "penalised" in wm.last_reset
+    bb["gcm.game"].write(state=2, penalty=np.zeros(5), kickoff=1)   # set: back from the penalty
+    world.step(30)
+    expected = wm.set_position(True)                  # player 2's set position (kickoff_ours)
+    assert wm.last_reset.startswith("back from penalty")
+    assert math.hypot(wm.pose[0] - expected[0], wm.pose[1] - expected[1]) < 0.3
+    # a referee lifts it from the sideline and puts it down at its set position
+    world.place_robot("blue2", -1.0, -2.9, 90.0)
+    world.step(100)
+    hold_in_the_air(world, "blue2", 60)
+    world.place_robot("blue2", expected[0], expected[1], math.degrees(expected[2]))
+    world.step(30)
+    assert wm.last_reset.startswith("placed"), wm.last_reset
+    assert error(world, software, "blue2")[0] < 0.3
