@@ -138,14 +138,14 @@ def test_shm_panel_names_joints_shows_degrees_and_finds_labels(page, server_url)
     page.wait_for_function(f"() => document.querySelector(\"{cell} .num\").innerText !== '{rad_text}'", timeout=5_000)
     assert float(page.inner_text(f"{cell} .num")) == pytest.approx(np.degrees(rad), abs=5e-3)
     assert unit.locator("td.unit").inner_text() == "deg"
-    pose = page.locator("[data-table='wcm.robot'] tr", has=page.locator("[data-field='wcm.robot.pose']"))
+    pose = page.locator("[data-table='dcm.gps'] tr", has=page.locator("[data-field='dcm.gps.pose']"))
     assert pose.locator("td.unit").inner_text() == "m, m, deg"
     page.fill("[data-testid=shm-filter]", "LKnee")
     page.wait_for_function("() => !document.querySelector(\"[data-field='dcm.sensor.imuAcc']\")", timeout=5_000)
     shown = page.locator("[data-field='dcm.sensor.position'] [data-element]")
     assert shown.count() == 1 and shown.get_attribute("data-element") == "LKneePitch"
     assert page.locator("[data-field='dcm.actuator.command'] [data-element=LKneePitch]").count() == 1
-    assert page.locator("[data-field='wcm.robot.pose']").count() == 0
+    assert page.locator("[data-field='dcm.gps.pose']").count() == 0
     page.fill("[data-testid=shm-filter]", "")
     page.uncheck("[data-testid=shm-degrees]")
     page.wait_for_function(f"() => Math.abs(Number(document.querySelector(\"{cell} .num\").innerText) - {rad}) < 1e-3",
