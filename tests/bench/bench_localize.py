@@ -207,6 +207,7 @@ class Track:
     falls_truth: int = 0
     down: bool = False
     falls_motion: int = 0
+    status_updates: int | None = None  # the world model's own count (wcm.status.updates) at the end
 
     @property
     def falls(self) -> int:
@@ -354,6 +355,9 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
                     track.down = False
         for rid, track in tracks.items():
             track.falls_motion = software[rid].motion.fall_count
+            board = software[rid].blackboard
+            if board is not None and "wcm.status" in board:
+                track.status_updates = int(board["wcm.status"].read()["updates"])
     return tracks
 
 
@@ -441,6 +445,9 @@ def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: flo
         if not track.has_world_model:
             print(f"localize {mode} {rid}: NO WORLD MODEL (software[{rid!r}].cognition.world missing): "
                   f"every frame counts as the maximal error")
+        if track.status_updates is not None and track.status_updates != track.updates:
+            print(f"localize {mode} {rid}: WARNING: the world model counts {track.status_updates} updates "
+                  f"(wcm.status.updates), the bench's wrapper of cognition.world.update saw {track.updates}")
         if track.kidnap_to is not None:
             (fx, fy, fh), (tx, ty, th) = track.kidnap_from, track.kidnap_to
             print(f"localize {mode} {rid}: kidnapped at {track.kidnap_t:.1f} s from ({fx:+.2f}, {fy:+.2f}, "
