@@ -429,8 +429,8 @@ def _row(name: str, start: str, f: Figures, kidnap_at: str, walked: str, targets
             f"{f.falls:5d} {_f(_mean(upd), 2):>6s} {_f(_p95(upd), 2):>6s} {walked:>8s} {targets:>7s} {detours:>7s}")
 
 
-def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: float) -> Figures:
-    print(f"localize {mode}: {len(tracks)} robots, {seconds:g} s each, {wall_s:.0f} s wall "
+def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: float, cpu_s: float) -> Figures:
+    print(f"localize {mode}: {len(tracks)} robots, {seconds:g} s each, {wall_s:.0f} s wall, {cpu_s:.0f} s CPU "
           f"(estimate against ground truth every cognition frame; 'no est' = frames without a world-model "
           f"update, counted as {MAX_POS_ERR_M * 100:.0f} cm / 180 deg)")
     print(HEADER)
@@ -479,16 +479,16 @@ def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 4, se
         raise typer.BadParameter(f"{robots}: must be 1 to {MAX_ROBOTS}", param_hint="--robots")
     if seconds <= 0:
         raise typer.BadParameter(f"{seconds:g}: must be > 0", param_hint="--seconds")
-    t_start = time.monotonic()
+    t_start, c_start = time.monotonic(), time.process_time()
     results: dict[str, Figures] = {}
     for mode in wanted:
-        t0 = time.monotonic()
+        t0, c0 = time.monotonic(), time.process_time()
         tracks = run_mode(mode, seconds, robots, seed, kidnap)
-        results[mode] = report_mode(mode, tracks, seconds, time.monotonic() - t0)
+        results[mode] = report_mode(mode, tracks, seconds, time.monotonic() - t0, time.process_time() - c0)
     every = Figures()
     for f in results.values():
         every = every.add(f)
-    print(f"localize bench: {time.monotonic() - t_start:.0f} s wall")
+    print(f"localize bench: {time.monotonic() - t_start:.0f} s wall, {time.process_time() - c_start:.0f} s CPU")
 
     def mode_keys(mode: str) -> str:
         f = results.get(mode)

@@ -159,3 +159,59 @@ def test_bad_options_are_one_message_naming_the_option(options, hint):
     with pytest.raises(typer.BadParameter) as err:
         bench.run(**options)
     assert err.value.param_hint == hint
+
+
+class _StandIn:
+    """A world model that knows the truth: writes wcm.robot.pose = f(true pose) each frame."""
+
+    def __init__(self, world, rid, board, f):
+        self.world, self.rid, self.board, self.f = world, rid, board, f
+        if "wcm.robot" not in board:
+            board.create("wcm.robot")
+
+    def update(self):
+        self.board["wcm.robot"].write(pose=self.f(self.world.torso_pose(self.rid)))
+
+
+def _stand_in_world_models(monkeypatch, f):
+    """Every robot's cognition.world becomes a _StandIn (called by Cognition.update where the
+    real world model is; chained after it while there is none)."""
+    from sim.software import InstalledSoftware
+
+    build = InstalledSoftware._build
+
+    def _build(self, rid, board, walk_params, perception):
+        s = build(self, rid, board, walk_params, perception)
+        cognition = s.cognition
+        had_world_model = getattr(cognition, "world", None) is not None
+        cognition.world = _StandIn(self.world, rid, s.blackboard, f)
+        if not had_world_model:
+            update = cognition.update
+
+            def chained():
+                update()
+                cognition.world.update()
+
+            cognition.update = chained
+        return s
+
+    monkeypatch.setattr(InstalledSoftware, "_build", _build)
+
+
+def test_the_bench_measures_the_estimates_error_every_frame(monkeypatch):
+    _stand_in_world_models(monkeypatch, lambda p: p + np.array([0.1, 0.0, 0.05]))
+    tracks = bench.run_mode("oracle", 6.0, 1, 1, True)
+    (tr,) = tracks.values()
+    f = bench.figures(tr, 6.0)
+    assert f.missing == 0 and tr.updates == f.frames == 200
+    assert np.allclose(f.pos, 0.1) and np.allclose(f.head, 0.05)  # the truth of the frame cognition saw
+    assert f.kidnap_ok == [True] and 0.0 <= f.kidnap_s[0] < 0.031  # the first frame after the kidnap
+    assert len(f.update_s) == 200 and np.all(np.array(f.update_s) > 0)
+
+
+def test_an_estimate_in_the_mirrored_half_is_flipped_and_never_recovers(monkeypatch):
+    _stand_in_world_models(monkeypatch, lambda p: np.array([-p[0], -p[1], p[2] + math.pi]))
+    summary = bench.run(seconds=5.0, modes="oracle", robots=1)
+    keys = dict(kv.split("=") for kv in summary.split()[1:])
+    assert float(keys["flipped_pct"]) == 100.0 and float(keys["oracle_pos_cm"]) > 300
+    assert keys["kidnap_lost"] == "1" and keys["vision_pos_cm"] == "nan"
