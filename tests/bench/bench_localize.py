@@ -41,9 +41,10 @@ Measuring. Every cognition frame (33 Hz) the bench takes the torso's true pose a
 sensed it (`World.torso_pose` before the tick: cognition runs first in a tick, on the state of
 the previous tick's end) and, if the world model updated in that frame, its estimate
 `wcm.robot.pose` right after `software[rid].cognition.world.update()` returned (the bench wraps
-that call; the wrapper also times it with time.perf_counter: update_ms). A frame with no update
-(no world model, software stopped by a fault, a loop that skipped) or with a non-finite estimate
-counts as the maximal error: the field's diagonal (10.8 m) and 180 deg (and not flipped). Per
+that call; the wrapper also times it with time.perf_counter: update_ms). A frame without an
+update keeps the last estimate for up to 0.5 s (a skipped camera frame); a frame with no update
+for longer (no world model, software stopped by a fault) or with a non-finite estimate counts as
+the maximal error: the field's diagonal (10.8 m) and 180 deg (and not flipped). Per
 frame: position error (m), heading error |wrap(estimate - truth)|, flipped (position error > 1 m
 and the mirrored estimate (-x, -y, heading + 180 deg) lies nearer the true position).
 
@@ -96,6 +97,7 @@ KIDNAP_X_M, KIDNAP_Y_M = 3.0, 2.2
 KIDNAP_TURN_DEG = (60.0, 300.0)
 RECOVERED_M, RECOVERED_HOLD_S = 0.5, 2.0
 KIDNAP_EXCLUDE_S = 5.0
+STALE_S = 0.5  # a frame without an update keeps the last estimate this long (a skipped frame)
 FLIPPED_M = 1.0
 BARS = {"oracle": (0.15, 6.0), "vision": (0.25, 10.0)}  # mean position (m), heading (deg)
 UPDATE_BAR_MS = 2.0
@@ -192,6 +194,7 @@ class Track:
     has_world_model: bool = False
     updates: int = 0
     last_pose: np.ndarray | None = None
+    last_update_t: float | None = None
     update_s: list = field(default_factory=list)
     t: list = field(default_factory=list)
     truth: list = field(default_factory=list)
@@ -340,7 +343,10 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
             for rid, track in tracks.items():
                 if frame:
                     truth, n = before[rid]
-                    est = track.last_pose if track.updates > n and track.last_pose is not None else None
+                    if track.updates > n:
+                        track.last_update_t = now
+                    fresh = track.last_update_t is not None and now - track.last_update_t <= STALE_S + 1e-9
+                    est = track.last_pose if fresh else None
                     track.t.append(now)
                     track.truth.append(truth)
                     track.est.append(est if est is not None else np.full(3, np.nan))

@@ -146,8 +146,9 @@ def test_a_robot_whose_software_crashed_counts_as_the_maximal_error(monkeypatch)
     (tr,) = tracks.values()
     f = bench.figures(tr, 3.0)
     t = np.array(tr.t)
-    assert f.missing >= np.sum(t >= 1.0)  # no estimate after the fault
-    assert np.all(f.pos[t >= 1.0] == bench.MAX_POS_ERR_M)
+    late = t >= 1.0 + bench.STALE_S + 0.01  # the last estimate counts for STALE_S after the fault
+    assert f.missing >= np.sum(late) > 0
+    assert np.all(f.pos[late] == bench.MAX_POS_ERR_M)
     harness().LOG.clear()  # the injected fault is this test's, not a benchmark's
 
 
