@@ -28,10 +28,15 @@ again once it stands. Falls: the larger of the ground-truth count (torso tilted 
 below 0.2 m) and the state machine's `fall_count`.
 
 Kidnap: once per robot (unless `--no-kidnap`), at a seeded time in 40-60 % of the run, the bench
-moves the robot by hand (World.place_robot, standing) to a spot inside |x| <= 3 m, |y| <= 2.2 m
-at least 2 m from where it was, at least 1.5 m from the mirror of where it was (the mirrored
-pose is indistinguishable on the symmetric field, so a kidnap there could never show), at
-least 1 m from the other robots, facing 60-300 deg away from its old heading. Recovery time:
+moves the robot by hand (World.place_robot, standing) to a spot inside |x| <= 3 m, |y| <= 2.2 m,
+2-4 m from where it was, at least 1 m from the other robots, facing 60-300 deg away from its old
+heading, and such that the spot's mirror (-x, -y) lies at least 1.5 m farther from where it was
+than the spot itself: on the symmetric field (both goals yellow) the new pose and its mirror fit
+every observation alike, and the only thing that tells them apart is how far a hand moves a
+robot, so a kidnap to a spot whose mirror is the nearer explanation could not be recovered by
+any filter (the world model puts its injected poses on the lost estimate's side for this reason).
+Where no such spot exists (e.g. kidnapped from near the centre) the kidnap waits 1 s and tries
+again, until 80 % of the run (then that robot has no kidnap, and says so). Recovery time:
 from the kidnap until the position error has been < 0.5 m for 2 s on end (the start of that
 stretch); a robot that does not get there within the run counts the remaining time and is
 reported LOST. The 5 s after a kidnap are left out of the mean and p95 figures and reported on
@@ -92,7 +97,8 @@ TURN_RATE_RAD_S = 1.0
 SPEED_FRACTION = 0.8
 AVOID_M, AVOID_CONE_RAD = 0.9, math.radians(60.0)
 KIDNAP_WINDOW = (0.4, 0.6)  # share of the run
-KIDNAP_MIN_M, KIDNAP_MIRROR_MIN_M, KIDNAP_CLEAR_M = 2.0, 1.5, 1.0
+KIDNAP_MIN_M, KIDNAP_MAX_M, KIDNAP_MIRROR_MARGIN_M, KIDNAP_CLEAR_M = 2.0, 4.0, 1.5, 1.0
+KIDNAP_RETRY_S, KIDNAP_LATEST = 1.0, 0.8
 KIDNAP_X_M, KIDNAP_Y_M = 3.0, 2.2
 KIDNAP_TURN_DEG = (60.0, 300.0)
 RECOVERED_M, RECOVERED_HOLD_S = 0.5, 2.0
@@ -200,6 +206,7 @@ class Track:
     truth: list = field(default_factory=list)
     est: list = field(default_factory=list)
     kidnap_t: float | None = None
+    wanted_kidnap: bool = False
     kidnap_from: tuple | None = None
     kidnap_to: tuple | None = None
     target: np.ndarray | None = None
@@ -263,18 +270,25 @@ def _new_target(track: Track, tracks: dict[str, Track], pose: np.ndarray, rng: n
     return candidate
 
 
-def _kidnap_spot(world: World, track: Track, tracks: dict[str, Track], rng: np.random.Generator) -> tuple[float, float, float]:
+def kidnap_spot_ok(old_xy, new_xy, others_xy=()) -> bool:
+    """A kidnap from old_xy to new_xy: 2-4 m, the mirror of the new spot at least 1.5 m farther
+    from the old one than the new spot itself, 1 m clear of the other robots."""
+    d = math.dist(new_xy, old_xy)
+    d_mirror = math.dist((-new_xy[0], -new_xy[1]), old_xy)
+    return (KIDNAP_MIN_M <= d <= KIDNAP_MAX_M and d_mirror >= d + KIDNAP_MIRROR_MARGIN_M
+            and all(math.dist(new_xy, o) >= KIDNAP_CLEAR_M for o in others_xy))
+
+
+def _kidnap_spot(world: World, track: Track, tracks: dict[str, Track],
+                 rng: np.random.Generator) -> tuple[float, float, float] | None:
     x0, y0, h0 = world.torso_pose(track.rid)
     others = [world.torso_pose(o.rid)[:2] for o in tracks.values() if o is not track]
-    spot = None
-    for _ in range(500):
+    for _ in range(1000):
         x, y = rng.uniform(-KIDNAP_X_M, KIDNAP_X_M), rng.uniform(-KIDNAP_Y_M, KIDNAP_Y_M)
-        spot = (x, y)
-        if (math.hypot(x - x0, y - y0) >= KIDNAP_MIN_M and math.hypot(x + x0, y + y0) >= KIDNAP_MIRROR_MIN_M
-                and all(math.dist((x, y), o) >= KIDNAP_CLEAR_M for o in others)):
-            break
-    heading = math.degrees(h0) + rng.uniform(*KIDNAP_TURN_DEG)
-    return float(spot[0]), float(spot[1]), float((heading + 180.0) % 360.0 - 180.0)
+        if kidnap_spot_ok((x0, y0), (x, y), others):
+            heading = math.degrees(h0) + rng.uniform(*KIDNAP_TURN_DEG)
+            return float(x), float(y), float((heading + 180.0) % 360.0 - 180.0)
+    return None
 
 
 def _drive(world: World, software, track: Track, tracks: dict[str, Track], rng: np.random.Generator) -> None:
@@ -324,17 +338,24 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
         for rid, track in tracks.items():
             _wrap_update(track, software[rid])
             if kidnap:
+                track.wanted_kidnap = True
                 track.kidnap_t = round(rngs[rid].uniform(*KIDNAP_WINDOW) * seconds / TICK_S) * TICK_S
         period = max((software[rid].cognition.period_ticks for rid in tracks if software[rid].cognition), default=3)
         for _ in range(steps):
             now = world.time_s
             for rid, track in tracks.items():
                 if track.kidnap_t is not None and track.kidnap_to is None and now >= track.kidnap_t - 1e-9:
-                    track.kidnap_from = tuple(float(v) for v in world.torso_pose(rid))
-                    track.kidnap_to = _kidnap_spot(world, track, tracks, rngs[rid])
-                    world.place_robot(rid, *track.kidnap_to)
-                    track.target = None
-                    track.prev_xy = None
+                    spot = _kidnap_spot(world, track, tracks, rngs[rid])
+                    if spot is not None:
+                        track.kidnap_from = tuple(float(v) for v in world.torso_pose(rid))
+                        track.kidnap_to = spot
+                        world.place_robot(rid, *spot)
+                        track.target = None
+                        track.prev_xy = None
+                    elif now + KIDNAP_RETRY_S <= KIDNAP_LATEST * seconds:
+                        track.kidnap_t = round((now + KIDNAP_RETRY_S) / TICK_S) * TICK_S
+                    else:
+                        track.kidnap_t = None  # no spot: no kidnap for this robot
                 _drive(world, software, track, tracks, rngs[rid])
             frame = world.tick % period == 0
             if frame:
@@ -454,6 +475,8 @@ def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: flo
         if track.status_updates is not None and track.status_updates != track.updates:
             print(f"localize {mode} {rid}: WARNING: the world model counts {track.status_updates} updates "
                   f"(wcm.status.updates), the bench's wrapper of cognition.world.update saw {track.updates}")
+        if track.kidnap_to is None and track.wanted_kidnap:
+            print(f"localize {mode} {rid}: NOT KIDNAPPED: no kidnap spot found (see the module's docstring)")
         if track.kidnap_to is not None:
             (fx, fy, fh), (tx, ty, th) = track.kidnap_from, track.kidnap_to
             print(f"localize {mode} {rid}: kidnapped at {track.kidnap_t:.1f} s from ({fx:+.2f}, {fy:+.2f}, "

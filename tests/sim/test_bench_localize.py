@@ -112,6 +112,14 @@ def test_sideline_starts_are_the_filters_initial_clusters_chosen_by_the_seed():
     assert len(sides) > 1  # the seed chooses the sideline
 
 
+def test_a_kidnap_goes_where_its_mirror_is_the_farther_explanation():
+    assert bench.kidnap_spot_ok((-2.0, 1.0), (-2.0, -1.5))  # 2.5 m; its mirror (2, 1.5) 4.03 m away
+    assert not bench.kidnap_spot_ok((-2.99, 2.14), (2.03, -0.82))  # 5.8 m: the mirror is 1.6 m away
+    assert not bench.kidnap_spot_ok((-2.0, 1.0), (-1.0, 0.0))  # 1.4 m: too short
+    assert not bench.kidnap_spot_ok((0.1, 0.0), (0.1, 2.5))  # from the centre: the mirror as near
+    assert not bench.kidnap_spot_ok((-2.0, 1.0), (-2.0, -1.5), [(-2.5, -1.8)])  # onto another robot
+
+
 def test_drive_command_turns_towards_the_target_first_then_walks():
     pose = np.array([0.0, 0.0, 0.0])
     vx, vy, va = bench.drive_command(pose, np.array([-1.0, 0.5]), 0.2)  # behind, to the left
@@ -135,7 +143,7 @@ def test_robots_walk_their_paths_inside_the_field_and_one_is_kidnapped():
         assert np.all(np.abs(truth[:, 0]) < 3.6) and np.all(np.abs(truth[:, 1]) < 3.05), rid
         assert math.dist(tr.start[:2], truth[0, :2]) < 0.05  # measured from the start pose on
         (fx, fy, _), (tx, ty, _) = tr.kidnap_from, tr.kidnap_to
-        assert 4.8 <= tr.kidnap_t <= 7.2 and math.hypot(tx - fx, ty - fy) >= 2.0, rid
+        assert 4.8 <= tr.kidnap_t <= 0.8 * 12.0 and bench.kidnap_spot_ok((fx, fy), (tx, ty)), rid
         k = int(np.searchsorted(tr.t, tr.kidnap_t + 0.05))
         assert math.dist(truth[k, :2], (tx, ty)) < 0.1, rid  # the truth jumped with it
 
