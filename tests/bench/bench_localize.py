@@ -3,8 +3,10 @@ world model's pose estimate measured against the simulator's ground truth every 
 with oracle percepts and with rendered vision.
 
 World. One world per mode (`--modes oracle,vision`): the 2013 field (scene `single`'s robot
-and timestep), `robots` robots (default 4, at most 4) whose scene `perception` is the mode, the
-ball far off the field (it plays no part). The robots alternate between the teams (blue2, red2,
+and timestep), `robots` robots (default 3, at most 4; 3 keep the whole bench near 4 minutes on
+the project's 2-core machine: 4 robots took 5.2 min with other work running, vision's
+rendering being two thirds of it) whose scene `perception` is the mode, the ball far off the
+field (it plays no part). The robots alternate between the teams (blue2, red2,
 blue3, red3) so that each starts in its own quarter of the field, at a sideline initialisation
 pose of its team (WORLD.md: the filter's two initial clusters): x = defended-goal x / 2 (blue
 -2.25, red +2.25) ± 0.3 m, y = -3.0 facing +90 deg or y = +3.0 facing -90 deg; of a team's two
@@ -492,7 +494,7 @@ def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: flo
     return total
 
 
-def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 4, seed: int = 1,
+def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 3, seed: int = 1,
         kidnap: bool = True) -> str:
     """Robots (`robots`, 1-4, alternating blue and red) walking seeded random paths (`seed`) for
     `seconds` from a sideline initialisation pose, with each perception of `modes` (oracle,
