@@ -3,9 +3,9 @@ world model's pose estimate measured against the simulator's ground truth every 
 with oracle percepts and with rendered vision.
 
 World. One world per mode (`--modes oracle,vision`): the 2013 field (scene `single`'s robot
-and timestep), `robots` robots (default 3, at most 4; 3 keep the whole bench near 4 minutes on
-the project's 2-core machine: 4 robots took 5.2 min with other work running, vision's
-rendering being two thirds of it) whose scene `perception` is the mode, the ball far off the
+and timestep), `robots` robots (default 3, at most 4: on the project's 2-core machine the
+bench is one busy core, 3 robots 2.7 min of CPU for both modes, 4 robots 3.9 min, which took
+5.2 min of wall time with other work running; vision's rendering is two thirds of it) whose scene `perception` is the mode, the ball far off the
 field (it plays no part). The robots alternate between the teams (blue2, red2,
 blue3, red3) so that each starts in its own quarter of the field, at a sideline initialisation
 pose of its team (WORLD.md: the filter's two initial clusters): x = defended-goal x / 2 (blue
