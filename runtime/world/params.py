@@ -70,6 +70,8 @@ class LocalizationParams(Strict):
     line_weight: float = _p(0.5, 0.0, 5.0, "", "weight of a line's error against a landmark's (lines are many and "
                             "ambiguous)")
     use_corners: bool = Field(True, description="use L/T corners (UPenn 2013: goalie only)")
+    likelihood_scale: float = _p(1.0, 0.01, 2.0, "", "log-weight taken per unit of err (UPenn 1; a Gaussian's 0.5): "
+                                 "lower trusts each frame less, as frames' errors are not independent")
     error_cap: float = _p(9.0, 1.0, 1000.0, "", "most one observation takes off a particle's log-weight (3 sigma): "
                           "a false detection cannot wipe out the right particles")
     # the nudge toward each observation (UPenn rFilter / aFilter)

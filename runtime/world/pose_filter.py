@@ -187,7 +187,7 @@ class PoseFilter:
         n = self.n
         probe_err = float(err[n]) if probe is not None else math.nan
         err, k, b_pred = err[:n], k[:n], b_pred[:n]
-        self.w -= np.minimum(err, self.params.error_cap)
+        self.w -= self.params.likelihood_scale * np.minimum(err, self.params.error_cap)
         # nudge: toward where the observation puts the particle, given its heading (UPenn rFilter/aFilter)
         if filt[0]:
             ca = np.cos(self.a + bearing)
@@ -228,7 +228,7 @@ class PoseFilter:
         n = self.n
         probe_err = float(err[n]) if probe is not None else math.nan
         err, k = err[:n], k[:n]
-        self.w -= np.minimum(err, self.params.error_cap)
+        self.w -= self.params.likelihood_scale * np.minimum(err, self.params.error_cap)
         c = candidates[k]
         self.x += filt[0] * (c[:, 0] - self.x)
         self.y += filt[0] * (c[:, 1] - self.y)
@@ -263,7 +263,7 @@ class PoseFilter:
         err = self.params.line_weight * np.minimum(self.line_errors(*self._with(probe), ends, sigmas),
                                                     self.params.error_cap)
         n = self.n
-        self.w -= err[:n].sum(axis=1)
+        self.w -= self.params.likelihood_scale * err[:n].sum(axis=1)
         self.observed = True
         return err[n] if probe is not None else np.empty(0)
 

@@ -25,8 +25,8 @@ Per frame:
 5. Kidnap: each observation's fit to the current estimate feeds a running agreement (0..1); when
    it stays below `kidnap_agreement` for `kidnap_time_s`, a share of the particles is replaced by
    poses consistent with this frame's observations (or uniform ones), at most once per
-   `inject_cooldown_s`. A pose and its mirror fit alike on the symmetric field, so the new poses
-   are put in the lost estimate's half and weighted by how far a hand moves a robot
+   `inject_cooldown_s`. A pose and its mirror fit alike on the symmetric field, so each new pose
+   is the one of the pair nearer the lost estimate, weighted by how far a hand moves a robot
    (`kidnap_prior_m`). (UPenn has no such recovery.)
 6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle, wcm.ball (robot and
    field frame), wcm.goal (attacked and defended goal, bearings, the ball's angle to the goal,
@@ -356,14 +356,13 @@ class WorldModel:
             if len(poses) < m:
                 poses = np.vstack([poses, self.filter.random_poses(m - len(poses))])
             poses = self.filter.rng.permutation(poses)[:m]
-            # On the symmetric field a pose and its mirror fit every observation alike; the only
-            # hint is where the robot was. So every seed goes to the lost estimate's half (its
-            # mirror if needed: a hand rarely carries a robot over the centre line; the team's
-            # flip correction handles the rest), and nearer seeds weigh more.
-            if abs(self.pose[0]) > 0.3:
-                other = poses[:, 0] * self.pose[0] < 0
-                poses[other] = np.column_stack([-poses[other, 0], -poses[other, 1], poses[other, 2] + math.pi])
-            d = np.hypot(poses[:, 0] - self.pose[0], poses[:, 1] - self.pose[1])
+            # On the symmetric field a pose and its mirror (-x, -y, a + pi) fit every observation
+            # alike; the only hint is where the robot was. Each seed is the one of the two nearer
+            # the lost estimate (a hand carries a robot a few metres), and nearer seeds weigh more.
+            x0, y0 = self.pose[0], self.pose[1]
+            mirror = (poses[:, 0] + x0) ** 2 + (poses[:, 1] + y0) ** 2 < (poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2
+            poses[mirror] = np.column_stack([-poses[mirror, 0], -poses[mirror, 1], poses[mirror, 2] + math.pi])
+            d = np.hypot(poses[:, 0] - x0, poses[:, 1] - y0)
             self.filter.inject(poses, -(d / p.kidnap_prior_m) ** 2)
             self.injections += 1
             self.last_injection = t
