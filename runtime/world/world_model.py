@@ -62,6 +62,7 @@ INITIAL, READY, SET, PLAYING, FINISHED = 0, 1, 2, 3, 4  # gcm.game.state
 BLUE, RED = 0, 1                                          # gcm.team.color
 GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT, GOAL_BOTH = 0, 1, 2, 3
 CORNER_L, CORNER_T = 1, 2
+PER_FRAME_RESETS = ("initial", "penalised")
 
 
 def _finite(*values: float) -> bool:
@@ -141,8 +142,8 @@ class WorldModel:
 
     def _reset(self, t: float, why: str) -> None:
         self.agreement, self.lost_since = 1.0, None
-        if why != self.last_reset.split(" at ")[0]:   # the per-frame re-inits of initial count once
-            self.resets += 1
+        if why not in PER_FRAME_RESETS or why != self.last_reset.split(" at ")[0]:
+            self.resets += 1   # the per-frame re-inits of initial and penalised count once
         self.last_reset = f"{why} at {t:.2f} s"
 
     # ---- inputs ----------------------------------------------------------------------------------
@@ -238,11 +239,9 @@ class WorldModel:
         self.ball.predict(t, odom)
         if tracking:
             self._observe(t)
-        else:
+        elif not fallen:
             self._observe_ball_only(t)
         pf.finish_frame()
-        if not all(math.isfinite(v) for v in (*pf.x[:1], *pf.y[:1])):   # cannot happen; never write NaN
-            self._init_sidelines(t, "non-finite pose")
         self.pose, std, cov = pf.estimate()
         if not _finite(*self.pose, *std, *cov):
             self._init_sidelines(t, "non-finite estimate")
