@@ -20,6 +20,7 @@ from fastapi.staticfiles import StaticFiles
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
 
 from server.routers import ROUTERS
+from server.security import Guard, Policy
 from server.session import Session
 from server.streams import Hub
 
@@ -36,7 +37,9 @@ def meshcat_script() -> Path:
     return Path(spec.origin).parent / "viewer" / "dist" / "main.min.js"
 
 
-def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: Path = WEB_DIST) -> FastAPI:
+def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: Path = WEB_DIST,
+               policy: Policy | None = None) -> FastAPI:
+    """`policy`: the access token and allowed Host names (server/security.py; default: no token, any Host)."""
     session_box: dict[str, Session] = {}
 
     @contextlib.asynccontextmanager
@@ -55,6 +58,9 @@ def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: P
                   description="Simulated NAO robots on MuJoCo: simulation controls, robots, ball, cameras, "
                               "shared memory. Live streams: websocket `/ws` (protocol in server/streams.py).")
     add_offline_docs(app)
+    # host, origin, token, names and body size for every route, also those added later (server/security.py)
+    app.add_middleware(Guard, policy=policy or Policy())
+    app.state.policy = policy or Policy()
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request, exc: RequestValidationError):
@@ -64,6 +70,7 @@ def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: P
 
     for router in ROUTERS:
         app.include_router(router)
+    declare_error_responses(app)
 
     script = meshcat_script()
 
@@ -136,6 +143,53 @@ def add_offline_docs(app: FastAPI) -> None:
                               redoc_favicon_url=root + icon, with_google_fonts=False)
         page.headers["Content-Security-Policy"] = DOCS_CSP
         return page
+
+
+ERROR_SCHEMA = {"title": "Error", "type": "object", "required": ["detail"],
+                "properties": {"detail": {"description": "what is wrong and where: a message, or an object with a "
+                                                         "`message` and its `problems`"},
+                               "errors": {"type": "array", "items": {"type": "object"},
+                                          "description": "request validation: one entry per problem"}}}
+ERROR_STATUSES = {"400": "Bad request (a name or URL the server refuses, server/security.py)",
+                  "401": "Access token missing or wrong", "403": "Refused (Host, Origin, or the file system)",
+                  "404": "Not found", "409": "Conflict", "413": "Request body too large",
+                  "422": "Invalid request (what is wrong and where)", "507": "Not enough disk space"}
+
+
+def declare_error_responses(app: FastAPI) -> None:
+    """The OpenAPI of every operation (also those added later) declares the errors the server actually
+    answers: {"detail": ..., "errors"?: [...]} (the 422 handler above and HTTPException), not
+    FastAPI's default HTTPValidationError."""
+    from fastapi.openapi.utils import get_openapi
+
+    def openapi():
+        if app.openapi_schema is None:
+            schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+            schema.setdefault("components", {}).setdefault("schemas", {})["Error"] = ERROR_SCHEMA
+            for ops in schema.get("paths", {}).values():
+                for op in ops.values():
+                    responses = op.setdefault("responses", {})
+                    for code, text in ERROR_STATUSES.items():
+                        responses[code] = {"description": text, "content": {"application/json": {
+                            "schema": {"$ref": "#/components/schemas/Error"}}}}
+            app.openapi_schema = _plain_tuples(schema)
+        return app.openapi_schema
+
+    app.openapi = openapi
+
+
+def _plain_tuples(node):
+    """`prefixItems` whose items are all alike (pydantic's tuple[float, float]) as the equivalent `items` +
+    min/maxItems, which every OpenAPI tool reads (Schemathesis 4 rejects prefixItems in responses)."""
+    if isinstance(node, dict):
+        prefix = node.get("prefixItems")
+        if isinstance(prefix, list) and prefix and all(p == prefix[0] for p in prefix) and "items" not in node:
+            node = {k: v for k, v in node.items() if k != "prefixItems"}
+            node.update(items=prefix[0], minItems=len(prefix), maxItems=len(prefix))
+        return {k: _plain_tuples(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_plain_tuples(v) for v in node]
+    return node
 
 
 def jsonable(errors):

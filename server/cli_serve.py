@@ -14,6 +14,9 @@ def serve(
     scene: str = typer.Option("default", help="scene name in configs/scenes"),
     ns: str = typer.Option("", help="shared-memory namespace of this server's robots (default serve<port>)"),
     log_level: str = typer.Option("warning", help="uvicorn log level"),
+    token: str = typer.Option("", envvar="TOUCHLINE_TOKEN",
+                              help="access token every request and websocket must carry; required (and generated "
+                                   "if not given) when --host is not a loopback address"),
 ) -> None:
     """Start the dashboard: simulation, REST API (/docs), websocket streams and the web app."""
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -50,9 +53,14 @@ def serve(
     except ConfigError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None
-    app = create_app(scene=scene, shm_namespace=namespace)
+    from server.security import Policy, is_loopback, new_token, uvicorn_options
+
+    if not is_loopback(host) and not token:
+        token = new_token()  # never open to the network without one
+    app = create_app(scene=scene, shm_namespace=namespace, policy=Policy.for_bind(host, token))
     shown = f"[{host}]" if ":" in host else host
-    config = uvicorn.Config(app, host=host, port=port, log_level=log_level, ws="auto")
+    query = f"?token={token}" if token else ""
+    config = uvicorn.Config(app, host=host, port=port, log_level=log_level, ws="auto", **uvicorn_options())
     server = uvicorn.Server(config)
 
     started = server.startup
@@ -63,7 +71,9 @@ def serve(
             s = app.state.session
             typer.echo(f"Touchline: scene {s.scene_name!r} with {len(s.world.robot_ids)} robots, "
                        f"shared memory namespace {namespace!r}")
-            typer.echo(f"Open http://{shown}:{port}/  (API: http://{shown}:{port}/docs; Ctrl-C stops)")
+            if token:
+                typer.echo(f"Access token required on every request and websocket (bound to {host}): {token}")
+            typer.echo(f"Open http://{shown}:{port}/{query}  (API: http://{shown}:{port}/docs{query}; Ctrl-C stops)")
 
     server.startup = startup
     try:

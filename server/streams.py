@@ -14,10 +14,17 @@ Server -> client:
 Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`.
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
+
+Limits (what one client can make the server hold, whatever it sends): a message from the client is
+at most 64 KiB (server.security.MAX_WS_MESSAGE_BYTES; uvicorn closes the connection with 1009 beyond),
+at most MAX_SUBSCRIPTIONS channels per client, at most MAX_QUEUED_REPLIES unsent replies (the oldest
+are dropped: a client that sends without reading holds no more), EVENT_BACKLOG unsent events.
+Anything not understood gets an error reply and the connection stays open.
 """
 from __future__ import annotations
 
 import asyncio
+import collections
 import io
 import json
 import time
@@ -34,6 +41,8 @@ if TYPE_CHECKING:
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0)}  # default, min, max
 EVENT_BACKLOG = 50
+MAX_SUBSCRIPTIONS = 64
+MAX_QUEUED_REPLIES = 32
 JPEG_QUALITY = 80
 
 
@@ -262,6 +271,7 @@ class Client:
         self.subs: dict[str, Subscription] = {}
         self._outbox: dict[str, Any] = {}
         self._events: list[dict] = []
+        self._replies: collections.deque[str] = collections.deque()
         self._wake = asyncio.Event()
         self.sent = 0
         self.replaced = 0
@@ -297,12 +307,17 @@ class Client:
                 self.sent += 1
 
     def reply(self, msg: dict) -> None:
-        self.offer(f"reply/{time.perf_counter_ns()}", msg)
+        slot = f"reply/{time.perf_counter_ns()}"
+        self._replies.append(slot)
+        while len(self._replies) > MAX_QUEUED_REPLIES:  # a client that never reads: drop the oldest
+            if self._outbox.pop(self._replies.popleft(), None) is not None:
+                self.replaced += 1
+        self.offer(slot, msg)
 
     def handle(self, text: str) -> None:
         try:
             msg = json.loads(text)
-        except (json.JSONDecodeError, TypeError):
+        except (ValueError, TypeError, RecursionError):  # broken JSON, bad UTF-8, absurd nesting
             self.reply({"type": "error", "message": f"not JSON: {str(text)[:80]!r}; send e.g. "
                                                      '{"op": "subscribe", "channel": "status"}'})
             return
@@ -316,6 +331,8 @@ class Client:
                 channel = msg.get("channel")
                 if not isinstance(channel, str):
                     raise ProtocolError("subscribe needs a \"channel\" string")
+                if channel not in self.subs and len(self.subs) >= MAX_SUBSCRIPTIONS:
+                    raise ProtocolError(f"at most {MAX_SUBSCRIPTIONS} subscriptions per connection; unsubscribe first")
                 sub = Subscription(self, channel, msg.get("rate_hz"))
                 old = self.subs.pop(channel, None)
                 if old:

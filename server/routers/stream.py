@@ -24,7 +24,10 @@ async def stream(ws: WebSocket):
             if msg["type"] == "websocket.disconnect":
                 break
             if msg.get("text") is not None:
-                client.handle(msg["text"])
+                try:
+                    client.handle(msg["text"])
+                except Exception as err:  # noqa: BLE001 - whatever a client sends, the connection survives
+                    client.reply({"type": "error", "message": f"message not understood: {type(err).__name__}"})
             else:
                 client.reply({"type": "error", "message": "binary messages are not understood; send JSON text"})
             if sender.done():

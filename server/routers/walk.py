@@ -5,6 +5,7 @@ to standing, metrics from ground truth and plot samples. State lives in server/w
 """
 from __future__ import annotations
 
+import os
 import threading
 from typing import Any, Literal
 
@@ -25,7 +26,8 @@ def tuner(request: Request) -> Tuner:
     with _lock:
         t = getattr(request.app.state, "walk_tuner", None)
         if t is None:
-            folder = getattr(request.app.state, "walk_presets_dir", PRESETS_DIR)
+            folder = (getattr(request.app.state, "walk_presets_dir", None)
+                      or os.environ.get("TOUCHLINE_WALK_PRESETS_DIR") or PRESETS_DIR)
             t = request.app.state.walk_tuner = Tuner(request.app.state.session, folder)
         return t
 
