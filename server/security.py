@@ -151,7 +151,7 @@ class Guard:
         headers = _headers(scope)
         set_cookie = None
         try:
-            self._check_host(headers)
+            self._check_host(scope, headers)
             self._check_origin(scope, headers)
             set_cookie = self._check_token(scope, headers)
             check_request_names(scope)
@@ -164,14 +164,15 @@ class Guard:
         return await self.app(scope, receive, send)
 
     # --------------------------------------------------------------- checks
-    def _check_host(self, headers) -> None:
+    def _check_host(self, scope, headers) -> None:
         allowed = self.policy.allowed_hosts
         if allowed is None:
             return
-        host, _ = _split_host(headers.get("host", ""))
-        if host not in allowed:
-            raise Refused(403, f"Host {headers.get('host', '')!r} is not this server's name; it answers "
-                               f"{', '.join(allowed)} only (bound to loopback)")
+        hosts = [v.decode("latin-1") for k, v in scope.get("headers", []) if k.lower() == b"host"] or [""]
+        for value in hosts:  # every Host header, should a client send two
+            if _split_host(value)[0] not in allowed:
+                raise Refused(403, f"Host {value!r} is not this server's name; it answers "
+                                   f"{', '.join(allowed)} only (bound to loopback)")
 
     def _check_origin(self, scope, headers) -> None:
         if scope["type"] == "http" and scope.get("method") == "OPTIONS":
