@@ -8,6 +8,8 @@ world, live, and reports the verdict of sim.motion_trial (server/keyframe_trial.
 """
 from __future__ import annotations
 
+import errno
+import hashlib
 import math
 import os
 import re
@@ -15,8 +17,10 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
+import threading
+
 import numpy as np
-from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi import APIRouter, Depends, Header, HTTPException, Request, Response
 from pydantic import BaseModel, Field
 
 from runtime.motion.keyframes import (INTERPOLATIONS, KEYFRAMES_DIR, MAX_DURATION_S, KeyframeError, dumps_motion,
@@ -30,6 +34,7 @@ from sim.motion_trial import START_STATES
 
 router = APIRouter(prefix="/api/keyframes", tags=["keyframes"])
 NAME_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+_save_lock = threading.Lock()
 GROUP_TITLES = {"head": "head", "larm": "left arm", "lleg": "left leg", "rleg": "right leg", "rarm": "right arm"}
 
 
@@ -116,6 +121,26 @@ class MotionBody(BaseModel):
 
 class SaveBody(MotionBody):
     create: bool = Field(False, description="refuse to overwrite an existing motion (for New/Save as)")
+    base_version: str | None = Field(None, max_length=64, description="the `version` the editor opened (GET); the save "
+                                     "is refused with 409 if the file changed since (or send If-Match)")
+    force: bool = Field(False, description="save even if the file changed since `base_version`")
+
+
+def file_version(p: Path) -> str | None:
+    """The version of a saved file: a hash of its bytes (so any change, by a tab or on disk, is one)."""
+    try:
+        return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+    except FileNotFoundError:
+        return None
+
+
+def write_error(p: Path, err: OSError) -> HTTPException:
+    """A save the file system refused: the old file is intact (write_atomic), and the reason."""
+    if err.errno in (errno.ENOSPC, errno.EDQUOT):
+        return HTTPException(507, f"{p.name} not saved: no space left on the disk of {p.parent}; the previous "
+                                  f"version is unchanged")
+    return HTTPException(403, f"{p.name} not saved: cannot write to {p.parent} ({err.strerror or err}); the previous "
+                              f"version is unchanged")
 
 
 class NewName(BaseModel):
@@ -205,19 +230,23 @@ def validate(body: MotionBody):
     return {"ok": not problems, "problems": problems}
 
 
-@router.get("/{name}", summary="One motion as data (with its problems, if the file has any)")
-def get_motion(name: str, request: Request):
+@router.get("/{name}", summary="One motion as data (with its problems, if the file has any) and its version (ETag)")
+def get_motion(name: str, request: Request, response: Response):
     p = _existing(keyframe_dir(request), name)
+    raw = p.read_bytes()
     try:
-        data = tomllib.loads(p.read_text("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise HTTPException(422, f"{p.name}: not valid TOML: {err}") from None
     m, problems = _validate(data, p.name)
-    return {"name": name, "motion": m.to_dict() if m else data, "problems": problems}
+    version = hashlib.sha256(raw).hexdigest()[:16]
+    response.headers["ETag"] = f'"{version}"'
+    return {"name": name, "motion": m.to_dict() if m else data, "problems": problems, "version": version}
 
 
-@router.put("/{name}", summary="Validate and save a motion (atomic write; the previous file is kept as .bak)")
-def save(name: str, body: SaveBody, request: Request):
+@router.put("/{name}", summary="Validate and save a motion (atomic write; the previous file is kept as .bak); "
+                             "409 if it changed since the version given (base_version or If-Match) unless forced")
+def save(name: str, body: SaveBody, request: Request, if_match: str | None = Header(None, max_length=200)):
     d = keyframe_dir(request)
     p = _path(d, name)
     if body.motion.get("name") != name:
@@ -228,9 +257,20 @@ def save(name: str, body: SaveBody, request: Request):
     if m is None:
         raise HTTPException(422, {"message": f"{p.name} not saved: {len(problems)} problem(s)",
                                   "problems": problems})
-    save_motion(m, path=p)
+    with _save_lock:  # check and write as one step: of two saves from the same version, one wins
+        base = body.base_version or (if_match.strip().strip('"') if if_match else None)
+        current = file_version(p)
+        if base is not None and not body.force and base != current:
+            raise HTTPException(409, {"message": f"{p.name} changed since you opened it (another tab or on disk); "
+                                                 f"reload it, or save anyway to replace it",
+                                      "conflict": True, "version": current, "problems": []})
+        try:
+            save_motion(m, path=p)
+        except OSError as err:
+            raise write_error(p, err) from None
+        version = file_version(p)
     return {"name": name, "saved": True, "frames": len(m.frames), "duration_s": m.duration_s,
-            "text": dumps_motion(m)}
+            "text": dumps_motion(m), "version": version}
 
 
 def _copy(d: Path, name: str, new_name: str, keep_old: bool) -> dict:
@@ -247,7 +287,10 @@ def _copy(d: Path, name: str, new_name: str, keep_old: bool) -> dict:
     if m is None:
         raise HTTPException(422, {"message": f"{src.name} has problems; fix them first",
                                   "problems": problems})
-    save_motion(m, path=dst)
+    try:
+        save_motion(m, path=dst)
+    except OSError as err:
+        raise write_error(dst, err) from None
     if not keep_old:
         src.unlink()
         src.with_suffix(".toml.bak").unlink(missing_ok=True)

@@ -51,6 +51,9 @@ class PresetName(Body):
 class SavePreset(Body):
     name: str = Field(..., pattern=NAME, description="a file in configs/walk/ without .toml")
     overwrite: bool = Field(False, description="replace an existing file (the previous version is kept as .bak)")
+    base_version: str | None = Field(None, max_length=64, description="the file's `version` when this tab loaded it "
+                                     "(GET presets): 409 if it changed since, unless `force`")
+    force: bool = Field(False, description="save even if the file changed since `base_version`")
 
 
 class AB(Body):
@@ -129,7 +132,7 @@ def presets(t: Tuner = Depends(tuner)):
 @router.get("/presets/{name}", summary="One preset's values")
 def preset(name: str, t: Tuner = Depends(tuner)):
     try:
-        return {"name": name, "values": flat(t.presets.load(name))}
+        return {"name": name, "values": flat(t.presets.load(name)), "version": t.presets.version(name)}
     except PresetError as err:
         raise HTTPException(err.status, str(err)) from None
     except ConfigError as err:
@@ -195,9 +198,10 @@ def save(robot_id: str, req: SavePreset, s: Session = Depends(session), t: Tuner
     def go(w):
         rt = t.robot(w, robot_id)
         params = t.requested(t.software(robot_id).walk)
-        path = t.presets.save(req.name, params, req.overwrite, note=f"from {robot_id} at t={w.time_s:.1f} s")
+        path = t.presets.save(req.name, params, req.overwrite, note=f"from {robot_id} at t={w.time_s:.1f} s",
+                              base_version=req.base_version, force=req.force)
         rt.source, rt.file_values = req.name, flat(params)
-        return {**_params_view(t, w, robot_id), "message": f"saved {path.name}"}
+        return {**_params_view(t, w, robot_id), "message": f"saved {path.name}", "file_version": t.presets.version(req.name)}
     return _call(s, go)
 
 

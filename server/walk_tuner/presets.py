@@ -9,8 +9,11 @@ Writes: <folder>/<name>.toml, atomically with runtime.config.write_atomic, which
 """
 from __future__ import annotations
 
+import errno
+import hashlib
 import math
 import re
+import threading
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -23,6 +26,7 @@ from runtime.motion.walk_params import DEFAULT_WALK_CONFIG, GROUPS, WalkParams, 
 
 PRESETS_DIR = DEFAULT_WALK_CONFIG.parent
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+_save_lock = threading.Lock()
 HEADER = "Walk parameters (schema, units and ranges: runtime/motion/walk_params.py), saved by the walk tuner"
 
 
@@ -53,7 +57,7 @@ class Presets:
         out = []
         for p in sorted(self.folder.glob("*.toml")):
             if NAME_RE.match(p.stem):
-                out.append({"name": p.stem, "modified_s": p.stat().st_mtime,
+                out.append({"name": p.stem, "modified_s": p.stat().st_mtime, "version": self.version(p.stem),
                             "has_backup": p.with_name(p.name + ".bak").exists()})
         return out
 
@@ -64,17 +68,36 @@ class Presets:
                               f"{', '.join(x['name'] for x in self.names()) or '(none)'}", 404)
         return load_walk_params(p)  # ConfigError names the file, key and range
 
-    def save(self, name: str, params: WalkParams, overwrite: bool, note: str = "") -> Path:
+    def version(self, name: str) -> str | None:
+        """A hash of the file's bytes (any change, by a tab or on disk, is a new version); None: no file."""
+        try:
+            return hashlib.sha256(self.path(name).read_bytes()).hexdigest()[:16]
+        except FileNotFoundError:
+            return None
+
+    def save(self, name: str, params: WalkParams, overwrite: bool, note: str = "",
+             base_version: str | None = None, force: bool = False) -> Path:
         """Write `params` as <folder>/<name>.toml atomically (the previous file stays as .bak).
-        Over an existing file, its comments and layout are kept and only the changed values are rewritten."""
+        Over an existing file, its comments and layout are kept and only the changed values are rewritten.
+        With `base_version` (what the tab loaded), a file changed since is a 409 unless `force`."""
         p = self.path(name)
-        if p.exists() and not overwrite:
-            raise PresetError(f"preset {name!r} exists; save over it, or choose another name", 409)
-        values = _values(params)
-        text = edited(p.read_text("utf-8"), values) if p.exists() else None
-        if text is None:
-            text = fresh(values, note)
-        write_atomic(p, text)
+        with _save_lock:
+            if p.exists() and not overwrite:
+                raise PresetError(f"preset {name!r} exists; save over it, or choose another name", 409)
+            if base_version is not None and not force and base_version != self.version(name):
+                raise PresetError(f"preset {name!r} changed since you loaded it (another tab or on disk); "
+                                  f"load it again, or save anyway to replace it", 409)
+            values = _values(params)
+            text = edited(p.read_text("utf-8"), values) if p.exists() else None
+            if text is None:
+                text = fresh(values, note)
+            try:
+                write_atomic(p, text)
+            except OSError as err:
+                full = err.errno in (errno.ENOSPC, errno.EDQUOT)
+                raise PresetError(f"{p.name} not saved: " + (f"no space left on the disk of {p.parent}" if full else
+                                  f"cannot write to {p.parent} ({err.strerror or err})") +
+                                  "; the previous version is unchanged", 507 if full else 403) from None
         return p
 
 

@@ -152,7 +152,7 @@ def test_no_request_reaches_files_outside_the_data_folders(client):
     for path in ["/../pyproject.toml", "/%2e%2e/pyproject.toml", "/assets/..%2F..%2Fpyproject.toml",
                  "/api/shm/..%2F..%2Fetc/passwd", "/meshcat/..%2F..%2F..%2Fsetup.py"]:
         r = client.get(path)
-        assert r.status_code == 404, path
+        assert r.status_code in (400, 404), path  # 400: names with '..' under /api/ (server/security.py)
         assert "touchline" not in r.text.lower() or "detail" in r.text, path
 
 

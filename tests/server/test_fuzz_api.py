@@ -57,7 +57,7 @@ def test_operation(method, path, mode, live, api_schema):
         for key in ("robot_id", "robot"):
             if key in params and zlib.crc32(repr(sorted(map(str, params.items()))).encode()) % 2:
                 params[key] = ROBOT
-        case.call_and_validate(base_url=live.url, checks=CHECKS, timeout=30)
+        case.call_and_validate(base_url=live.url, checks=CHECKS, timeout=180)  # step: up to 100,000 ticks
 
     try:
         run()

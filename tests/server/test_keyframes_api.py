@@ -56,7 +56,7 @@ def test_names_cannot_reach_outside_the_folder(client, kdir, bad):
                                ("POST", f"/api/keyframes/stand/rename", {"new_name": bad.replace("%2F", "/")}),
                                ("POST", f"/api/keyframes/stand/duplicate", {"new_name": "../../evil"})]:
         r = client.request(method, path, json=body)
-        assert r.status_code in (404, 405, 409, 422), (method, path, r.status_code, r.text)
+        assert r.status_code in (400, 404, 405, 409, 422), (method, path, r.status_code, r.text)  # 400: server/security.py
     assert sorted(p.name for p in kdir.iterdir()) == before
     assert not (kdir.parent / "evil.toml").exists()
 

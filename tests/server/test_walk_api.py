@@ -134,7 +134,7 @@ def test_preset_names_cannot_leave_the_folder(client, presets):
     for bad in ("../evil", "..", "a/b", "/etc/passwd", ".hidden", "x" * 65):
         assert client.post(f"{R}/save", json={"name": bad}).status_code == 422, bad
         assert client.post(f"{R}/load", json={"name": bad}).status_code == 422, bad
-    assert client.get("/api/walk/presets/..%2F..%2Fpyproject").status_code in (404, 422)
+    assert client.get("/api/walk/presets/..%2F..%2Fpyproject").status_code in (400, 404, 422)  # 400: server/security.py
     assert client.get("/api/walk/presets/nope").status_code == 404
     assert not (presets.parent / "evil.toml").exists() and sorted(p.name for p in presets.iterdir()
                                                                     if p.suffix == ".toml") <= ["carpet.toml", "default.toml"]
