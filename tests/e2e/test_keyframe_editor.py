@@ -245,3 +245,35 @@ def test_a_short_frame_can_be_clicked_and_the_rename_dialog_starts_from_the_name
     assert page.input_value("[data-testid=dialog-input]") == "getup_front"
     page.click("[data-testid=dialog-cancel]")
     page.wait_for_selector("[data-testid=dialog]", state="detached")
+
+
+def test_two_tabs_saving_the_same_motion_the_second_is_asked(page, browser, server, kdir):
+    """Tab A and tab B open `sit`; A saves; B's save is refused as a conflict and B is asked whether to
+    save over A's version (server: 409 from the version B opened)."""
+    other = browser.new_page()
+    errors = []
+    other.on("pageerror", lambda e: errors.append(str(e)))
+    other.goto(server + "/")
+    other.wait_for_selector("[data-testid=conn]:has-text('open')", timeout=30_000)
+    for tab in (page, other):
+        tab.click("[data-motion=sit] .kf-open")
+        tab.wait_for_selector("[data-testid=kf-title]:has-text('sit')")
+    for tab, duration in ((page, "0.7"), (other, "0.9")):
+        tab.click(".kf-block[data-frame='1']")
+        tab.fill("[data-testid=kf-duration]", duration)
+        tab.locator("[data-testid=kf-duration]").blur()
+        tab.wait_for_selector("[data-testid=keyframes][data-dirty='1']")
+    page.keyboard.press("Control+s")
+    page.wait_for_selector("[data-testid=keyframes][data-dirty='0']")
+    assert load_motion(kdir / "sit.toml").frames[0].duration_s == 0.7
+    other.click("[data-testid=keyframes]")
+    other.keyboard.press("Control+s")
+    other.wait_for_selector("[data-testid=dialog]")
+    assert "changed since you opened it" in other.inner_text("[data-testid=dialog]")
+    shot(other, "keyframes_save_conflict")
+    assert load_motion(kdir / "sit.toml").frames[0].duration_s == 0.7  # nothing written yet
+    other.click("[data-testid=dialog-ok]")
+    other.wait_for_selector("[data-testid=keyframes][data-dirty='0']")
+    assert load_motion(kdir / "sit.toml").frames[0].duration_s == 0.9
+    other.close()
+    assert not errors, errors

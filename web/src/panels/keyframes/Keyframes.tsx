@@ -7,7 +7,8 @@
 // are Library, Toolbar, Timeline, JointEditor and Trial.
 import { useCallback, useEffect, useMemo, useReducer, useRef, useState } from "react";
 import { useStore } from "../../store";
-import { ApiError, kfApi, type Problem } from "./api";
+import { ApiError, kfApi, knownVersion, rememberVersion, type Problem } from "./api";
+import { useDialog } from "../../dialog";
 import { Ghost, type GhostBase } from "./ghost";
 import { editReducer, persistable, type Edit } from "./history";
 import { frameAt, frameStarts, poseAt, targets, totalTime, type JointTable, type Motion, type Pose } from "./model";
@@ -53,6 +54,7 @@ export default function Keyframes() {
 
   const info = useCallback((text: string) => setMessage({ text, level: "info" }), []);
   const error = useCallback((text: string) => setMessage({ text, level: "error" }), []);
+  const [dialog, ask] = useDialog(); // the save conflict's question
   const fail = useCallback((e: unknown) => setMessage({ text: String((e as Error).message ?? e), level: "error" }), []);
   const trial = useTrial(setProblems, info, fail);
 
@@ -178,7 +180,20 @@ export default function Keyframes() {
   const save = async () => {
     if (!motion) return;
     try {
-      await kfApi("PUT", `/api/keyframes/${motion.name}`, { motion, create: isNew });
+      const body = { motion, create: isNew, base_version: isNew ? undefined : knownVersion(motion.name) };
+      let r;
+      try {
+        r = await kfApi("PUT", `/api/keyframes/${motion.name}`, body);
+      } catch (e) {
+        // another tab (or an editor on disk) saved this motion since it was opened here
+        if (!(e instanceof ApiError && e.conflict)) throw e;
+        const replace = await ask.confirm(`keyframes/${motion.name}.toml changed since you opened it (another tab `
+          + `or on disk). Save your version over it? (the other version stays as ${motion.name}.toml.bak)`,
+          { ok: "Save over it", danger: true });
+        if (!replace) return error(`not saved: keyframes/${motion.name}.toml changed since you opened it`);
+        r = await kfApi("PUT", `/api/keyframes/${motion.name}`, { ...body, force: true });
+      }
+      rememberVersion(motion.name, r.version);
       setSaved(JSON.stringify(motion));
       setIsNew(false);
       info(`saved keyframes/${motion.name}.toml`);
@@ -290,6 +305,7 @@ export default function Keyframes() {
   return (
     <div className="kf" ref={rootRef} tabIndex={-1} data-testid="keyframes" data-dirty={dirty ? "1" : "0"}
          data-ghost-updates={ghostUpdates} data-t={String(t)} data-playing={playing ? "1" : "0"} data-pose={preview ? JSON.stringify(preview) : ""}>
+      {dialog}
       <Library current={motion} dirty={dirty} testRobot={testRobot} version={libraryVersion} onOpen={openMotion}
                onRenamed={renamed} onDeleted={() => dispatch({ type: "load", motion: null })} info={info} fail={fail} />
       {!motion || !table ? (

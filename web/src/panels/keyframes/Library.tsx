@@ -4,7 +4,7 @@
 // changes or deleting, and tells it what happened. Rename starts from the current name.
 import { useEffect, useState } from "react";
 import { useDialog } from "../../dialog";
-import { kfApi, type Problem } from "./api";
+import { kfApi, rememberVersion, type Problem } from "./api";
 import { normalise, type Motion } from "./model";
 
 type Summary = { name: string; description: string; frames: number; duration_s: number; problems: string[] };
@@ -41,6 +41,7 @@ export default function Library({ current, dirty, testRobot, version, onOpen, on
     if (!(await confirmDiscard())) return;
     try {
       const r = await kfApi("GET", `/api/keyframes/${name}`);
+      rememberVersion(name, r.version);
       // a broken file opens for fixing: what it lacks is filled in, and it counts as changed
       onOpen({ motion: normalise(r.motion, name), saved: JSON.stringify(r.motion), isNew: false, problems: r.problems });
       info(`opened ${name}`);
@@ -82,6 +83,7 @@ export default function Library({ current, dirty, testRobot, version, onOpen, on
         if (kind === "rename" && n === name) return;
         if (!n) return;
         await kfApi("POST", `/api/keyframes/${name}/${kind}`, { new_name: n });
+        if (kind === "rename") rememberVersion(name, null);
         info(`${kind === "rename" ? "renamed" : "copied"} ${name} → ${n}`);
         if (kind === "rename" && current?.name === name) onRenamed({ ...current, name: n });
       }
