@@ -82,7 +82,17 @@ export default function Presets({ robot, view, act }: Props) {
           disabled={!source}
           onClick={async () => {
             if (!confirm(`Overwrite configs/walk/${source}.toml? (the previous version is kept as ${source}.toml.bak)`)) return;
-            if (await act(`save over ${source}.toml`, () => walkApi.save(robot, source, true))) refresh();
+            // the version this tab listed: a save by another tab (or on disk) since then is a conflict
+            const base = presets.find((p) => p.name === source)?.version;
+            const saved = await act(`save over ${source}.toml`, async () => {
+              try {
+                return await walkApi.save(robot, source, true, base);
+              } catch (e: any) {
+                if (e.status !== 409 || !confirm(`${e.message}. Save the robot's parameters over it anyway?`)) throw e;
+                return walkApi.save(robot, source, true, base, true);
+              }
+            });
+            if (saved) refresh();
           }}
           title="write the robot's parameters over the file they came from (keeps .bak)"
         >

@@ -27,7 +27,7 @@ export type ParamsView = {
   message: string;
   ab: AB;
 };
-export type Preset = { name: string; modified_s: number; has_backup: boolean };
+export type Preset = { name: string; modified_s: number; has_backup: boolean; version: string | null };
 export type Diff = { robot: string; file: string; differences: { key: string; active: Value; file: Value }[] };
 export type Samples = {
   tick: number;
@@ -68,8 +68,9 @@ export const walkApi = {
   change: (robot: string, changes: Record<string, Value>) => api<ParamsView>("POST", `${r(robot)}/params`, { changes }),
   revert: (robot: string, keys: string[] | null) => api<ParamsView>("POST", `${r(robot)}/revert`, { keys }),
   load: (robot: string, name: string) => api<ParamsView>("POST", `${r(robot)}/load`, { name }),
-  save: (robot: string, name: string, overwrite: boolean) =>
-    api<ParamsView>("POST", `${r(robot)}/save`, { name, overwrite }),
+  /** With `base_version` (the file's version in this tab's list), a file changed since is a 409 unless `force`. */
+  save: (robot: string, name: string, overwrite: boolean, base_version?: string | null, force = false) =>
+    api<ParamsView>("POST", `${r(robot)}/save`, { name, overwrite, base_version: base_version ?? null, force }),
   diff: (robot: string, name?: string) =>
     api<Diff>("GET", `${r(robot)}/diff${name ? `?name=${encodeURIComponent(name)}` : ""}`),
   setAB: (robot: string, a: string, b: string) => api<AB>("POST", `${r(robot)}/ab`, { a, b }),
