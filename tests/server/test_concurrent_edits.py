@@ -2,6 +2,7 @@
 is refused with 409 unless forced; a save the file system refuses (a read-only folder) leaves the
 old file intact and says why. Real app, real files."""
 import os
+import subprocess
 import uuid
 
 import pytest
@@ -95,23 +96,54 @@ def _read_only(ctx):
     assert not [p for p in list(k.iterdir()) + list(w.iterdir()) if p.name.endswith(".tmp")]
 
 
-def test_read_only_file_system_keeps_the_old_file(ctx, monkeypatch):
-    """As root (which ignores folder modes): the write itself fails as on a read-only mount or a full disk."""
-    import errno
+@pytest.fixture
+def small_disk(tmp_path):
+    """A real 2 MB tmpfs holding copies of the data folders (needs root: mount)."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+    try:
+        env = data_folders(mnt)
+        app = create_app("single", shm_namespace=f"t{uuid.uuid4().hex[:8]}")
+        app.state.keyframe_dir = env["TOUCHLINE_KEYFRAMES_DIR"]
+        app.state.walk_presets_dir = env["TOUCHLINE_WALK_PRESETS_DIR"]
+        with TestClient(app) as c:
+            yield c, mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
-    import runtime.config as config
-    c, tmp = ctx
-    before = (tmp / "keyframes" / "stand.toml").read_bytes()
+
+def _fill(mnt):
+    fd = os.open(mnt / "filler", os.O_WRONLY | os.O_CREAT)
+    try:
+        while True:
+            os.write(fd, b"\0" * 4096)
+    except OSError:
+        pass  # ENOSPC: full
+    finally:
+        os.close(fd)
+
+
+def test_disk_full_and_read_only_file_system_keep_the_old_files(small_disk):
+    c, mnt = small_disk
+    k, w = mnt / "keyframes", mnt / "walk"
+    before_k, before_w = (k / "stand.toml").read_bytes(), (w / "default.toml").read_bytes()
     motion = c.get("/api/keyframes/stand").json()["motion"]
-    motion["description"] = "never written"
-    real = os.fsync
-
-    for code, status in ((errno.EROFS, 403), (errno.ENOSPC, 507)):
-        def failing(fd, code=code):
-            raise OSError(code, os.strerror(code))
-        monkeypatch.setattr(config.os, "fsync", failing)  # the disk, not the code under test
-        r = c.put("/api/keyframes/stand", json={"motion": motion})
-        monkeypatch.setattr(config.os, "fsync", real)
-        assert r.status_code == status and "previous version is unchanged" in r.json()["detail"], r.text
-    assert (tmp / "keyframes" / "stand.toml").read_bytes() == before
-    assert not [p for p in (tmp / "keyframes").iterdir() if p.name.endswith(".tmp")]
+    motion["description"] = "never written " + "x" * 2000
+    c.post("/api/walk/blue1/params", json={"changes": {"timing.tStep": 0.32}})
+    _fill(mnt)  # the disk is full
+    r = c.put("/api/keyframes/stand", json={"motion": motion})
+    assert r.status_code == 507, r.text
+    assert "no space left" in r.json()["detail"] and "previous version is unchanged" in r.json()["detail"]
+    r = c.post("/api/walk/blue1/save", json={"name": "default", "overwrite": True})
+    assert r.status_code == 507 and "no space left" in r.json()["detail"], r.text
+    os.unlink(mnt / "filler")
+    subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)  # now read-only
+    r = c.put("/api/keyframes/stand", json={"motion": motion})
+    assert r.status_code == 403 and "Read-only file system" in r.json()["detail"], r.text
+    r = c.post("/api/walk/blue1/save", json={"name": "default", "overwrite": True})
+    assert r.status_code == 403 and "Read-only file system" in r.json()["detail"], r.text
+    assert (k / "stand.toml").read_bytes() == before_k and (w / "default.toml").read_bytes() == before_w
+    assert not [p for p in list(k.iterdir()) + list(w.iterdir()) if p.name.endswith(".tmp")]
