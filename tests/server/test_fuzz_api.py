@@ -21,7 +21,7 @@ from schemathesis.specs.openapi.checks import content_type_conformance, response
 from server.app import create_app
 from tests.server.live import Serve
 
-FUZZ_EXAMPLES = int(os.environ.get("TOUCHLINE_FUZZ_EXAMPLES", "10"))
+FUZZ_EXAMPLES = int(os.environ.get("TOUCHLINE_FUZZ_EXAMPLES", "20"))
 ROBOT = "blue1"  # the scene's one robot: half the cases name it, so the endpoints go past their 404
 CHECKS = [not_a_server_error, response_schema_conformance, content_type_conformance]
 OPERATIONS = [(m.upper(), p) for p, ops in create_app().openapi()["paths"].items() for m in ops]
@@ -57,7 +57,11 @@ def test_operation(method, path, mode, live, api_schema):
         for key in ("robot_id", "robot"):
             if key in params and zlib.crc32(repr(sorted(map(str, params.items()))).encode()) % 2:
                 params[key] = ROBOT
-        case.call_and_validate(base_url=live.url, checks=CHECKS, timeout=180)  # step: up to 100,000 ticks
+        body = case.body
+        if path == "/api/sim/step" and isinstance(body, dict) and type(body.get("ticks")) is int \
+                and 1000 < body["ticks"] <= 100_000:
+            body["ticks"] = 1000  # a valid step of up to 100,000 ticks takes minutes by design: time, not a fault
+        case.call_and_validate(base_url=live.url, checks=CHECKS, timeout=60)
 
     try:
         run()

@@ -40,7 +40,7 @@ def saver(s: Serve, stop: threading.Event) -> None:
             body = json.dumps({"name": "default", "overwrite": True}).encode()
             urllib.request.urlopen(urllib.request.Request(s.url + "/api/walk/blue1/save", data=body, method="POST",
                                    headers={"Content-Type": "application/json"}), timeout=5).read()
-        except OSError:
+        except Exception:  # noqa: BLE001 - the server is being killed: refused, reset or cut-off answers
             time.sleep(0.01)
 
 
