@@ -63,8 +63,8 @@ class LocalizationParams(Strict):
                                     "landmark at its centre (UPenn 4.0)")
     line_sigma: tuple[float, float] = Field((0.05, 0.10), description="distance sigma of a seen line's ends from a "
                                             "field line = first * r + second", json_schema_extra={"unit": "1, m"})
-    line_a_sigma_deg: float = _p(10.0, 0.1, 90.0, "deg", "direction sigma of a seen line")
-    line_min_length_m: float = _p(0.3, 0.0, 5.0, "m", "shorter seen lines are not used")
+    line_min_length_m: float = _p(0.5, 0.0, 5.0, "m", "shorter seen lines are not used (most are pieces of the "
+                                  "centre circle that the line detector did not drop)")
     line_max: int = Field(4, ge=0, le=12, description="longest seen lines used per frame (0: lines off)",
                           json_schema_extra={"unit": ""})
     line_weight: float = _p(0.5, 0.0, 5.0, "", "weight of a line's error against a landmark's (lines are many and "

@@ -27,7 +27,8 @@ Per frame:
    poses consistent with this frame's observations (or uniform ones), at most once per
    `inject_cooldown_s`. A pose and its mirror fit alike on the symmetric field, so each new pose
    is the one of the pair nearer the lost estimate, weighted by how far a hand moves a robot
-   (`kidnap_prior_m`). (UPenn has no such recovery.)
+   (`kidnap_prior_m`); a quarter are the estimate's mirror images across the centre line and the
+   long axis (where the field looks alike). (UPenn has no such recovery.)
 6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle, wcm.ball (robot and
    field frame), wcm.goal (attacked and defended goal, bearings, the ball's angle to the goal,
    time since each landmark was seen), wcm.status. The filter never writes a NaN pose: non-finite
@@ -362,7 +363,19 @@ class WorldModel:
             mirror = (poses[:, 0] + x0) ** 2 + (poses[:, 1] + y0) ** 2 < (poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2
             poses[mirror] = np.column_stack([-poses[mirror, 0], -poses[mirror, 1], poses[mirror, 2] + math.pi])
             d = np.hypot(poses[:, 0] - x0, poses[:, 1] - y0)
-            self.filter.inject(poses, -(d / p.kidnap_prior_m) ** 2)
+            prior = -(d / p.kidnap_prior_m) ** 2
+            # The estimate's mirror images across the centre line and across the long axis: the
+            # field looks alike there until a post or a line's side tells them apart, so a cloud
+            # that collapsed onto the wrong image (e.g. the wrong sideline at the start) finds the
+            # right one again.
+            k = m // 8
+            if k:
+                a0 = self.pose[2]
+                images = np.array([(x0, -y0, -a0), (-x0, y0, math.pi - a0)])[np.arange(2 * k) % 2]
+                images = images + self.filter.rng.normal(0.0, 1.0, (2 * k, 3)) * (0.1, 0.1, 0.05)
+                poses = np.vstack([poses[:m - 2 * k], images])
+                prior = np.concatenate([prior[:m - 2 * k], np.zeros(2 * k)])
+            self.filter.inject(poses, prior)
             self.injections += 1
             self.last_injection = t
             self.agreement = p.kidnap_agreement   # give the new particles time before the next injection

@@ -107,3 +107,13 @@ def proc_stats(pid: int) -> dict[str, int]:
     rss = int(re.search(r"VmRSS:\s+(\d+)", status).group(1))
     threads = int(re.search(r"Threads:\s+(\d+)", status).group(1))
     return {"rss_kb": rss, "threads": threads, "fds": len(os.listdir(f"/proc/{pid}/fd"))}
+
+
+def run_async(coro):
+    """asyncio.run(coro) on a thread of its own: the browser tests' sync Playwright keeps an event
+    loop running on the main thread for the whole session, and asyncio.run refuses to nest."""
+    import asyncio
+    import concurrent.futures
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from server.app import create_app
 from server.security import MAX_BODY_BYTES, check_name
-from tests.server.live import ROOT, Serve, data_folders
+from tests.server.live import ROOT, Serve, data_folders, run_async
 
 
 def http(url: str, method: str = "GET", headers: dict | None = None, body: bytes | None = None):
@@ -91,10 +91,10 @@ def test_non_loopback_bind_generates_prints_and_requires_a_token(exposed):
 
 def test_websocket_of_a_non_loopback_bind_needs_the_token(exposed):
     ws = exposed.url.replace("http", "ws") + "/ws"
-    assert asyncio.run(ws_try(ws)) == "refused 403"
-    assert asyncio.run(ws_try(ws, {"Authorization": "Bearer nope"})) == "refused 403"
-    assert asyncio.run(ws_try(ws, exposed.headers())) == "open"
-    assert asyncio.run(ws_try(f"{ws}?token={exposed.token}")) == "open"
+    assert run_async(ws_try(ws)) == "refused 403"
+    assert run_async(ws_try(ws, {"Authorization": "Bearer nope"})) == "refused 403"
+    assert run_async(ws_try(ws, exposed.headers())) == "open"
+    assert run_async(ws_try(f"{ws}?token={exposed.token}")) == "open"
 
 
 def test_explicit_token_and_loopback_default(tmp_path):
@@ -125,7 +125,7 @@ def test_loopback_by_default_with_no_token(local):
 def test_dns_rebinding_is_refused(local):
     status, _, body = http(local.url + "/api/sim", headers={"Host": f"evil.example:{local.port}"})
     assert status == 403 and b"Host" in body
-    assert asyncio.run(ws_try(local.url.replace("http", "ws") + "/ws", {"Host": "evil.example"})) == "refused 403"
+    assert run_async(ws_try(local.url.replace("http", "ws") + "/ws", {"Host": "evil.example"})) == "refused 403"
 
 
 def test_cors_is_closed(local):
@@ -140,9 +140,9 @@ def test_cors_is_closed(local):
     same = {"Origin": local.url}
     assert http(local.url + "/api/sim/pause", "POST", same)[0] == 200
     ws = local.url.replace("http", "ws") + "/ws"
-    assert asyncio.run(ws_try(ws, evil)) == "refused 403"
-    assert asyncio.run(ws_try(ws, same)) == "open"
-    assert asyncio.run(ws_try(ws)) == "open"  # scripts send no Origin
+    assert run_async(ws_try(ws, evil)) == "refused 403"
+    assert run_async(ws_try(ws, same)) == "open"
+    assert run_async(ws_try(ws)) == "open"  # scripts send no Origin
 
 
 def test_request_bodies_are_bounded(local):

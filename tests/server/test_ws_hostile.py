@@ -12,7 +12,7 @@ import websockets
 
 from server.security import MAX_WS_MESSAGE_BYTES
 from server.streams import MAX_SUBSCRIPTIONS
-from tests.server.live import Serve
+from tests.server.live import Serve, run_async
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_a_thousand_malformed_messages_get_error_replies_and_other_tabs_go_on(li
     async def both():
         return await asyncio.gather(hostile(), bystander_count(url, 6.0))
     live.get("/api/sim/play") if False else None
-    replies, seen = asyncio.run(both())
+    replies, seen = run_async(both())
     assert replies["error"] + replies["other"] == len(messages)
     assert replies["error"] >= 950, replies  # a few mutations are still valid messages
     assert seen >= 40, f"the other tab got {seen} status messages in 6 s at 10 Hz"
@@ -131,7 +131,7 @@ def test_oversized_message_is_a_clean_close_and_others_are_unaffected(live):
 
     async def both():
         return await asyncio.gather(oversized(), bystander_count(url, 3.0))
-    code, seen = asyncio.run(both())
+    code, seen = run_async(both())
     assert code == 1009 and seen >= 20
     assert health(live)["ok"]
 
@@ -151,7 +151,7 @@ def test_subscriptions_per_connection_are_bounded(live):
             for ch in channels:
                 await ws.send(json.dumps({"op": "unsubscribe", "channel": ch}))
         return True
-    assert asyncio.run(go())
+    assert run_async(go())
 
 
 def test_a_tab_that_never_reads_does_not_grow_the_server(live):
@@ -173,7 +173,7 @@ def test_a_tab_that_never_reads_does_not_grow_the_server(live):
                 await asyncio.sleep(1)
                 samples.append(health(live)["rss_kb"])
             return start, samples, await bystander_count(url, 2.0)
-    start, samples, seen = asyncio.run(go())
+    start, samples, seen = run_async(go())
     urllib.request.urlopen(urllib.request.Request(live.url + "/api/sim/pause", method="POST"), timeout=10).read()
     growth_kb = max(samples) - start
     assert growth_kb < 20_000, f"RSS grew {growth_kb} kB with a client that never reads: {samples}"
@@ -197,10 +197,10 @@ def test_a_hundred_tabs_connect_and_drop_without_leaks(live):
         for start in range(0, n, 25):
             await asyncio.gather(*(tab(i) for i in range(start, min(n, start + 25))))
 
-    asyncio.run(wave(20))  # warm up: executor threads, caches
+    run_async(wave(20))  # warm up: executor threads, caches
     time.sleep(1.5)
     before = health(live)
-    asyncio.run(wave(100))
+    run_async(wave(100))
     deadline = time.time() + 10
     while time.time() < deadline:
         after = health(live)
