@@ -100,6 +100,8 @@ class LocalizationParams(Strict):
     placement_spread: tuple[float, float, float] = Field((0.15, 0.15, 10.0), description="uniform half-spread "
                                                          "x, y, heading (deg) after a manual placement",
                                                          json_schema_extra={"unit": "m, m, deg"})
+    settle_s: float = _p(1.0, 0.0, 10.0, "s", "no resampling this long after an initialisation: the clusters "
+                         "(two sidelines, a fall's headings) collect evidence first")
     fall_spread_m: float = _p(0.5, 0.0, 3.0, "m", "after a fall, positions spread by this (sd): a get-up moves the robot")
     lifted_kg: float = _p(0.1, 0.0, 5.0, "kg", "every foot sensor below this: the robot is lifted (UPenn 0.1)")
     lifted_time_s: float = _p(0.3, 0.0, 10.0, "s", "lifted at least this long before a put-down counts as a placement")

@@ -258,20 +258,20 @@ class PoseFilter:
         return self.line_errors(x, y, a, np.array([[e1, e2]], float), np.array([sigma]))[:, 0]
 
     def observe_lines(self, ends: np.ndarray, sigmas: np.ndarray, probe=None) -> np.ndarray:
-        """Weigh the particles by seen lines (ends (L, 2, 2), sigmas (L,)); the probe pose's
-        weighted, capped error per line (empty without a probe)."""
-        err = self.params.line_weight * np.minimum(self.line_errors(*self._with(probe), ends, sigmas),
-                                                    self.params.error_cap)
+        """Weigh the particles by seen lines (ends (L, 2, 2), sigmas (L,)), each by `line_weight`;
+        the probe pose's capped error per line, unweighted (empty without a probe)."""
+        err = np.minimum(self.line_errors(*self._with(probe), ends, sigmas), self.params.error_cap)
         n = self.n
-        self.w -= self.params.likelihood_scale * err[:n].sum(axis=1)
+        self.w -= (self.params.likelihood_scale * self.params.line_weight) * err[:n].sum(axis=1)
         self.observed = True
         return err[n] if probe is not None else np.empty(0)
 
     # ---- upkeep ---------------------------------------------------------------------------------
 
-    def finish_frame(self) -> bool:
+    def finish_frame(self, hold: bool = False) -> bool:
         """Field bounds, non-finite particles, normalisation; resample if the weights have
-        degenerated. True if it resampled."""
+        degenerated, unless `hold` (the weights keep collecting evidence, e.g. between two
+        clusters just after an initialisation). True if it resampled."""
         p, f = self.params, self.field
         bad = ~(np.isfinite(self.x) & np.isfinite(self.y) & np.isfinite(self.a) & np.isfinite(self.w))
         if bad.any():
@@ -287,7 +287,7 @@ class PoseFilter:
             np.clip(self.y, -f.y_max, f.y_max, out=self.y)
         self.w -= self.w.max()
         resampled = False
-        if self.observed or bad.any():
+        if (self.observed or bad.any()) and not hold:
             if self.ess() < p.resample_ess:
                 self.resample()
                 resampled = True

@@ -101,9 +101,11 @@ class WorldModel:
         self.was_lifted = False
         self.agreement = 1.0
         self.lost_since: float | None = None
+        self.anchor = (0.0, 0.0, 0.0)
         self.last_injection = -math.inf
         self.seen = {"post": -math.inf, "corner": -math.inf, "line": -math.inf, "ball": -math.inf}
         self.pose = (0.0, 0.0, 0.0)
+        self.reset_time = 0.0
         self._init_sidelines(0.0, "start")
 
     # ---- sides and set positions --------------------------------------------------------------
@@ -143,6 +145,7 @@ class WorldModel:
 
     def _reset(self, t: float, why: str) -> None:
         self.agreement, self.lost_since = 1.0, None
+        self.reset_time = t
         if why not in PER_FRAME_RESETS or why != self.last_reset.split(" at ")[0]:
             self.resets += 1   # the per-frame re-inits of initial and penalised count once
         self.last_reset = f"{why} at {t:.2f} s"
@@ -225,6 +228,7 @@ class WorldModel:
             # 200 particles cannot cover every heading at every nearby spot: seed poses from the
             # first observations, as after a kidnap (the nearer to where the robot fell, the better)
             self.agreement, self.lost_since, self.last_injection = 0.0, t - self.params.kidnap_time_s, -math.inf
+            self.anchor = self.pose
         came_back = self.penalised and not penalised
         self.penalised, self.state = penalised, state
         tracking = not fallen  # lying or getting up, the camera pose is no base for landmarks
@@ -242,7 +246,9 @@ class WorldModel:
             self._observe(t)
         elif not fallen:
             self._observe_ball_only(t)
-        pf.finish_frame()
+        # just after an initialisation the clouds (two sidelines, a fall's headings) collect a
+        # second's evidence before resampling may drop one: one false corner must not decide
+        pf.finish_frame(hold=t - self.reset_time < p.settle_s)
         self.pose, std, cov = pf.estimate()
         if not _finite(*self.pose, *std, *cov):
             self._init_sidelines(t, "non-finite estimate")
@@ -350,6 +356,7 @@ class WorldModel:
             return
         if self.lost_since is None:
             self.lost_since = t
+            self.anchor = self.pose   # where the robot was when it got lost: every seed of this episode near it
         if t - self.lost_since >= p.kidnap_time_s and t - self.last_injection >= p.inject_cooldown_s:
             m = int(p.inject_fraction * self.filter.n)
             poses = np.vstack(seeds) if seeds else self.filter.random_poses(m)
@@ -358,8 +365,9 @@ class WorldModel:
             poses = self.filter.rng.permutation(poses)[:m]
             # On the symmetric field a pose and its mirror (-x, -y, a + pi) fit every observation
             # alike; the only hint is where the robot was. Each seed is the one of the two nearer
-            # the lost estimate (a hand carries a robot a few metres), and nearer seeds weigh more.
-            x0, y0 = self.pose[0], self.pose[1]
+            # where the robot got lost (a hand carries a robot a few metres; later injections of the
+            # same episode must not follow an earlier wrong one), and nearer seeds weigh more.
+            x0, y0 = self.anchor[0], self.anchor[1]
             mirror = (poses[:, 0] + x0) ** 2 + (poses[:, 1] + y0) ** 2 < (poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2
             poses[mirror] = np.column_stack([-poses[mirror, 0], -poses[mirror, 1], poses[mirror, 2] + math.pi])
             d = np.hypot(poses[:, 0] - x0, poses[:, 1] - y0)
@@ -370,14 +378,15 @@ class WorldModel:
             # right one again.
             k = m // 8
             if k:
-                a0 = self.pose[2]
-                images = np.array([(x0, -y0, -a0), (-x0, y0, math.pi - a0)])[np.arange(2 * k) % 2]
+                ex, ey, a0 = self.pose
+                images = np.array([(ex, -ey, -a0), (-ex, ey, math.pi - a0)])[np.arange(2 * k) % 2]
                 images = images + self.filter.rng.normal(0.0, 1.0, (2 * k, 3)) * (0.1, 0.1, 0.05)
                 poses = np.vstack([poses[:m - 2 * k], images])
                 prior = np.concatenate([prior[:m - 2 * k], np.zeros(2 * k)])
             self.filter.inject(poses, prior)
             self.injections += 1
             self.last_injection = t
+            self.reset_time = t   # the new particles collect evidence before resampling judges them
             self.agreement = p.kidnap_agreement   # give the new particles time before the next injection
 
     # ---- output ----------------------------------------------------------------------------------

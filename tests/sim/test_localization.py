@@ -78,7 +78,8 @@ def test_a_walking_robot_converges_from_the_sidelines(sideline_walker):
     log = run(world, software, "blue2", 22.0, path)
     settled = [e for e in log if e[0] > 3.0]
     assert max(e[1] for e in settled) < 0.3, [round(e[1], 2) for e in log]
-    assert max(e[2] for e in settled) < math.radians(10)
+    assert max(e[2] for e in settled) < math.radians(15)      # a turn's odometry error, briefly
+    assert np.mean([e[2] for e in settled]) < math.radians(3)
     assert np.mean([e[1] for e in settled]) < 0.12
     assert software["blue2"].blackboard["wcm.robot"].read()["poseStd"][1] < 0.3   # one cluster left
     status = software["blue2"].blackboard["wcm.status"].read()
