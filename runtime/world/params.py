@@ -69,6 +69,8 @@ class LocalizationParams(Strict):
                           json_schema_extra={"unit": ""})
     line_weight: float = _p(0.5, 0.0, 5.0, "", "weight of a line's error against a landmark's (lines are many and "
                             "ambiguous)")
+    corner_weight: float = _p(0.5, 0.0, 5.0, "", "weight of a corner's error against a post's (corners are "
+                              "many and alike, and pieces of the centre circle make false ones)")
     use_corners: bool = Field(True, description="use L/T corners (UPenn 2013: goalie only)")
     likelihood_scale: float = _p(1.0, 0.01, 2.0, "", "log-weight taken per unit of err (UPenn 1; a Gaussian's 0.5): "
                                  "lower trusts each frame less, as frames' errors are not independent")
@@ -92,6 +94,9 @@ class LocalizationParams(Strict):
     inject_fraction: float = _p(0.25, 0.0, 1.0, "", "share of the particles replaced at an injection")
     kidnap_prior_m: float = _p(3.0, 0.1, 100.0, "m", "injected poses lose (distance from the lost estimate / "
                                "this)^2 of log-weight: a hand moves a robot a few metres")
+    inject_candidates: int = Field(400, ge=10, le=10000, description="candidate poses per observation (and as many "
+                                   "random ones) scored at an injection; the best inject_fraction of n are used",
+                                   json_schema_extra={"unit": ""})
     inject_cooldown_s: float = _p(1.0, 0.0, 30.0, "s", "least time between two injections")
     # initialisation (UPenn init_particles and manual placement)
     sideline_spread: tuple[float, float, float] = Field((0.35, 0.25, 15.0), description="uniform half-spread "

@@ -180,14 +180,14 @@ class PoseFilter:
         return np.append(self.x, probe[0]), np.append(self.y, probe[1]), np.append(self.a, probe[2])
 
     def observe_landmark(self, r: float, bearing: float, candidates: np.ndarray, r_sigma: float, a_sigma: float,
-                         filt: tuple[float, float], probe=None) -> float:
+                         filt: tuple[float, float], probe=None, weight: float = 1.0) -> float:
         """Weigh and nudge the particles by a landmark seen at (r, bearing) that is one of
         `candidates`; the error of the `probe` pose (nan without one)."""
         err, k, b_pred = self.landmark_error(*self._with(probe), r, bearing, candidates, r_sigma, a_sigma)
         n = self.n
         probe_err = float(err[n]) if probe is not None else math.nan
         err, k, b_pred = err[:n], k[:n], b_pred[:n]
-        self.w -= self.params.likelihood_scale * np.minimum(err, self.params.error_cap)
+        self.w -= (self.params.likelihood_scale * weight) * np.minimum(err, self.params.error_cap)
         # nudge: toward where the observation puts the particle, given its heading (UPenn rFilter/aFilter)
         if filt[0]:
             ca = np.cos(self.a + bearing)

@@ -25,10 +25,8 @@ Per frame:
 5. Kidnap: each observation's fit to the current estimate feeds a running agreement (0..1); when
    it stays below `kidnap_agreement` for `kidnap_time_s`, a share of the particles is replaced by
    poses consistent with this frame's observations (or uniform ones), at most once per
-   `inject_cooldown_s`. A pose and its mirror fit alike on the symmetric field, so each new pose
-   is the one of the pair nearer the lost estimate, weighted by how far a hand moves a robot
-   (`kidnap_prior_m`); a quarter are the estimate's mirror images across the centre line and the
-   long axis (where the field looks alike). (UPenn has no such recovery.)
+   `inject_cooldown_s`: sensor resetting, candidates that fit this frame's observations scored
+   against all of them and against where the robot got lost (`_inject`). (UPenn has none.)
 6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle, wcm.ball (robot and
    field frame), wcm.goal (attacked and defended goal, bearings, the ball's angle to the goal,
    time since each landmark was seen), wcm.status. The filter never writes a NaN pose: non-finite
@@ -64,6 +62,7 @@ BLUE, RED = 0, 1                                          # gcm.team.color
 GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT, GOAL_BOTH = 0, 1, 2, 3
 CORNER_L, CORNER_T = 1, 2
 PER_FRAME_RESETS = ("initial", "penalised")
+AGREEMENT_HYSTERESIS = 0.2   # lost below kidnap_agreement, found again only this much above it
 
 
 def _finite(*values: float) -> bool:
@@ -272,21 +271,20 @@ class WorldModel:
                 self.ball.observe(t, float(v[0]), float(v[1]))
                 self.seen["ball"] = t
 
-    @property
-    def _seed_count(self) -> int:
-        return max(1, int(self.params.inject_fraction * self.filter.n))
-
     def _observe(self, t: float) -> None:
         pf, p, f = self.filter, self.params, self.field
         errors: list[float] = []
-        seeds: list[np.ndarray] = []   # poses consistent with this frame's observations, for a kidnap
+        seeds: list[np.ndarray] = []   # poses that fit one of this frame's observations, for a kidnap
+        scorers: list = []             # each observation's capped error of any poses (x, y, a arrays)
         rs, ra = p.single_r_sigma, math.radians(p.single_a_sigma_deg)
+        cap = p.error_cap
 
-        def landmark(x: float, y: float, candidates: np.ndarray, filt) -> None:
+        def landmark(x: float, y: float, candidates: np.ndarray, filt, weight: float = 1.0) -> None:
             r, b = math.hypot(x, y), math.atan2(y, x)
             sr = rs[0] * r + rs[1]
-            errors.append(pf.observe_landmark(r, b, candidates, sr, ra, filt, probe=self.pose))
-            seeds.append(pf.poses_from_landmark(self._seed_count, r, b, candidates))
+            errors.append(pf.observe_landmark(r, b, candidates, sr, ra, filt, probe=self.pose, weight=weight))
+            seeds.append(pf.poses_from_landmark(p.inject_candidates, r, b, candidates))
+            scorers.append(lambda X, Y, A: weight * np.minimum(pf.landmark_error(X, Y, A, r, b, candidates, sr, ra)[0], cap))
 
         goal = self._read("vcm.goal")
         if goal is not None and goal["detect"]:
@@ -305,9 +303,10 @@ class WorldModel:
                     sr = p.goal_r_sigma[0] * dist + p.goal_r_sigma[1]
                     sa = math.radians(p.goal_a_sigma_deg)
                     errors.append(pf.observe_goal_pose(cands, sr, sa, p.goal_filter, probe=self.pose))
-                    m = self._seed_count
+                    m = p.inject_candidates
                     seeds.append(cands[self.filter.rng.integers(0, 2, m)]
                                  + self.filter.rng.normal(0.0, 1.0, (m, 3)) * (0.2, 0.2, 0.05))
+                    scorers.append(lambda X, Y, A, c=cands, sr=sr, sa=sa: np.minimum(pf.pose_error(X, Y, A, c, sr, sa)[0], cap))
                 self.seen["post"] = t
                 self.observations += 1
             elif kind in (GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT) and self._valid(float(v1[0]), float(v1[1])):
@@ -321,7 +320,7 @@ class WorldModel:
             v = corner["v"]
             cands = f.corners_l if int(corner["type"]) == CORNER_L else f.corners_t
             if self._valid(float(v[0]), float(v[1])) and len(cands):
-                landmark(float(v[0]), float(v[1]), cands, p.corner_filter)
+                landmark(float(v[0]), float(v[1]), cands, p.corner_filter, p.corner_weight)
                 self.seen["corner"] = t
                 self.observations += 1
         line = self._read("vcm.line") if p.line_max > 0 else None
@@ -339,55 +338,71 @@ class WorldModel:
             if used:
                 arr = np.array(used, float)
                 r = np.hypot(arr[:, :, 0].mean(axis=1), arr[:, :, 1].mean(axis=1))
-                errors.extend(pf.observe_lines(arr, p.line_sigma[0] * r + p.line_sigma[1], probe=self.pose).tolist())
+                sig = p.line_sigma[0] * r + p.line_sigma[1]
+                errors.extend(pf.observe_lines(arr, sig, probe=self.pose).tolist())
+                scorers.append(lambda X, Y, A, arr=arr, sig=sig:
+                               p.line_weight * np.minimum(pf.line_errors(X, Y, A, arr, sig), cap).sum(axis=1))
                 self.seen["line"] = t
                 self.observations += len(used)
         self._observe_ball_only(t)
-        self._kidnap(t, errors, seeds)
+        self._kidnap(t, errors, seeds, scorers)
 
-    def _kidnap(self, t: float, errors: list[float], seeds: list[np.ndarray]) -> None:
+    def _kidnap(self, t: float, errors: list[float], seeds: list[np.ndarray], scorers: list) -> None:
         p = self.params
         for e in errors:
             self.agreement += p.agreement_gamma * (math.exp(-0.5 * min(e, 50.0)) - self.agreement)
         if not errors:
             return
-        if self.agreement >= p.kidnap_agreement:
-            self.lost_since = None
+        if self.agreement >= p.kidnap_agreement + AGREEMENT_HYSTERESIS or (
+                self.lost_since is None and self.agreement >= p.kidnap_agreement):
+            self.lost_since = None   # found (or never lost); between the two levels a lost robot stays lost
             return
         if self.lost_since is None:
             self.lost_since = t
             self.anchor = self.pose   # where the robot was when it got lost: every seed of this episode near it
         if t - self.lost_since >= p.kidnap_time_s and t - self.last_injection >= p.inject_cooldown_s:
-            m = int(p.inject_fraction * self.filter.n)
-            poses = np.vstack(seeds) if seeds else self.filter.random_poses(m)
-            if len(poses) < m:
-                poses = np.vstack([poses, self.filter.random_poses(m - len(poses))])
-            poses = self.filter.rng.permutation(poses)[:m]
-            # On the symmetric field a pose and its mirror (-x, -y, a + pi) fit every observation
-            # alike; the only hint is where the robot was. Each seed is the one of the two nearer
-            # where the robot got lost (a hand carries a robot a few metres; later injections of the
-            # same episode must not follow an earlier wrong one), and nearer seeds weigh more.
-            x0, y0 = self.anchor[0], self.anchor[1]
-            mirror = (poses[:, 0] + x0) ** 2 + (poses[:, 1] + y0) ** 2 < (poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2
-            poses[mirror] = np.column_stack([-poses[mirror, 0], -poses[mirror, 1], poses[mirror, 2] + math.pi])
-            d = np.hypot(poses[:, 0] - x0, poses[:, 1] - y0)
-            prior = -(d / p.kidnap_prior_m) ** 2
-            # The estimate's mirror images across the centre line and across the long axis: the
-            # field looks alike there until a post or a line's side tells them apart, so a cloud
-            # that collapsed onto the wrong image (e.g. the wrong sideline at the start) finds the
-            # right one again.
-            k = m // 8
-            if k:
-                ex, ey, a0 = self.pose
-                images = np.array([(ex, -ey, -a0), (-ex, ey, math.pi - a0)])[np.arange(2 * k) % 2]
-                images = images + self.filter.rng.normal(0.0, 1.0, (2 * k, 3)) * (0.1, 0.1, 0.05)
-                poses = np.vstack([poses[:m - 2 * k], images])
-                prior = np.concatenate([prior[:m - 2 * k], np.zeros(2 * k)])
-            self.filter.inject(poses, prior)
+            self._inject(seeds, scorers)
             self.injections += 1
             self.last_injection = t
             self.reset_time = t   # the new particles collect evidence before resampling judges them
             self.agreement = p.kidnap_agreement   # give the new particles time before the next injection
+
+    def _inject(self, seeds: list[np.ndarray], scorers: list) -> None:
+        """Sensor resetting: candidate poses that fit one observation of this frame (circles
+        around a seen landmark's candidates, a triangulated goal), random ones and the
+        estimate's mirror images, scored against every observation of the frame; the best
+        `inject_fraction` of n replace the worst particles.
+
+        On the symmetric field a pose and its mirror (-x, -y, a + pi) fit every observation
+        alike; the only hint is where the robot was. Each candidate is the one of the pair
+        nearer where the robot got lost (`anchor`: a hand carries a robot a few metres; later
+        injections of the same episode must not follow an earlier wrong one), and the distance
+        from there costs (d / kidnap_prior_m)^2. The estimate's mirror image across the long axis
+        (x, -y, -a) is a candidate too, free of both rules: the field looks alike there until a
+        post or a line's side tells them apart (a cloud that collapsed onto the wrong sideline at
+        the start finds the right one). Not the image across the centre line: with the
+        long-axis one it would make the rotated pose, which no observation can refute."""
+        p, pf = self.params, self.filter
+        rng = pf.rng
+        m = max(1, int(p.inject_fraction * pf.n))
+        ex, ey, ea = self.pose
+        images = np.array([ex, -ey, -ea]) + rng.normal(0.0, 1.0, (p.inject_candidates, 3)) * (0.3, 0.3, 0.15)
+        poses = np.vstack([*seeds, pf.random_poses(p.inject_candidates)])
+        x0, y0 = self.anchor[0], self.anchor[1]
+        mirror = (poses[:, 0] + x0) ** 2 + (poses[:, 1] + y0) ** 2 < (poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2
+        poses[mirror] = np.column_stack([-poses[mirror, 0], -poses[mirror, 1], poses[mirror, 2] + math.pi])
+        moved = ((poses[:, 0] - x0) ** 2 + (poses[:, 1] - y0) ** 2) / p.kidnap_prior_m ** 2
+        # the images are a confusion, not a hand's move: neither paired nor charged for the distance
+        poses = np.vstack([poses, images])
+        cost = np.concatenate([moved, np.zeros(len(images))])
+        f = self.field
+        inside = (np.abs(poses[:, 0]) <= f.x_max) & (np.abs(poses[:, 1]) <= f.y_max)
+        poses, cost = poses[inside], cost[inside]
+        x, y, a = poses[:, 0], poses[:, 1], wrap(poses[:, 2])
+        for score in scorers:
+            cost = cost + p.likelihood_scale * score(x, y, a)
+        best = np.argsort(cost)[:m]
+        pf.inject(poses[best], -(cost[best] - cost[best[0]]))
 
     # ---- output ----------------------------------------------------------------------------------
 
