@@ -84,8 +84,9 @@ def register_all() -> None:
 
 @app.command("all")
 def run_all() -> None:
-    """Every benchmark in tests/bench with its default options; the summaries come last."""
-    results = [run_checked(name) for name in available()]
+    """Every benchmark in tests/bench with its default options (or its module's `IN_ALL` options,
+    e.g. a one-minute soak); the summaries come last."""
+    results = [run_checked(name, **(getattr(load(name), "IN_ALL", None) or {})) for name in available()]
     typer.echo("\n".join(summary for summary, _ in results))
     if any(faults for _, faults in results):
         raise typer.Exit(1)

@@ -29,6 +29,7 @@ from harness import LOG
 ROOT = Path(__file__).resolve().parents[2]
 SERVER = Path(__file__).resolve().parent / "stream_server.py"
 QUICK = {"minutes": 0.25, "clients": 1, "sample_s": 2.0}  # tests/server/test_bench_faults.py
+IN_ALL = {"minutes": 1.0}  # `touchline bench all` (make bench): one minute; the figure is --minutes 30
 READY_TIMEOUT_S = 90.0
 
 

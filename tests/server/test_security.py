@@ -6,7 +6,9 @@ endpoints added later are covered. Real `touchline serve` processes and the real
 import asyncio
 import json
 import os
+import socket
 import urllib.error
+import urllib.parse
 import urllib.request
 import uuid
 from pathlib import Path
@@ -145,19 +147,44 @@ def test_cors_is_closed(local):
     assert run_async(ws_try(ws)) == "open"  # scripts send no Origin
 
 
+def post_raw(url: str, path: str, head: dict, parts) -> tuple[int, bytes]:
+    """POST over a plain socket, sending `parts` until the server answers or hangs up, then read
+    its answer: a server that refuses a body may answer and close before the client has sent it
+    all (urllib then reports the broken pipe instead of the answer)."""
+    host, port = urllib.parse.urlsplit(url).hostname, urllib.parse.urlsplit(url).port
+    with socket.create_connection((host, port), timeout=20) as sock:
+        lines = [f"POST {path} HTTP/1.1", f"Host: {host}:{port}", "Connection: close",
+                 *(f"{k}: {v}" for k, v in head.items())]
+        sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+        try:
+            for part in parts:
+                sock.sendall(part)
+        except (BrokenPipeError, ConnectionResetError):
+            pass  # the server stopped reading: its answer is waiting
+        answer = b""
+        try:
+            while chunk := sock.recv(65536):
+                answer += chunk
+        except ConnectionResetError:
+            pass
+    status = int(answer.split(b" ", 2)[1]) if answer.startswith(b"HTTP/") else 0
+    return status, answer
+
+
 def test_request_bodies_are_bounded(local):
     big = b'{"motion": {"name": "x", "pad": "' + b"a" * MAX_BODY_BYTES + b'"}}'
-    status, _, body = http(local.url + "/api/keyframes/validate", "POST", {"Content-Type": "application/json"}, big)
-    assert status == 413 and str(MAX_BODY_BYTES).encode() in body
+    head = {"Content-Type": "application/json", "Content-Length": str(len(big))}
+    status, answer = post_raw(local.url, "/api/keyframes/validate", head,
+                              (big[i:i + 65536] for i in range(0, len(big), 65536)))
+    assert status == 413 and str(MAX_BODY_BYTES).encode() in answer, answer[:300]
 
-    def chunks():
+    def chunks():  # chunked transfer: no length up front, so the guard counts what arrives
         for _ in range(MAX_BODY_BYTES // 65536 + 2):
-            yield b" " * 65536
-    req = urllib.request.Request(local.url + "/api/keyframes/validate", method="POST", data=chunks(),
-                                 headers={"Content-Type": "application/json", "Transfer-Encoding": "chunked"})
-    with pytest.raises(urllib.error.HTTPError) as err:
-        urllib.request.urlopen(req, timeout=20)
-    assert err.value.code == 413
+            yield b"10000\r\n" + b" " * 65536 + b"\r\n"
+        yield b"0\r\n\r\n"
+    status, answer = post_raw(local.url, "/api/keyframes/validate",
+                              {"Content-Type": "application/json", "Transfer-Encoding": "chunked"}, chunks())
+    assert status == 413, answer[:300]
     assert http(local.url + "/api/sim")[0] == 200
 
 
