@@ -106,6 +106,10 @@ class WorldModel:
         self.pose = (0.0, 0.0, 0.0)
         self.reset_time = 0.0
         self._init_sidelines(0.0, "start")
+        # the start state is on the blackboard at once (a paused dashboard shows the two clusters)
+        self.pose, std, cov = self.filter.estimate()
+        self.mode = "sidelines"
+        self._publish(self.body.time_s(), std, cov, False, None)
 
     # ---- sides and set positions --------------------------------------------------------------
 
