@@ -71,7 +71,9 @@ def test_the_warning_quotes_the_real_time_factor_the_status_shows(client):
     # the status shows the very figure the warning quotes, from the moment it is emitted ...
     shown = [r for t, r in samples if wall + 0.02 < t < wall + 0.3]
     assert shown and all(f"{r:.2f}" == f"{figure:.2f}" for r in shown), (figure, shown)
-    # ... and it is the achieved speed at 100×, not a window that mixes in the 0.1× before
+    # ... and it is the achieved speed at 100×, not a window that mixes in the 0.1× before (half a
+    # window at 0.1× would quote about half the steady speed; a busy machine's own wobble between
+    # two 0.5 s windows reaches ~30 %, seen on a clean clone's run)
     steady = statistics.median(r for t, r in samples if t > wall)
-    assert figure == pytest.approx(steady, rel=0.2), (figure, steady)
+    assert figure == pytest.approx(steady, rel=0.35), (figure, steady)
     assert 1.0 < figure < 80
