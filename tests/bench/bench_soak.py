@@ -15,29 +15,15 @@ Bars (30 minutes): rss_growth_pct <= 5, fds_delta and threads_delta 0, errors 0.
 import asyncio
 import json
 import os
-import socket
-import subprocess
-import sys
 import threading
 import time
-import urllib.request
-import uuid
 from pathlib import Path
 
-from harness import LOG
+from served import collect_faults, http, served
 
-ROOT = Path(__file__).resolve().parents[2]
-SERVER = Path(__file__).resolve().parent / "stream_server.py"
 QUICK = {"minutes": 0.25, "clients": 1, "sample_s": 2.0}  # tests/server/test_bench_faults.py
 IN_ALL = {"minutes": 1.0}  # `touchline bench all` (make bench): one minute; the issue's figure is --minutes 30
 READY_TIMEOUT_S = 90.0
-
-
-def _http(base: str, path: str, body=None):
-    req = urllib.request.Request(base + path, data=None if body is None else json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json"}, method="GET" if body is None else "POST")
-    with urllib.request.urlopen(req, timeout=30) as r:
-        return json.loads(r.read())
 
 
 def _proc(pid: int) -> dict:
@@ -79,62 +65,39 @@ def _clients(ws_url: str, plans: list[list[str]], stop: threading.Event, stats: 
 def run(minutes: float = 30.0, clients: int = 4, sample_s: float = 10.0) -> str:
     """Resident memory, file descriptors, threads and speed of `touchline serve` playing the default
     scene as fast as possible for `minutes` with `clients` tabs subscribed to everything."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl")
-    proc = subprocess.Popen([sys.executable, str(SERVER), "serve", "--port", str(port),
-                             "--ns", f"soak{uuid.uuid4().hex[:6]}"], env=env, cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    base, ws_url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws"
     stop = threading.Event()
     stats = [{"messages": 0, "errors": 0, "last_error": ""} for _ in range(clients)]
     samples: list[dict] = []
     request_errors = 0
-    try:
-        deadline = time.time() + READY_TIMEOUT_S
-        while True:
-            try:
-                status = _http(base, "/api/sim")
-                break
-            except OSError:
-                if proc.poll() is not None or time.time() > deadline:
-                    raise RuntimeError(f"server did not start: {proc.stderr.read().decode()[-1000:]}")
-                time.sleep(0.2)
-        robots = status["robots"]
-        plans = []
-        for k in range(clients):
-            rid = robots[k % len(robots)]
-            tables = [t.get("table") or t.get("name") for t in _http(base, f"/api/shm/{rid}")["tables"]]
-            plans.append(["status", "events", "scene3d", "camera/blue1/top", "camera/blue1/bottom"]
-                         + [f"shm/{rid}/{t}" for t in tables])
-        _http(base, "/api/sim/speed", {"factor": "max"})
-        _http(base, "/api/sim/play", {})
-        threading.Thread(target=_clients, args=(ws_url, plans, stop, stats), daemon=True).start()
-        t0 = time.time()
-        end = t0 + minutes * 60.0
-        while True:
-            now = time.time()
-            try:
-                sim = _http(base, "/api/sim")
-                samples.append({"t": now - t0, "sim_s": sim["sim_time_s"], **_proc(proc.pid)})
-            except OSError:
-                request_errors += 1
-            if now >= end or proc.poll() is not None:
-                break
-            time.sleep(min(sample_s, max(0.0, end - now)))
-        stop.set()
-        events = _http(base, "/api/events?limit=200")
-    finally:
-        stop.set()
-        proc.terminate()
-        proc.wait(timeout=30)
-    server_errors = 0
-    for ev in events:
-        if ev["level"] == "error" and ev.get("robot") and " stopped: " in ev["message"]:
-            LOG.add(ev["time_s"], ev["robot"], ev["message"].split(" stopped: ", 1)[1])
-        elif ev["level"] == "error":
-            server_errors += 1
+    with served("soak", READY_TIMEOUT_S) as srv:
+        try:
+            proc, base, ws_url, status = srv.proc, srv.base, srv.ws_url, srv.status
+            robots = status["robots"]
+            plans = []
+            for k in range(clients):
+                rid = robots[k % len(robots)]
+                tables = [t.get("table") or t.get("name") for t in http(base, f"/api/shm/{rid}")["tables"]]
+                plans.append(["status", "events", "scene3d", "camera/blue1/top", "camera/blue1/bottom"]
+                             + [f"shm/{rid}/{t}" for t in tables])
+            http(base, "/api/sim/speed", {"factor": "max"})
+            http(base, "/api/sim/play", {})
+            threading.Thread(target=_clients, args=(ws_url, plans, stop, stats), daemon=True).start()
+            t0 = time.time()
+            end = t0 + minutes * 60.0
+            while True:
+                now = time.time()
+                try:
+                    sim = http(base, "/api/sim")
+                    samples.append({"t": now - t0, "sim_s": sim["sim_time_s"], **_proc(proc.pid)})
+                except OSError:
+                    request_errors += 1
+                if now >= end or proc.poll() is not None:
+                    break
+                time.sleep(min(sample_s, max(0.0, end - now)))
+            events = http(base, "/api/events?limit=200")
+        finally:
+            stop.set()
+    server_errors = collect_faults(events)
     if proc.returncode not in (0, -15):
         server_errors += 1
     baseline_t = min(60.0, samples[-1]["t"] / 3)

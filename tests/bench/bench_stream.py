@@ -19,31 +19,16 @@ per client of the kind>` with kind in state, images, 3d.
 import asyncio
 import json
 import os
-import socket
-import subprocess
-import sys
 import time
-import urllib.request
-import uuid
-from pathlib import Path
 
 import numpy as np
 
-from harness import LOG
+from served import collect_faults, http, served
 
-ROOT = Path(__file__).resolve().parents[2]
-SERVER = Path(__file__).resolve().parent / "stream_server.py"
 QUICK = {"seconds": 0.5, "clients": 1, "rounds": 1, "speeds": "max"}  # tests/server/test_bench_faults.py
 READY_TIMEOUT_S = 60.0  # for the server to answer, and for a client to be told to start measuring
 CHANNELS = {"state": [("status", None), ("shm/blue1/dcm.sensor", 30)], "images": [("camera/blue1/top", 10)],
             "3d": [("scene3d", 30)]}
-
-
-def _http(url: str, path: str, body=None) -> dict:
-    req = urllib.request.Request(url + path, data=None if body is None else json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json"}, method="GET" if body is None else "POST")
-    with urllib.request.urlopen(req, timeout=30) as r:
-        return json.loads(r.read())
 
 
 async def _client(url: str, seconds: float, lat: dict, counts: dict, ready: asyncio.Event, channels: list):
@@ -100,14 +85,14 @@ async def _phase(base: str, ws_url: str, clients: int, seconds: float, channels:
     tasks = [asyncio.ensure_future(_client(ws_url, seconds, lat, counts, ready, channels)) for _ in range(clients)]
     await asyncio.sleep(1.5 if clients else 0.0)  # connect, get the geometry, let the camera start
     loop = asyncio.get_running_loop()
-    await loop.run_in_executor(None, _http, base, "/api/ball/place", {"x_m": -2.0, "y_m": 0.3, "vx_m_s": 1.2, "vy_m_s": 0.0})
-    s0, w0, c0 = await loop.run_in_executor(None, _http, base, "/api/sim"), time.perf_counter(), _cpu_s(pid)
+    await loop.run_in_executor(None, http, base, "/api/ball/place", {"x_m": -2.0, "y_m": 0.3, "vx_m_s": 1.2, "vy_m_s": 0.0})
+    s0, w0, c0 = await loop.run_in_executor(None, http, base, "/api/sim"), time.perf_counter(), _cpu_s(pid)
     ready.set()
     if tasks:
         await asyncio.gather(*tasks)
     else:
         await asyncio.sleep(seconds)
-    s1, w1, c1 = await loop.run_in_executor(None, _http, base, "/api/sim"), time.perf_counter(), _cpu_s(pid)
+    s1, w1, c1 = await loop.run_in_executor(None, http, base, "/api/sim"), time.perf_counter(), _cpu_s(pid)
     rtf = (s1["tick"] - s0["tick"]) * 0.01 / (w1 - w0)
     all_lat = np.concatenate([np.asarray(v) for v in lat.values()]) * 1000 if lat else np.full(1, np.nan)
     by_kind = {}
@@ -121,8 +106,8 @@ async def _phase(base: str, ws_url: str, clients: int, seconds: float, channels:
 def _measure(base: str, ws_url: str, pid: int, clients: int, rounds: int, seconds: float, channels: list,
              kinds: list, factor) -> dict:
     """Median figures over `rounds` of alternating 0, 1 and N-client phases at one sim speed."""
-    _http(base, "/api/sim/speed", {"factor": factor})
-    _http(base, "/api/sim/play", {})
+    http(base, "/api/sim/speed", {"factor": factor})
+    http(base, "/api/sim/play", {})
     time.sleep(1.0)
     # the phases alternate (0, 1, N, 0, 1, N, ...) so that load from other processes on the
     # machine affects all of them alike; each figure is the median over the rounds
@@ -130,7 +115,7 @@ def _measure(base: str, ws_url: str, pid: int, clients: int, rounds: int, second
     for _ in range(rounds):
         for n in runs:
             runs[n].append(asyncio.run(_phase(base, ws_url, n, seconds, channels, kinds, pid)))
-    _http(base, "/api/sim/pause", {})
+    http(base, "/api/sim/pause", {})
     results = {}
     for n, rs in runs.items():
         results[n] = r = {"rtf": float(np.median([x["rtf"] for x in rs])),
@@ -156,36 +141,16 @@ def run(seconds: float = 3.0, clients: int = 8, rounds: int = 4, streams: str = 
     every bit of streaming work costs simulation throughput)."""
     kinds = [name.strip() for name in streams.split(",")]
     channels = [c for name in kinds for c in CHANNELS[name]]
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl")
-    # the environment (TOUCHLINE_BENCH_FAULT included) passes to the server
-    proc = subprocess.Popen([sys.executable, str(SERVER), "serve", "--port", str(port),
-                             "--ns", f"bench{uuid.uuid4().hex[:6]}"], env=env, cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    base, ws_url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws"
     by_speed = {}
-    try:
-        deadline = time.time() + READY_TIMEOUT_S
-        while True:
-            try:
-                _http(base, "/api/sim")
-                break
-            except OSError:
-                if proc.poll() is not None or time.time() > deadline:
-                    raise RuntimeError(f"server did not start: {proc.stderr.read().decode()[-1000:]}")
-                time.sleep(0.2)
+    with served("bench", READY_TIMEOUT_S) as srv:
+        base, ws_url, proc = srv.base, srv.ws_url, srv.proc
         for speed in speeds.split(","):
             factor = "max" if speed.strip() == "max" else float(speed)
             by_speed[speed.strip()] = _measure(base, ws_url, proc.pid, clients, rounds, seconds, channels, kinds,
                                                factor)
-        _collect_faults(base)
+        collect_faults(http(base, "/api/events?limit=200"))
         print(f"load average during the run: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
               f"(other processes slow the simulation too)")
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
     parts = []
     for speed, results in by_speed.items():
         drop = lambda n: (1 - results[n]["rtf"] / results[0]["rtf"]) * 100  # noqa: E731
@@ -196,13 +161,6 @@ def run(seconds: float = 3.0, clients: int = 8, rounds: int = 4, streams: str = 
             parts += [f"{k}_p95_ms_{n}@{speed}={results[n]['by_kind'][k][1]:.1f}" for k in kinds]
             parts += [f"{k}_fps_{n}@{speed}={results[n]['by_kind'][k][2]:.1f}" for k in kinds]
     return "stream " + " ".join(parts)
-
-
-def _collect_faults(base: str) -> None:
-    """The server's robot faults (its error events "<robot> stopped: <error>") into the bench's log."""
-    for ev in _http(base, "/api/events?limit=200"):
-        if ev["level"] == "error" and ev.get("robot") and " stopped: " in ev["message"]:
-            LOG.add(ev["time_s"], ev["robot"], ev["message"].split(" stopped: ", 1)[1])
 
 
 if __name__ == "__main__":
