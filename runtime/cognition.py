@@ -42,7 +42,6 @@ from runtime.ports import Body, Camera
 from runtime.vision.frame import SCALE_A, SCALE_B
 from runtime.vision.head_transform import HEAD_PITCH, HEAD_YAW, HeadTransform
 from runtime.vision.vision import PERCEPT_TABLES, Vision, VisionParams, cleared, load_vision_params
-from runtime.world import world_model
 from runtime.world.world_model import WorldModel
 
 log = logging.getLogger(__name__)
@@ -50,8 +49,7 @@ log = logging.getLogger(__name__)
 READS = ("vcm.camera",)
 WRITES = ("vcm.camera", "vcm.image", "vcm.status") + PERCEPT_TABLES
 TABLES = tuple(dict.fromkeys(READS + WRITES))  # what a cognition loop needs on its blackboard
-# with a world model, the loop also reads what it reads and writes wcm (runtime/world/world_model.py)
-WORLD_READS, WORLD_WRITES = world_model.READS, world_model.WRITES
+# with a world model the loop also runs it, which declares its own tables (runtime/world/world_model.py)
 
 CAMERAS = ("top", "bottom")  # vcm.camera.select 0, 1
 PerceptSource = Callable[[str], Mapping[str, Mapping[str, Any]]]

@@ -27,12 +27,15 @@ The algorithm (shared/reference/upenn-runtime.md §8) and where we differ from t
   landmark at its centre (UPenn).
 - Lines (UPenn: goalie only, and only their direction mod 90 deg): each seen line's two ends are
   scored against the nearest straight field line (distance of both ends from it, and how far they
-  overshoot its ends), for every robot. Corners for every robot too (UPenn: goalie only).
+  overshoot its ends), for every robot, at `line_weight`. Corners for every robot too (UPenn:
+  goalie only), at `corner_weight` (pieces of the centre circle make false ones).
 - Resampling: when the effective sample size falls below `resample_ess` n, checked on every frame
   with an observation (the code's trigger; the paper resamples every 0.1 s whatever the weights,
   which only adds variance when the weights are even). Method: systematic (low-variance)
   resampling, the paper's stratified family, rather than the code's multinomial draws; same cost,
   less variance. The best particle keeps slot 0 (UPenn), noise (0.01 m, 2 deg, UPenn) on the rest.
+  The world model holds resampling for `settle_s` after an initialisation or an injection, so a
+  cloud of several clusters collects evidence before one false detection can drop a cluster.
 - Field bounds: a particle beyond the lines plus `margin_m` loses overshoot / `out_penalty_m` of
   log-weight and is clamped (UPenn).
 - The estimate is the weighted mean of the particles near the best one (UPenn: the best particle

@@ -89,7 +89,7 @@ class WorldModel:
         self._views: dict[str, dict[str, np.ndarray]] = {}
         self.updates = self.observations = self.dropped = self.resets = self.injections = 0
         self.odom_jumps = 0
-        self.last_reset = ""
+        self.last_reset = self.last_reset_why = ""
         self.mode = ""
         self.last_odometry: tuple[float, float, float] | None = None
         self.fall_count: float | None = None
@@ -149,9 +149,9 @@ class WorldModel:
     def _reset(self, t: float, why: str) -> None:
         self.agreement, self.lost_since = 1.0, None
         self.reset_time = t
-        if why not in PER_FRAME_RESETS or why != self.last_reset.split(" at ")[0]:
+        if why not in PER_FRAME_RESETS or why != self.last_reset_why:
             self.resets += 1   # the per-frame re-inits of initial and penalised count once
-        self.last_reset = f"{why} at {t:.2f} s"
+        self.last_reset, self.last_reset_why = f"{why} at {t:.2f} s", why
 
     # ---- inputs ----------------------------------------------------------------------------------
 
@@ -457,7 +457,7 @@ class WorldModel:
         })
         bb["wcm.status"].write_many({
             "filter": "particle", "mode": self.mode, "updates": self.updates, "observations": self.observations,
-            "dropped": self.dropped + getattr(self.ball, "dropped", 0), "resets": self.resets,
+            "dropped": self.dropped + self.ball.dropped, "resets": self.resets,
             "lastReset": self.last_reset, "resamples": pf.resamples, "ess": pf.ess(),
             "agreement": self.agreement, "injections": self.injections, "odomJumps": self.odom_jumps,
         })
