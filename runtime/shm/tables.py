@@ -18,6 +18,7 @@ TABLES: dict[str, TableSchema] = {}
 
 NUM_PLAYERS = 5  # SPL 2013: five robots per team (UPenn sizes gcm.game.penalty by nPlayers)
 FSM_STATE_WIDTH = 32
+FSM_LAST_WIDTH = 160  # "from -event-> to values" of a state machine's last transition
 
 
 def register(schema: TableSchema, replace: bool = False) -> TableSchema:
@@ -352,6 +353,12 @@ GCM_FSM = register(TableSchema("gcm", "fsm", (
     text("head_state", FSM_STATE_WIDTH, "current HeadFSM state"),
     text("motion_state", FSM_STATE_WIDTH, "current Motion state"),
     text("game_state", FSM_STATE_WIDTH, "current GameFSM state"),
+    # ---- Touchline additions (runtime/fsm.py): when each state began and the last transition taken
+    *(f for m, title in (("game", "GameFSM"), ("body", "BodyFSM"), ("head", "HeadFSM")) for f in (
+        scalar(f"{m}_since", "s", f"robot time the current {title} state was entered"),
+        scalar(f"{m}_count", "", f"{title} transitions since start"),
+        text(f"{m}_last", FSM_LAST_WIDTH, f"last {title} transition: from -event-> to, with its trigger values"),
+    )),
 ), "current state of each state machine"))
 
 # ---- mcm: motion ------------------------------------------------------------------------------------
