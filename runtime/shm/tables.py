@@ -442,5 +442,15 @@ MCM_MOTION = register(TableSchema("mcm", "motion", (
     scalar("standup_count", "", "successful get-ups since start"),
 ), "motion state machine and keyframe player"))
 
+MCM_US = register(TableSchema("mcm", "us", (
+    array("left", 10, "m", "left sonar readings, newest first (one per filter step: every 10th tick)"),
+    array("right", 10, "m", "right sonar readings, newest first"),
+    array("obstacles", 2, "0..10", "filtered obstacle count left, right: +0.5 per reading < 0.28 m, "
+          "-1 per reading > 0.50 m (UPenn UltraSound.lua)"),
+    array("free", 2, "", "1 where the side's count is 0 (nothing near), left, right"),
+    array("dSum", 2, "m", "change of the reading over the 10 kept (newest - oldest) left, right: < 0 approaching"),
+    array("distance", 2, "m", "latest reading left, right"),
+), "sonar obstacle filter (runtime/behaviour/sonar.py), run by the body FSM"))
+
 # The tables a robot's platform and runtime create for it by default.
 ROBOT_TABLES: tuple[str, ...] = tuple(TABLES)
