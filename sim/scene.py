@@ -21,6 +21,9 @@ Perception = Literal["off", "vision", "oracle"]
 PERCEPTION_HELP = ('the cognition loop: "off" (none: the robot sees nothing), "vision" (detectors on the '
                    'rendered camera images, ~17 ms of rendering per top frame) or "oracle" (percepts from '
                    'ground truth, no rendering)')
+BEHAVIOUR_HELP = ("behaviour (Game, Body and Head state machines, runtime/behaviour): it plays soccer on "
+                  "what its perception gives, so it needs perception \"oracle\" or \"vision\"; without it the "
+                  "robot stands and the dashboard drives it")
 
 
 class SceneInfo(Strict):
@@ -33,6 +36,8 @@ class SceneInfo(Strict):
     seed: int = Field(..., ge=0, le=2**31 - 1, description="seed of every random number in the run")
     perception: Perception = Field("off", description=f"every robot's {PERCEPTION_HELP}; a robot's own "
                                    "`perception` overrides it")
+    behaviour: bool = Field(False, description=f"every robot runs its {BEHAVIOUR_HELP}; a robot's own "
+                            "`behaviour` overrides it")
 
     @field_validator("field", "robot")
     @classmethod
@@ -61,6 +66,7 @@ class RobotPlacement(Strict):
     pose: tuple[float, float, float] = Field(..., description="x (m), y (m), heading (deg) in field coordinates")
     perception: Perception | None = Field(None, description=f"this robot's {PERCEPTION_HELP}; "
                                           "left out: the scene's")
+    behaviour: bool | None = Field(None, description=f"this robot runs its {BEHAVIOUR_HELP}; left out: the scene's")
 
     @property
     def robot_id(self) -> str:
@@ -98,6 +104,9 @@ class SceneConfig(Strict):
             if r.robot_id in seen:
                 raise ValueError(f"robot {r.robot_id} is placed twice")
             seen.add(r.robot_id)
+            if self.behaviour_of(r.robot_id) and self.perception_of(r.robot_id) == "off":
+                raise ValueError(f"robot {r.robot_id} runs behaviour but its perception is \"off\": behaviour "
+                                 "needs perception \"oracle\" or \"vision\" (set it in [scene] or on the robot)")
         return self
 
     def perception_of(self, robot_id: str) -> str:
@@ -105,6 +114,13 @@ class SceneConfig(Strict):
         for r in self.robots:
             if r.robot_id == robot_id:
                 return r.perception or self.scene.perception
+        raise KeyError(f"unknown robot {robot_id!r}")
+
+    def behaviour_of(self, robot_id: str) -> bool:
+        """Whether the robot runs behaviour: its own setting, else the scene's."""
+        for r in self.robots:
+            if r.robot_id == robot_id:
+                return self.scene.behaviour if r.behaviour is None else r.behaviour
         raise KeyError(f"unknown robot {robot_id!r}")
 
     def field_path(self) -> Path:

@@ -47,6 +47,7 @@ from runtime.motion import motion as motion_module, walk as walk_module
 from runtime.motion.motion import Motion
 from runtime.motion.walk import Walk
 from runtime.motion.walk_params import WalkParams
+from runtime.behaviour.behaviour import Behaviour
 from runtime.cognition import Cognition, PerceptSource
 from runtime.world.field_map import FieldMap
 from runtime.world.world_model import BLUE, RED, WorldModel
@@ -57,7 +58,7 @@ from sim.world import World
 
 # the GameController stand-in (`game_stand_in`) writes these until the behaviour issue's GameController
 READS: tuple[str, ...] = ()
-WRITES = ("gcm.game", "gcm.team")
+WRITES = ("gcm.game", "gcm.team", "gcm.fsm")  # gcm.fsm: created for behaviour before Motion
 
 # the tables the robot's modules declare they write, created on its blackboard
 SOFTWARE_TABLES = tuple(dict.fromkeys(motion_module.WRITES + walk_module.WRITES))
@@ -74,6 +75,7 @@ class RobotSoftware:
     blackboard: Blackboard | None
     cognition: Cognition | None = None
     perception: str = "off"
+    behaviour: Behaviour | None = None  # Game, Body and Head FSMs (`.fsms`), when the scene asks for it
     controller: Callable[[], None] = field(default=None, repr=False)  # the world controller: both loops
 
 
@@ -96,20 +98,25 @@ class Loops:
 def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    walk_params: WalkParams | None = None, perception: str = "off",
                    percepts: PerceptSource | None = None, field: FieldMap | None = None,
-                   seed: int = 0) -> RobotSoftware:
+                   seed: int = 0, behaviour: bool = False) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
     on the same blackboard, with the world model on `field` (its pose filter seeded by
-    (`seed`, robot index))."""
-    walk = Walk(robot, blackboard, params=walk_params)
-    motion = Motion(robot, blackboard, walk=walk)
-    runtime = RobotRuntime(robot.robot_id, robot, robot, blackboard)
-    runtime.add(motion)
-    cognition = None
+    (`seed`, robot index)); with `behaviour` the Game, Body and Head FSMs run before motion in
+    the main loop (they need perception)."""
     if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
     if perception == "oracle" and percepts is None:
         raise ValueError(f"{robot.robot_id}: perception 'oracle' needs a percept source")
+    if behaviour and perception == "off":
+        raise ValueError(f"{robot.robot_id}: behaviour needs perception 'oracle' or 'vision'")
+    if behaviour and "gcm.fsm" not in blackboard:
+        blackboard.create("gcm.fsm")  # before Motion, which writes its state there when it exists
+    walk = Walk(robot, blackboard, params=walk_params)
+    motion = Motion(robot, blackboard, walk=walk)
+    runtime = RobotRuntime(robot.robot_id, robot, robot, blackboard)
+    cognition = None
+    plays = None
     if perception != "off":
         if field is None:
             raise ValueError(f"{robot.robot_id}: a cognition loop needs the field map for its world model")
@@ -119,7 +126,11 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                            color=BLUE if robot.team == "blue" else RED, player=robot.number)
         cognition = Cognition(robot.robot_id, robot, robot, blackboard,
                               percepts=percepts if perception == "oracle" else None, world=world)
-    return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, runtime.tick)
+    if behaviour:
+        plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
+                                      rng=np.random.default_rng([seed, robot.index, 15])))
+    runtime.add(motion)
+    return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, runtime.tick)
 
 
 def game_stand_in(blackboard: Blackboard, team: str, number: int) -> None:
@@ -172,7 +183,8 @@ class InstalledSoftware:
                perception: str) -> RobotSoftware:
         percepts = oracle_source(self.world, rid) if perception == "oracle" else None
         software = build_software(self.world.robots[rid], board, walk_params, perception, percepts,
-                                  field=self.field_map, seed=self.world.scene.scene.seed)
+                                  field=self.field_map, seed=self.world.scene.scene.seed,
+                                  behaviour=self.world.scene.behaviour_of(rid))
         if software.cognition is not None:
             software.controller = Loops(self.world, software.runtime.tick, software.cognition)
         return software

@@ -102,7 +102,9 @@ def test_schema_introspection():
     robot = TABLES["wcm.robot"]
     assert robot.field("pose").shape == (3,) and "odomScale" in robot and "is_fall_down" in robot
     assert TABLES["gcm.game"].field("penalty").shape == (5,)
-    assert {TABLES["gcm.fsm"].field(n).dtype for n in TABLES["gcm.fsm"].field_names} == {"|S32"}
+    fsm = TABLES["gcm.fsm"]
+    assert {fsm.field(f"{m}_state").dtype for m in ("game", "body", "head", "motion")} == {"|S32"}
+    assert fsm.field("body_last").dtype == "|S160" and fsm.field("body_since").dtype == "<f8"
     for schema in TABLES.values():
         for fld in schema.fields:
             assert fld.desc and "\n" not in fld.desc, f"{schema.key}.{fld.name} needs a one-line description"
