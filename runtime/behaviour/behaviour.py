@@ -40,15 +40,15 @@ class Context:
     robot_id: str
     view: WorldView
     motion: Any  # runtime.motion.motion.Motion: request, set_velocity, walk_kick, set_fall_check
-    body_device: Body
+    body: Body  # the hardware port: head joints, LEDs, sonar, buttons
     blackboard: Any
     params: Any
     rng: np.random.Generator
     clock: Callable[[], float]
     fsm_table: Any = None
     goalie: bool = False
-    head: Fsm | None = None
-    body: Fsm | None = None
+    head: Fsm | None = None  # the Head FSM (bodyKick → headKick)
+    body_fsm: Fsm | None = None
     kickoff_time: float | None = None
     extra: dict = field(default_factory=dict)
 
@@ -80,14 +80,14 @@ class Behaviour:
             default_head, default_body = _default_builders(goalie)
             head_builder, body_builder = head_builder or default_head, body_builder or default_body
         ctx.head = head_builder(ctx)
-        ctx.body = body_builder(ctx)
+        ctx.body_fsm = body_builder(ctx)
         self.ctx = ctx
         self.view = view
         self.game = build_game_fsm(ctx)
-        self.fsms: dict[str, Fsm] = {"game": self.game, "body": ctx.body, "head": ctx.head}
+        self.fsms: dict[str, Fsm] = {"game": self.game, "body": ctx.body_fsm, "head": ctx.head}
 
     def tick(self) -> None:
         self.view.refresh()
         self.game.update()
-        self.ctx.body.update()
+        self.ctx.body_fsm.update()
         self.ctx.head.update()

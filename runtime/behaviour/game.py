@@ -66,15 +66,15 @@ class GameState(State):
     def entry(self, fsm: Fsm) -> None:
         ctx = self.ctx
         ctx.head.set_state(self.head)
-        ctx.body.set_state(self.body_state(fsm))
-        ctx.body_device.set_leds("chest", list(self.chest))
+        ctx.body_fsm.set_state(self.body_state(fsm))
+        ctx.body.set_leds("chest", list(self.chest))
         self.feet()
 
     def body_state(self, fsm: Fsm) -> str:
         return self.body
 
     def feet(self) -> None:
-        view, dev = self.ctx.view, self.ctx.body_device
+        view, dev = self.ctx.view, self.ctx.body
         dev.set_leds("foot_left", list(TEAM_LED.get(view.color, OFF)))
         dev.set_leds("foot_right", list(WHITE if view.kickoff else OFF))
 
@@ -123,7 +123,7 @@ class Playing(GameState):
 
     def entry(self, fsm: Fsm) -> None:
         super().entry(fsm)
-        self.ctx.body_device.set_leds("foot_right", list(OFF))
+        self.ctx.body.set_leds("foot_right", list(OFF))
 
 
 class Penalized(GameState):
