@@ -209,6 +209,7 @@ class UnpenalizedParams(Strict):
     speed_m_s: float = _f(0.0, 0.3, "m/s", "walk into the field at this speed")
     walk_in_s: float = _f(0.0, 60.0, "s", "for at most this long ...")
     inside_m: float = _f(0.0, 5.0, "m", "... or until this far inside the sideline")
+    sideline_y_m: float = _f(0.5, 10.0, "m", "the sidelines' |y| (9 x 6 m field: 3.0)")
 
 
 class SonarParams(Strict):
