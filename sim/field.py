@@ -28,6 +28,9 @@ from runtime.field import (  # noqa: F401 - the field's schema and geometry, re-
 LINE_THICKNESS = 0.001  # m, height of the line boxes; their top face is 1 mm above the carpet
 BALL_PRIORITY = 1       # contact priority: ball parameters win over carpet, posts, robots
 NET_PRIORITY = 2        # ... but the net's parameters win over the ball's
+# Geom group of what a line of sight passes through (the 1 mm line boxes, the translucent nets):
+# the oracle's ray casts leave this group out. 2 is still drawn by MuJoCo's default options.
+SEE_THROUGH_GROUP = 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -55,7 +58,7 @@ def _line(spec: mujoco.MjSpec, name: str, x: float, y: float, length: float, wid
         name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
         pos=[x, y, LINE_THICKNESS / 2], quat=[math.cos(half), 0, 0, math.sin(half)],
         size=[length / 2, width / 2, LINE_THICKNESS / 2],
-        contype=0, conaffinity=0, material="field_line",
+        contype=0, conaffinity=0, material="field_line", group=SEE_THROUGH_GROUP,
     )
 
 
@@ -159,7 +162,7 @@ def _add_goal(spec: mujoco.MjSpec, cfg: FieldConfig, sx: int, nx: str) -> None:
     for part, (pos, size) in nets.items():
         spec.worldbody.add_geom(
             name=f"{name}_net_{part}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size,
-            material="goal_net", priority=NET_PRIORITY, condim=3,
+            material="goal_net", priority=NET_PRIORITY, condim=3, group=SEE_THROUGH_GROUP,
             friction=[g.net_friction, 0.005, 0.0001],
             solref=[g.net_solref_timeconst_s, g.net_solref_dampratio],
         )

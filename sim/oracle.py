@@ -12,12 +12,12 @@ What is seen. An object is seen by a camera when at least `min_visible_fraction`
 points (ball: its centre and 4 points at 0.7 radius around it across the line of sight; a post:
 `post_samples` points along its axis; a corner: its vertex) are inside that camera's image and
 not occluded, and it is large enough in label A (`min_diameter_px`, `min_width_px`). Occlusion is
-a MuJoCo ray cast (`mj_ray`) from the camera to each point: a point is occluded when the first
+a MuJoCo ray cast (`mj_multiRay`, all of a percept's points at once) from the camera to each point: a point is occluded when the first
 opaque geom on the ray is neither the object itself nor beyond the point. Opaque: robots (other
 robots and the observer's own arms, legs and body: the bottom camera can see its own feet; only
 the observer's head, which holds the cameras, is excluded through mj_ray's `bodyexclude`), goal
-frames, the ball and the carpet; not opaque: the translucent nets and the 1 mm line boxes (the
-ray continues past them).
+frames, the ball and the carpet; not opaque: the translucent nets and the 1 mm line boxes, which
+the field puts in their own geom group (sim/field.py SEE_THROUGH_GROUP) that the rays leave out.
 
 Camera pose: MuJoCo's own camera pose (`data.cam_xpos/cam_xmat`), i.e. ground truth, not the
 HeadTransform from the measured joints and IMU. The oracle decides what is really in the image,
@@ -67,6 +67,7 @@ from pydantic import Field
 from runtime.config import Strict, load_config
 from runtime.motion import kinematics as K
 from runtime.shm.tables import MAX_LINES
+from sim.field import SEE_THROUGH_GROUP
 from runtime.vision.frame import SCALE_A, SCALE_B
 from runtime.vision.head_transform import HeadTransform
 from runtime.vision.labels import Label
@@ -80,7 +81,7 @@ ORACLE_STREAM = 0x6F7263  # third seed word of the oracle's generators ("orc"): 
 GOAL_UNKNOWN, GOAL_LEFT, GOAL_RIGHT, GOAL_BOTH = 0, 1, 2, 3  # vcm.goal.type
 CORNER_L, CORNER_T = 1, 2  # vcm.corner.type (detectCorner.lua: 1 for L, 2 for T)
 RIM_FRACTION = 0.7  # ball rim sample points at this fraction of the radius (inside the silhouette)
-MAX_PASS_THROUGH = 8  # translucent geoms a ray may pass before it counts as blocked
+OPAQUE = np.array([group != SEE_THROUGH_GROUP for group in range(6)], dtype=np.uint8)  # mj_ray geomgroup
 
 
 def _f(default: float, unit: str, lo: float, hi: float, description: str):
@@ -294,11 +295,6 @@ class OracleSource:
         m = world.model
         self.head_body = m.body(f"{robot_id}/Head").id
         self.ball_geom = m.geom("ball").id
-        # geoms a ray passes through: translucent nets and the flat line boxes
-        self.clear = np.zeros(m.ngeom, dtype=bool)
-        for g in range(m.ngeom):
-            name = m.geom(g).name
-            self.clear[g] = name.startswith("line_") or "_net_" in name
         cfg = world.field
         self.ball_radius = cfg.ball.radius_m
         self.post_top = cfg.goal.height_m + cfg.goal.crossbar_diameter_m
@@ -344,37 +340,35 @@ class OracleSource:
     # ------------------------------------------------------------ visibility
     def _unblocked(self, origin: np.ndarray, point: np.ndarray, targets: tuple[int, ...]) -> bool:
         """True when the first opaque geom on the ray origin -> point is a target or lies beyond the point."""
-        m, d = self.world.model, self.world.data
-        vec = point - origin
-        dist = float(np.linalg.norm(vec))
-        if dist < 1e-9:
-            return True
-        vec = vec / dist
-        start = origin.astype(float).copy()
-        travelled = 0.0
-        gid = np.zeros(1, dtype=np.int32)
-        for _ in range(MAX_PASS_THROUGH):
-            hit = mujoco.mj_ray(m, d, start, vec, None, 1, self.head_body, gid)
-            if hit < 0:
-                return True
-            travelled += hit
-            g = int(gid[0])
-            if g in targets or travelled >= dist - 1e-6:
-                return True
-            if not self.clear[g]:
-                return False
-            step = hit + 1e-4
-            start = start + step * vec
-            travelled += 1e-4
-        return False
+        return bool(self._unblocked_many(origin, np.asarray(point, float)[None, :], targets)[0])
+
+    def _unblocked_many(self, origin: np.ndarray, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
+        """`_unblocked` for (n, 3) world points at once: one mj_multiRay from the camera, leaving out
+        the see-through group (lines, nets) so the first hit is the first opaque geom."""
+        n = len(points)
+        if n == 0:
+            return np.zeros(0, dtype=bool)
+        vec = points - origin
+        dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        near = dist < 1e-9
+        vec = vec / np.where(near, 1.0, dist)[:, None]
+        gid = np.empty(n, dtype=np.int32)
+        hit = np.empty(n, dtype=float)
+        mujoco.mj_multiRay(self.world.model, self.world.data, np.asarray(origin, float), vec.reshape(-1), OPAQUE,
+                           1, self.head_body, gid, hit, None, n, float(dist.max()) + 1.0)
+        seen = near | (gid < 0) | (hit >= dist - 1e-6)
+        for t in targets:
+            seen |= gid == t
+        return seen
 
     def _seen(self, ht: HeadTransform, origin: np.ndarray, to_ground: np.ndarray, points: np.ndarray,
               targets: tuple[int, ...]) -> tuple[float, np.ndarray]:
         """(share of the world points seen, (n,) seen mask)."""
         g = points @ to_ground[:3, :3].T + to_ground[:3, 3]
         px, py = ht.pixel_of(g[:, 0], g[:, 1], g[:, 2])
-        inside = ht.in_image(px, py) & np.isfinite(px)
-        seen = np.array([bool(inside[i]) and self._unblocked(origin, points[i], targets) for i in range(len(points))])
+        seen = ht.in_image(px, py) & np.isfinite(px)
+        if seen.any():
+            seen[seen] = self._unblocked_many(origin, points[seen], targets)
         return float(seen.mean()), seen
 
     # ------------------------------------------------------------ noise
@@ -617,78 +611,84 @@ class OracleSource:
         return out
 
     # ------------------------------------------------------------ lines and the penalty spot
-    def _line_point_seen(self, ht, origin, w2g, g2w, xy_ground, max_range) -> bool:
-        """A ground-frame point of a field line: in the image, within range and unblocked."""
-        x, y = xy_ground
-        if math.hypot(x, y) > max_range:
-            return False
-        px, py = ht.pixel_of(x, y, self.line_z)
-        if not (np.isfinite(px) and ht.in_image(px, py)):
-            return False
-        world = g2w[:3, :3] @ np.array([x, y, self.line_z]) + g2w[:3, 3]
-        return self._unblocked(origin, world, ())
+    def _line_points_seen(self, ht, origin, g2w, xy: np.ndarray, max_range: float) -> np.ndarray:
+        """Ground-frame points (n, 2) of field lines: in the image, within range and unblocked."""
+        px, py = ht.pixel_of(xy[:, 0], xy[:, 1], self.line_z)
+        seen = np.isfinite(px) & ht.in_image(px, py) & (np.hypot(xy[:, 0], xy[:, 1]) <= max_range)
+        if seen.any():
+            g = np.column_stack([xy[seen], np.full(int(seen.sum()), self.line_z)])
+            seen[seen] = self._unblocked_many(origin, g @ g2w[:3, :3].T + g2w[:3, 3], ())
+        return seen
 
-    def _visible_runs(self, ht, origin, w2g, g2w, a, b, p) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The visible pieces (ground ends) of the ground-frame segment a-b."""
-        length = float(np.linalg.norm(b - a))
-        k = max(2, int(math.ceil(length / p.sample_step_m)) + 1)
-        ts = np.linspace(0.0, 1.0, k)
-        pts = a[None, :] + ts[:, None] * (b - a)[None, :]
-        # cheap cull first: in the image and in range (vectorised), then the ray casts
-        px, py = ht.pixel_of(pts[:, 0], pts[:, 1], self.line_z)
-        cand = np.isfinite(px) & ht.in_image(px, py) & (np.hypot(pts[:, 0], pts[:, 1]) <= p.max_range_m)
-        if not cand.any():
+    def _line_samples(self, step: float) -> tuple[np.ndarray, list[tuple[int, int, float]]]:
+        """Every straight field line sampled every `step` (field frame, (N, 2)) and per line
+        (first sample, number of samples, length); made once."""
+        if getattr(self, "_samples_step", None) != step:
+            pts, spans = [], []
+            for ln in self.lines:
+                a, b = np.array(ln.a, float), np.array(ln.b, float)
+                length = float(np.linalg.norm(b - a))
+                k = max(2, int(math.ceil(length / step)) + 1)
+                ts = np.linspace(0.0, 1.0, k)
+                spans.append((sum(len(q) for q in pts), k, length))
+                pts.append(a[None, :] + ts[:, None] * (b - a)[None, :])
+            self._samples, self._spans, self._samples_step = np.concatenate(pts), spans, step
+        return self._samples, self._spans
+
+    def _visible_runs(self, ht, origin, w2g, p) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The visible pieces (ground-frame ends) of every straight field line, line by line: all
+        samples projected and ray-cast at once, then each piece's ends refined by bisection (all
+        ends of all lines at once) towards where the line leaves the image, the range or the view."""
+        g2w = np.linalg.inv(w2g)
+        rot, shift = w2g[:2, :2], w2g[:2, 3]
+        samples, spans = self._line_samples(p.sample_step_m)
+        seen_all = self._line_points_seen(ht, origin, g2w, samples @ rot.T + shift, p.max_range_m)
+        if not seen_all.any():
             return []
-        seen = [bool(cand[i]) and self._line_point_seen(ht, origin, w2g, g2w, pts[i], p.max_range_m)
-                for i in range(k)]
-        runs, i = [], 0
-        while i < k:
-            if not seen[i]:
-                i += 1
+        seg_a, seg_b, t_in, t_out = [], [], [], []
+        for li, (s0, k, length) in enumerate(spans):
+            seen = seen_all[s0:s0 + k]
+            if not seen.any():
                 continue
-            j = i
-            while j + 1 < k and seen[j + 1]:
-                j += 1
-            runs.append([i, j])
-            i = j + 1
-        # one field line hidden in the middle (a robot) is still one line when the gap is short
-        merged = []
-        for r in runs:
-            if merged and (ts[r[0]] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
-                merged[-1][1] = r[1]
-            else:
-                merged.append(r)
-
-        def refine(t_in: float, t_out: float) -> float:  # bisection towards the last visible point
-            for _ in range(8):
-                mid = (t_in + t_out) / 2
-                if self._line_point_seen(ht, origin, w2g, g2w, a + mid * (b - a), p.max_range_m):
-                    t_in = mid
+            edges = np.diff(np.concatenate(([0], seen.astype(np.int8), [0])))
+            starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+            ts = np.linspace(0.0, 1.0, k)
+            # one field line hidden in the middle (a robot) is still one line when the gap is short
+            merged = [[int(starts[0]), int(stops[0])]]
+            for i, j in zip(starts[1:], stops[1:]):
+                if (ts[i] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
+                    merged[-1][1] = int(j)
                 else:
-                    t_out = mid
-            return t_in
-
-        out = []
-        for i, j in merged:
-            t0 = refine(ts[i], ts[i - 1]) if i > 0 else 0.0
-            t1 = refine(ts[j], ts[j + 1]) if j < k - 1 else 1.0
-            out.append((a + t0 * (b - a), a + t1 * (b - a)))
-        return out
+                    merged.append([int(i), int(j)])
+            a = rot @ np.array(self.lines[li].a, float) + shift
+            b = rot @ np.array(self.lines[li].b, float) + shift
+            for i, j in merged:
+                seg_a += [a, a]
+                seg_b += [b, b]
+                t_in += [ts[i], ts[j]]
+                t_out += [ts[i - 1] if i > 0 else 0.0, ts[j + 1] if j < k - 1 else 1.0]
+        seg_a, seg_b = np.array(seg_a), np.array(seg_b)
+        t_in, t_out = np.array(t_in), np.array(t_out)
+        open_end = t_in != t_out  # an end at the line's own end stays there
+        for _ in range(8):
+            mid = (t_in + t_out) / 2
+            ok = self._line_points_seen(ht, origin, g2w, seg_a + mid[:, None] * (seg_b - seg_a), p.max_range_m)
+            t_in = np.where(open_end & ok, mid, t_in)
+            t_out = np.where(open_end & ~ok, mid, t_out)
+        ends = seg_a + t_in[:, None] * (seg_b - seg_a)
+        return [(ends[2 * r], ends[2 * r + 1]) for r in range(len(ends) // 2)]
 
     def _line(self, ht, origin, w2g, u, n) -> dict:
         p = self.params.line
         out = empty_line()
-        g2w = np.linalg.inv(w2g)
-        rot, shift = w2g[:2, :2], w2g[:2, 3]
         found = []  # (true ground end 1, end 2)
-        for ln in self.lines:
-            a = rot @ np.array(ln.a) + shift
-            b = rot @ np.array(ln.b) + shift
-            for e1, e2 in self._visible_runs(ht, origin, w2g, g2w, a, b, p):
-                p1 = ht.pixel_of(e1[0], e1[1], 0.0, SCALE_A)
-                p2 = ht.pixel_of(e2[0], e2[1], 0.0, SCALE_A)
-                if math.hypot(float(p2[0] - p1[0]), float(p2[1] - p1[1])) >= p.min_length_px * ht.size_px(SCALE_A)[0] / 320:
-                    found.append((e1, e2))
+        runs = self._visible_runs(ht, origin, w2g, p)
+        if runs:
+            e = np.array(runs)  # (n, 2 ends, 2)
+            px, py = ht.pixel_of(e[:, :, 0], e[:, :, 1], 0.0, SCALE_A)
+            long_enough = np.hypot(px[:, 1] - px[:, 0], py[:, 1] - py[:, 0]) >= \
+                p.min_length_px * ht.size_px(SCALE_A)[0] / 320
+            found = [run for run, ok in zip(runs, long_enough) if ok]
         found.sort(key=lambda e: -float(np.linalg.norm(e[1] - e[0])))  # longest first, as detect_lines
         lines = []
         for rank, (e1, e2) in enumerate(found[:MAX_LINES]):

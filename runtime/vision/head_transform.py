@@ -155,12 +155,18 @@ class HeadTransform:
 
     def pixel_of(self, x, y, z=0.0, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(px, py) of ground-frame points; NaN for points behind the camera (may be outside the image)."""
-        p = np.stack(np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(z, float)), axis=-1)
-        pc = (p - self.camera_in_ground[:3, 3]) @ self.camera_in_ground[:3, :3]  # in the camera frame
-        depth = np.where(pc[..., 0] > 1e-9, pc[..., 0], np.nan)
+        m = self.camera_in_ground
+        dx = np.asarray(x, float) - m[0, 3]
+        dy = np.asarray(y, float) - m[1, 3]
+        dz = np.asarray(z, float) - m[2, 3]
+        # (p - c) @ R, the point in the camera frame, written out: no stacking of tiny arrays
+        forward = dx * m[0, 0] + dy * m[1, 0] + dz * m[2, 0]
+        left = dx * m[0, 1] + dy * m[1, 1] + dz * m[2, 1]
+        up = dx * m[0, 2] + dy * m[1, 2] + dz * m[2, 2]
+        depth = np.where(forward > 1e-9, forward, np.nan)
         f = self.focal_px(scale)
         cx, cy = self.centre_px(scale)
-        return cx - f * pc[..., 1] / depth, cy - f * pc[..., 2] / depth
+        return cx - f * left / depth, cy - f * up / depth
 
     def in_image(self, px, py, scale: float = 1.0) -> np.ndarray:
         w, h = self.size_px(scale)
