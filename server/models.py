@@ -24,8 +24,12 @@ class Status(BaseModel):
     shm_namespace: str = Field(description="namespace of this server's shared-memory tables")
 
 
+MAX_STEP_TICKS = 6000
+
+
 class StepRequest(Body):
-    ticks: int = Field(1, ge=1, le=100_000, description="number of 10 ms ticks to advance (pauses first)")
+    # at most a minute of game: a step blocks the request, and ten robots run near real time at best
+    ticks: int = Field(1, ge=1, le=MAX_STEP_TICKS, description="number of 10 ms ticks to advance (pauses first)")
 
 
 class SpeedRequest(Body):

@@ -72,6 +72,8 @@ def test_speed_range_and_errors(client):
     assert r.status_code == 422 and "factor" in r.json()["detail"]
     r = client.post("/api/sim/step", json={"ticks": 0})
     assert r.status_code == 422 and "ticks" in r.json()["detail"]
+    r = client.post("/api/sim/step", json={"ticks": 6001})  # more than a minute of game blocks too long
+    assert r.status_code == 422 and "6000" in r.json()["detail"]
     r = client.post("/api/sim/step", content=b"{not json", headers={"content-type": "application/json"})
     assert r.status_code == 422
     r = client.post("/api/sim/step", json={"tick": 3})

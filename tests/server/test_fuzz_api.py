@@ -19,6 +19,7 @@ from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import content_type_conformance, response_schema_conformance
 
 from server.app import create_app
+from server.models import MAX_STEP_TICKS
 from tests.server.live import Serve
 
 FUZZ_EXAMPLES = int(os.environ.get("TOUCHLINE_FUZZ_EXAMPLES", "20"))
@@ -59,8 +60,8 @@ def test_operation(method, path, mode, live, api_schema):
                 params[key] = ROBOT
         body = case.body
         if path == "/api/sim/step" and isinstance(body, dict) and type(body.get("ticks")) is int \
-                and 1000 < body["ticks"] <= 100_000:
-            body["ticks"] = 1000  # a valid step of up to 100,000 ticks takes minutes by design: time, not a fault
+                and 1000 < body["ticks"] <= MAX_STEP_TICKS:
+            body["ticks"] = 1000  # a valid step of up to a minute of game takes a while by design: time, not a fault
         case.call_and_validate(base_url=live.url, checks=CHECKS, timeout=60)
 
     try:

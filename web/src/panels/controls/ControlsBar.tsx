@@ -47,7 +47,7 @@ export default function ControlsBar() {
         Step
       </button>
       <span className="group">
-        <input data-testid="step-n" type="number" min={1} max={100000} value={n} onChange={(e) => setN(Number(e.target.value))} />
+        <input data-testid="step-n" type="number" min={1} max={6000} value={n} onChange={(e) => setN(Number(e.target.value))} />
         <button data-testid="step-n-button" onClick={() => call("/api/sim/step", { ticks: n })}>
           Step {n}
         </button>
