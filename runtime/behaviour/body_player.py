@@ -573,7 +573,8 @@ class Obstacle(S):
 
     def update(self, fsm):
         p, pl = self.pl.p.obstacle, self.pl
-        pl.motion.set_velocity(0.0, 0.0, 0.0)
+        close = pl.sonar.nearest_m() < pl.p.sonar.near_m
+        pl.motion.set_velocity(-p.back_speed_m_s if close else 0.0, 0.0, 0.0)
         t = fsm.time_in_state()
         values = {"us_left": pl.sonar.left, "us_right": pl.sonar.right, "t": t}
         clear = pl.sonar.left < p.clear_count and pl.sonar.right < p.clear_count

@@ -116,6 +116,8 @@ class ObstacleParams(Strict):
     clear_after_s: float = _f(0.0, 10.0, "s", "after standing this long ... (UPenn 1)")
     clear_count: float = _f(0.0, 10.0, "", "... both sonar counts below this: clear/continue (UPenn 4)")
     decide_after_s: float = _f(0.0, 10.0, "s", "still blocked this long: sidestep (bodyObstacleAvoid; UPenn 2: continue/timeout)")
+    back_speed_m_s: float = _f(0.0, 0.2, "m/s", "while the echo is nearer than the sonar's near threshold, back off this "
+                               "fast (designed: a walk does not stop at once; UPenn stops)")
 
 
 class AvoidParams(Strict):
