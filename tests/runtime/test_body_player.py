@@ -1,0 +1,217 @@
+"""The field player's Body FSM and the sonar filter without physics: the declared graph, the
+reference's thresholds and events with their trigger values, the scaled positions, the parameter
+file's errors, and UPenn's ultrasound filter rule on a real blackboard."""
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from runtime.behaviour import body_player as bp
+from runtime.behaviour.params import load_player_params
+from runtime.behaviour.sonar import SonarFilter
+from runtime.config import ConfigError
+from runtime.shm import Blackboard
+
+PARAMS = load_player_params()
+REQUIRED = ("bodyIdle", "bodyStart", "bodyStop", "bodyReady", "bodyReadyMove", "bodyPosition", "bodySearch",
+            "bodyChase", "bodyApproach", "bodyOrbit", "bodyKick", "bodyWalkKick", "bodyDribble",
+            "bodyGotoCenter", "bodyObstacle", "bodyObstacleAvoid", "bodyUnpenalized")
+
+
+class Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+class FakeBody:
+    def __init__(self):
+        self.sonar = (2.55, 2.55)
+
+    def sonar_m(self):
+        return self.sonar
+
+
+class FakeMotion:
+    def __init__(self):
+        self.requests, self.velocity, self.walk_kicks = [], (0.0, 0.0, 0.0), []
+
+    def request(self, state, **arg):
+        self.requests.append((state, arg))
+
+    def set_velocity(self, vx, vy, va):
+        self.velocity = (vx, vy, va)
+
+    def walk_kick(self, kind):
+        self.walk_kicks.append(kind)
+        return True
+
+
+def view(**kw):
+    v = SimpleNamespace(ball_x=1.0, ball_y=0.0, ball_r=1.0, ball_a=0.0, ball_age=0.0, ball_field=(0.0, 0.0),
+                        pose=(-2.0, 0.0, 0.0), attack_goal=(4.5, 0.0), defend_goal=(-4.5, 0.0),
+                        attack_bearing=0.0, defend_bearing=math.pi, ball_attack_bearing=0.0, attack_side=1.0,
+                        player=2, role=0.0, color=0, kickoff=True, game_state=3, penalised=False,
+                        motion_state="walk", is_fallen=False, walking=True, time=0.0)
+    v.__dict__.update(kw)
+
+    def to_robot(x, y):
+        px, py, pa = v.pose
+        dx, dy = x - px, y - py
+        return math.cos(pa) * dx + math.sin(pa) * dy, -math.sin(pa) * dx + math.cos(pa) * dy
+
+    v.to_robot = to_robot
+    return v
+
+
+def machine(**kw):
+    clock = Clock()
+    ctx = SimpleNamespace(view=view(**kw), motion=FakeMotion(), body=FakeBody(), blackboard=None, params=PARAMS,
+                          head=None, clock=clock, fsm_table=None)
+    return bp.build_player_fsm(ctx), ctx, clock
+
+
+def test_graph_has_every_state_and_the_2013_table():
+    fsm, _, _ = machine()
+    g = fsm.graph()
+    assert set(REQUIRED) <= set(g["states"]) and g["initial"] == "bodyIdle"
+    edges = {(t["from"], t["event"], t["to"]) for t in g["transitions"]}
+    for edge in (("bodyPosition", "approach", "bodyApproach"), ("bodyApproach", "walkKick", "bodyWalkKick"),
+                 ("bodySearch", "timeout", "bodyGotoCenter"), ("bodyObstacle", "continue", "bodyGotoCenter"),
+                 ("bodyOrbit", "done", "bodyApproach"), ("bodyKick", "fall", "bodyPosition")):
+        assert edge in edges and edge in bp.TRANSITIONS
+    # every state but those the Game FSM sets has a way out
+    sources = {s for s, _, _ in edges}
+    assert set(REQUIRED) - sources == {"bodyIdle", "bodyStop", "bodyReadyMove"}
+
+
+def test_position_fires_approach_with_its_trigger_values_at_rclose():
+    fsm, ctx, clock = machine()
+    fsm.set_state("bodyPosition")
+    fsm.update()
+    ctx.view.__dict__.update(ball_x=0.27, ball_y=0.02, ball_r=math.hypot(0.27, 0.02), ball_age=0.5)
+    clock.t = 0.1
+    fsm.update()
+    assert fsm.state == "bodyApproach"
+    last = fsm.history[-1]
+    assert last.event == "approach" and last.values["ball_r"] == pytest.approx(0.2707, abs=1e-3)
+    # a ball seen more than 1 s ago does not count, however near
+    fsm2, ctx2, clock2 = machine(ball_x=0.2, ball_r=0.2, ball_age=1.5)
+    fsm2.set_state("bodyPosition")
+    fsm2.update()
+    clock2.t = 0.1
+    fsm2.update()
+    assert fsm2.state == "bodyPosition"
+
+
+def test_approach_kicks_with_the_foot_on_the_balls_side_and_picks_the_kick_by_post_distance():
+    # ball 0.17 ahead, 0.04 right; robot 5 m from the posts -> standing kick, right foot
+    fsm, ctx, clock = machine(ball_x=0.17, ball_y=-0.04, ball_r=0.175, pose=(-0.5, 0.0, 0.0))
+    fsm.set_state("bodyApproach")
+    fsm.update()
+    clock.t = 0.01
+    fsm.update()
+    assert fsm.state == "bodyKick"
+    assert ctx.motion.requests[-1] == ("kick", {"kind": "front_right"})
+    # 3 m from the posts: the walk-kick, left foot
+    fsm, ctx, clock = machine(ball_x=0.17, ball_y=0.04, ball_r=0.175, pose=(1.5, 0.0, 0.0))
+    fsm.set_state("bodyApproach")
+    fsm.update()
+    clock.t = 0.01
+    fsm.update()
+    assert fsm.state == "bodyWalkKick"
+    fsm.update()
+    assert ctx.motion.walk_kicks == ["front_left"]
+
+
+def test_approach_sends_a_misaligned_ball_to_orbit():
+    fsm, ctx, clock = machine(ball_x=0.25, ball_y=0.0, ball_r=0.25, ball_attack_bearing=math.radians(40))
+    fsm.set_state("bodyApproach")
+    fsm.update()
+    clock.t = 0.01
+    fsm.update()
+    assert fsm.state == "bodyOrbit" and fsm.history[-1].event == "ballAlign"
+
+
+def test_roles_fall_back_to_the_player_number():
+    assert bp.role_of(view(player=2, role=0.0)) == bp.ATTACKER
+    assert bp.role_of(view(player=3, role=0.0)) == bp.DEFENDER
+    assert bp.role_of(view(player=4, role=-1.0)) == bp.SUPPORTER
+    assert bp.role_of(view(player=5, role=0.0)) == bp.DEFENDER2
+    assert bp.role_of(view(player=2, role=3.0)) == bp.SUPPORTER  # team play's role wins
+
+
+def test_home_positions_are_the_2013_table_scaled_to_9x6_and_rotated_for_red():
+    assert PARAMS.ready.ours.p2 == (-0.75, 0.0) and PARAMS.ready.ours.p3 == (-3.0, -1.125)
+    assert PARAMS.ready.theirs.p3 == (-2.625, 1.875)
+    fsm, ctx, _ = machine(player=3, kickoff=False, attack_side=-1.0)
+    state = fsm.states["bodyReadyMove"]
+    assert state.home() == (2.625, -1.875)
+    assert PARAMS.position.box_clamp_x_m == pytest.approx(2.2 * 1.5)
+    assert PARAMS.position.r_close_m == 0.28 and PARAMS.orbit.r_orbit_m == 0.15  # robot scale: unscaled
+
+
+def test_defender_stays_out_of_its_own_box():
+    fsm, ctx, _ = machine(player=3, ball_field=(-4.4, 0.0))
+    x, y = fsm.states["bodyPosition"].target(bp.DEFENDER)
+    assert x >= -PARAMS.position.box_clamp_x_m - 1e-9
+
+
+def test_obstacle_in_position_after_2_5_s_with_the_sonar_count_above_5():
+    fsm, ctx, clock = machine(player=3)
+    fsm.set_state("bodyPosition")
+    ctx.body.sonar = (0.25, 2.55)
+    for k in range(400):
+        clock.t = k * 0.01
+        fsm.update()
+        if fsm.state != "bodyPosition":
+            break
+    assert fsm.state == "bodyObstacle" and clock.t > 2.5
+    assert fsm.history[-1].values["us_left"] > 5.0
+    # standing in front of it: after 2 s still blocked -> sidestep away from the left
+    for k in range(400, 700):
+        clock.t = k * 0.01
+        fsm.update()
+        if fsm.state != "bodyObstacle":
+            break
+    assert fsm.state == "bodyObstacleAvoid"
+    clock.t += 0.5
+    fsm.update()
+    assert ctx.motion.velocity[1] < 0.0  # stepping right
+
+
+def test_bad_parameter_file_names_file_key_and_range(tmp_path):
+    text = (bp.load_player_params.__globals__["DEFAULT_FILE"]).read_text().replace("r_close_m = 0.28", "r_close_m = -1")
+    bad = tmp_path / "player.toml"
+    bad.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_player_params(bad)
+    msg = str(err.value)
+    assert "player.toml" in msg and "position.r_close_m" in msg and "0.05" in msg
+
+
+def test_sonar_filter_follows_upenn_and_writes_mcm_us():
+    body = FakeBody()
+    bb = Blackboard("r1", "testsonar", ("mcm.us",), reclaim=True)
+    try:
+        f = SonarFilter(body, bb, PARAMS.sonar)
+        body.sonar = (0.2, 0.4)  # left near: +0.5 per 10th tick; right in between: unchanged
+        for _ in range(100):
+            f.tick()
+        assert f.left == pytest.approx(5.0) and f.right == 0.0 and f.steps == 10
+        for _ in range(200):
+            f.tick()
+        assert f.left == 10.0  # clamped
+        body.sonar = (1.0, float("nan"))  # far: -1; invalid: slow decay (already 0)
+        for _ in range(30):
+            f.tick()
+        assert f.left == pytest.approx(7.0) and f.right == 0.0
+        us = bb["mcm.us"].read()
+        assert list(us["obstacles"]) == [pytest.approx(7.0), 0.0]
+        assert us["distance"][0] == pytest.approx(1.0) and us["left"][0] == pytest.approx(1.0)
+        assert us["dSum"][0] == pytest.approx(0.8)
+        assert list(us["free"]) == [0.0, 1.0]
+    finally:
+        bb.close()
