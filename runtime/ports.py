@@ -1,7 +1,7 @@
-"""The only two ways the runtime touches hardware: `Body` and `Camera`.
+"""The only ways the runtime touches hardware: `Body`, `Camera` and `Network`.
 
-`sim/` implements them on MuJoCo; a real NAO platform would implement them on the DCM and
-V4L2. Every value is a fresh numpy array (callers may keep or modify it). Units are in the
+`sim/` implements them on MuJoCo (and real UDP sockets for `Network`, sim/network.py); a real NAO
+platform would implement them on the DCM, V4L2 and its own UDP sockets. Every value is a fresh numpy array (callers may keep or modify it). Units are in the
 names: radians, rad/s, m/s², kg (FSRs, as NAOqi reports them), metres, seconds.
 Joint vectors are 22 long, in `runtime.nao.JOINT_NAMES` order.
 """
@@ -92,3 +92,18 @@ class Camera(ABC):
     @abstractmethod
     def image_yuyv(self, name: str) -> np.ndarray:
         """(height, width * 2) uint8: Y0 U Y1 V per pixel pair, as the NAO camera delivers."""
+
+
+class Network(ABC):
+    """The robot's UDP network: GameController packets now, team messages later (#16).
+
+    Both calls return at once: the robot's loops must never wait for the network."""
+
+    @abstractmethod
+    def receive(self, port: int) -> list[tuple[bytes, tuple[str, int]]]:
+        """Datagrams that arrived for this robot on UDP `port` since the last call, oldest first, with the
+        sender's (host, port). Never blocks."""
+
+    @abstractmethod
+    def send(self, data: bytes, address: tuple[str, int]) -> None:
+        """Send one datagram (never blocks; errors are counted, not raised)."""

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from runtime.gamecontroller.receiver import load_receiver_params
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
 from runtime.motion.walk_params import load_walk_params
@@ -43,7 +44,8 @@ LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_param
            "configs/server": load_dashboard_config, "configs/vision": load_vision_file,
            # files of a folder with another schema than the folder's: by their own path
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
-           "configs/world/localization.toml": load_localization_params}
+           "configs/world/localization.toml": load_localization_params,
+           "configs/gamecontroller/receiver.toml": load_receiver_params}
 
 
 def loader(path: Path):

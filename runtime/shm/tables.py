@@ -444,3 +444,40 @@ MCM_MOTION = register(TableSchema("mcm", "motion", (
 
 # The tables a robot's platform and runtime create for it by default.
 ROBOT_TABLES: tuple[str, ...] = tuple(TABLES)
+
+# ---- gcm.control: the GameController receiver's own counters (Touchline addition) -------------------
+# runtime/gamecontroller/receiver.py writes it; appended after ROBOT_TABLES was taken, so added to it here.
+
+GCM_CONTROL = register(TableSchema("gcm", "control", (
+    text("mode", FSM_STATE_WIDTH, "where gcm.game comes from: gamecontroller, fallback (buttons; none "
+         "heard for stale_s or never) or buttons (no network: UPenn's Webots mode)"),
+    scalar("heard", "", "1 while a GameController packet for our team arrived in the last stale_s"),
+    scalar("version", "", "control protocol version last heard: 0 none, 7 (2013) or 18"),
+    scalar("received", "", "datagrams read from the GameController port since start"),
+    scalar("accepted", "", "packets applied (right header, size, version and our team number in it)"),
+    scalar("ignored_size", "", "datagrams ignored: wrong length for their version, or truncated"),
+    scalar("ignored_header", "", "datagrams ignored: header is not RGme"),
+    scalar("ignored_version", "", "datagrams ignored: protocol version other than 7 and 18"),
+    scalar("ignored_team", "", "packets ignored: our team number is in neither team"),
+    scalar("errors", "", "network failures and packets with impossible values, e.g. state 9 (counted, never raised)"),
+    text("last_ignored", FSM_LAST_WIDTH, "why the last datagram was ignored, and its sender"),
+    text("last_source", FSM_STATE_WIDTH, "host:port of the GameController last heard"),
+    scalar("packet_number", "", "v18 packetNumber of the last packet (0 for v7)"),
+    scalar("gc_state", "", "state as sent: 0 initial .. 4 finished, 5 standby (gcm.game.state shows "
+           "standby as initial)"),
+    scalar("game_phase", "", "v7 secondaryState / v18 gamePhase: 0 normal, 1 shoot-out, 2 overtime, 3 timeout"),
+    scalar("set_play", "", "v18 setPlay: 0 none, 1 goal kick, 2 pushing free kick, 3 corner, 4 kick-in, 5 penalty kick"),
+    scalar("kicking_team", "", "as sent: v7 kick-off colour (2 drop ball) / v18 team number (255 none)"),
+    scalar("secondary_time", "s", "v18 secondaryTime (ready time, set-play timer)"),
+    scalar("team_index", "", "our place in the packet's teams: 0 or 1 (-1 before the first packet)"),
+    scalar("penalty", "", "this robot's penalty code (0 none; 15 manual, as set by the chest button)"),
+    scalar("penalty_secs", "s", "this robot's secsTillUnpenalised"),
+    scalar("return_version", "", "return packets sent in version 1 (to v7) or 4 (to v18); 0 none yet"),
+    scalar("returns_sent", "", "return packets sent since start"),
+    scalar("button_presses", "", "chest button presses seen (rising edges)"),
+    scalar("bumper_left", "", "both-left-bumper presses seen (rising edges): team colour toggles in initial"),
+    scalar("bumper_right", "", "both-right-bumper presses seen (rising edges): kick-off toggles in initial"),
+    scalar("lost", "", "times the GameController went silent for stale_s after being heard"),
+), "Touchline addition: the GameController receiver's mode, what it heard and ignored, and what it sent"))
+
+ROBOT_TABLES = ROBOT_TABLES + (GCM_CONTROL.key,)

@@ -1,0 +1,309 @@
+"""The simulated robots' network: real UDP sockets on the host, shared by every robot of the world.
+
+    hub = UdpHub()                        # binds 127.0.0.1:3838 (bind_host="0.0.0.0" for a GameController on the LAN)
+    net = hub.port("blue1")               # the robot's runtime.ports.Network
+    hub.on_return.append(gc.heard)        # RGrt datagrams on the GameController port (v7 returns)
+    hub.poll()                            # once per world tick, before the robots' loops
+    net.receive(hub.gc_port)              # what arrived for blue1 since its last call, oldest first
+    hub.close()
+
+On a real field every robot has its own network interface and sees every broadcast; here one
+process holds all robots, so the hub owns one socket per port, reads every pending datagram once per
+tick (`poll`, non-blocking) and queues a copy in every robot's inbox. An inbox is bounded
+(`inbox_size` per robot and port): when a robot does not read, the oldest datagram goes and is
+counted in `stats()["dropped"]`. Return packets (header RGrt) arriving on the GameController port
+are not for robots: they go to the `on_return` callbacks `(data, (host, port))` (the built-in
+GameController in v7 mode, where robots answer on 3838). With `return_port` (3939 for v18, or 0 for
+any free port) the hub also owns that port and hands everything arriving there to `on_return`;
+leave it None when a real GameController on this machine listens on 3939 itself.
+
+Sending goes through one unbound-port socket (`send_port`), broadcast allowed; errors are counted
+(`stats()["send_errors"]`, `last_error`), never raised, so a robot's loop never stops on the network.
+
+Determinism: a datagram sent in tick k must be seen by the robots in tick k. On Linux, loopback UDP
+is delivered inside `sendto` (measured: 20000 of 20000 datagrams of 16, 118 and 1400 bytes were
+readable by a non-blocking recvfrom straight after the send, for 127.0.0.1 and 0.0.0.0 binds, and a
+broadcast to 255.255.255.255 comes back to a 0.0.0.0 socket), but that is the kernel's choice, not
+a promise. So the hub counts datagrams it knows are on their way: `send` to one of its own ports on
+a local address expects one (from its own send port), and `expect(n)` announces n from anyone else;
+`poll` waits (select, at most `expect_timeout_s` wall time) until they are in, and counts the ones
+that did not come as `late` (they are delivered when they do). Nothing else waits.
+
+A port in use is one clear error (PortInUse), e.g. "UDP port 3838 is in use (another Touchline or
+GameController?): use --gc-port or --gamecontroller none".
+"""
+from __future__ import annotations
+
+import errno
+import select
+import socket
+import time
+from collections import deque
+from collections.abc import Callable
+
+from runtime.gamecontroller.packets import GC_PORT, RETURN_HEADER
+from runtime.ports import Network
+
+MAX_DATAGRAM = 65535
+ReturnCallback = Callable[[bytes, tuple[str, int]], None]
+
+
+class PortInUse(OSError):
+    """A UDP port the hub needs is taken by another process (or another hub)."""
+
+    def __init__(self, port: int, message: str):
+        super().__init__(errno.EADDRINUSE, message)
+        self.port = port
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
+class RobotNetwork(Network):
+    """One robot's view of the hub."""
+
+    def __init__(self, hub: UdpHub, robot_id: str):
+        self.hub = hub
+        self.robot_id = robot_id
+
+    def receive(self, port: int) -> list[tuple[bytes, tuple[str, int]]]:
+        return self.hub._take(self.robot_id, port)
+
+    def send(self, data: bytes, address: tuple[str, int]) -> None:
+        self.hub.send(data, address)
+
+    def __repr__(self) -> str:
+        return f"RobotNetwork({self.robot_id!r}, gc_port={self.hub.gc_port})"
+
+
+def _is_local(host: str) -> bool:
+    return host in ("localhost", "<broadcast>", "255.255.255.255") or host.startswith("127.")
+
+
+class UdpHub:
+    def __init__(self, bind_host: str = "127.0.0.1", gc_port: int = GC_PORT, *,
+                 return_port: int | None = None, inbox_size: int = 64,
+                 expect_timeout_s: float = 0.05, max_per_poll: int = 4096):
+        if inbox_size < 1:
+            raise ValueError(f"inbox_size must be >= 1, got {inbox_size}")
+        self.bind_host = bind_host
+        self.inbox_size = inbox_size
+        self.expect_timeout_s = expect_timeout_s
+        self.max_per_poll = max_per_poll
+        self.on_return: list[ReturnCallback] = []
+        self.closed = False
+        self._sockets: dict[int, socket.socket] = {}   # bound port -> socket
+        self._return_ports: set[int] = set()
+        self._inboxes: dict[str, dict[int, deque]] = {}
+        self._own_pending = 0   # datagrams our own send socket sent to one of our ports
+        self._any_pending = 0   # datagrams announced by expect()
+        self._stats = {"received": 0, "delivered": 0, "returns": 0, "ignored_on_return_port": 0,
+                       "sent": 0, "send_errors": 0, "receive_errors": 0, "late": 0, "callback_errors": 0}
+        self._dropped: dict[str, int] = {}
+        self.last_error = ""
+        self._tx: socket.socket | None = None
+        try:
+            self.gc_port = self._bind(gc_port, "GameController")
+            self.return_port = None if return_port is None else self._bind(return_port, "return")
+            if self.return_port is not None:
+                self._return_ports.add(self.return_port)
+            self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._tx.setblocking(False)
+            self._tx.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+            self._tx.bind((bind_host, 0))
+            self.send_port = self._tx.getsockname()[1]
+        except BaseException:
+            self.close()
+            raise
+
+    # ---- sockets --------------------------------------------------------------------------------------
+
+    def _bind(self, port: int, what: str) -> int:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.setblocking(False)
+            s.bind((self.bind_host, port))  # no SO_REUSEADDR: a second listener is an error, not a silent split
+        except OSError as err:
+            s.close()
+            if err.errno == errno.EADDRINUSE:
+                hint = {"GameController": "(another Touchline or GameController?): use --gc-port or "
+                                          "--gamecontroller none",
+                        "return": "(a GameController on this machine listens there for return packets?): "
+                                  "use --gamecontroller external, or another return port"}.get(
+                    what, "(another program?): choose another port")
+                raise PortInUse(port, f"UDP port {port} is in use {hint}") from None
+            if err.errno == errno.EADDRNOTAVAIL:
+                raise OSError(err.errno, f"cannot bind UDP {what} port {port}: {self.bind_host} is not an "
+                                         f"address of this machine (use 127.0.0.1 or 0.0.0.0)") from None
+            if err.errno == errno.EACCES:
+                raise OSError(err.errno, f"cannot bind UDP {what} port {port} on {self.bind_host}: "
+                                         f"permission denied (ports below 1024 need privileges)") from None
+            raise
+        bound = s.getsockname()[1]
+        self._sockets[bound] = s
+        for boxes in self._inboxes.values():
+            boxes[bound] = deque(maxlen=self.inbox_size)
+        return bound
+
+    def listen(self, port: int) -> int:
+        """Open one more port whose datagrams go to every robot (team messages, #16); the bound number."""
+        if self.closed:
+            raise RuntimeError("the UDP hub is closed")
+        if port and port in self._sockets:
+            return port
+        return self._bind(port, f"UDP {port}")
+
+    @property
+    def ports(self) -> tuple[int, ...]:
+        """Every bound port (robots can receive on those that are not return ports)."""
+        return tuple(self._sockets)
+
+    # ---- robots ---------------------------------------------------------------------------------------
+
+    def port(self, robot_id: str) -> RobotNetwork:
+        """The robot's Network; from now on it gets a copy of every datagram polled."""
+        if robot_id not in self._inboxes:
+            self._inboxes[robot_id] = {p: deque(maxlen=self.inbox_size) for p in self._sockets
+                                       if p not in self._return_ports}
+            self._dropped[robot_id] = 0
+        return RobotNetwork(self, robot_id)
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        return tuple(self._inboxes)
+
+    def _take(self, robot_id: str, port: int) -> list[tuple[bytes, tuple[str, int]]]:
+        boxes = self._inboxes.get(robot_id)
+        if boxes is None:
+            if self.closed:
+                return []
+            raise KeyError(f"robot {robot_id!r} has no port on this UDP hub; robots: {', '.join(self._inboxes)}")
+        box = boxes.get(port)
+        if box is None:
+            if self.closed:
+                return []
+            raise ValueError(f"no UDP port {port} on this hub for {robot_id}: robots receive on "
+                             f"{', '.join(map(str, boxes)) or '(none)'} (the GameController port is {self.gc_port})")
+        items = list(box)
+        box.clear()
+        return items
+
+    # ---- sending --------------------------------------------------------------------------------------
+
+    def send(self, data: bytes, address: tuple[str, int], expect: bool | None = None) -> None:
+        """Send one datagram from the hub's send socket; never raises. `expect` (default: the
+        destination is one of the hub's ports on a local address) makes the next `poll` wait for it."""
+        if self.closed or self._tx is None:
+            self._stats["send_errors"] += 1
+            self.last_error = f"send to {address}: the UDP hub is closed"
+            return
+        try:
+            self._tx.sendto(data, address)
+        except (OSError, TypeError, ValueError, OverflowError) as err:
+            self._stats["send_errors"] += 1
+            self.last_error = f"send to {address}: {err}"
+            return
+        self._stats["sent"] += 1
+        if expect is None:
+            expect = (address[1] in self._sockets
+                      and (_is_local(address[0]) or self.bind_host in ("0.0.0.0", address[0])))
+        if expect:
+            self._own_pending += 1
+
+    def expect(self, n: int = 1) -> None:
+        """Announce n datagrams sent to the hub by someone else (another socket of this process):
+        the next `poll` waits for them (at most expect_timeout_s)."""
+        self._any_pending += int(n)
+
+    # ---- receiving ------------------------------------------------------------------------------------
+
+    def poll(self) -> int:
+        """Read every pending datagram (non-blocking) and queue it for every robot, or hand it to the
+        return callbacks; wait briefly for expected ones. Returns the number of datagrams read."""
+        if self.closed:
+            return 0
+        n = self._drain()
+        deadline = None
+        while self._own_pending > 0 or self._any_pending > 0:
+            now = time.monotonic()
+            if deadline is None:
+                deadline = now + self.expect_timeout_s
+            if now >= deadline:
+                self._stats["late"] += self._own_pending + self._any_pending
+                self._own_pending = self._any_pending = 0
+                break
+            select.select(list(self._sockets.values()), [], [], deadline - now)
+            n += self._drain()
+        return n
+
+    def _drain(self) -> int:
+        n = 0
+        for port, s in self._sockets.items():
+            for _ in range(self.max_per_poll):
+                try:
+                    data, addr = s.recvfrom(MAX_DATAGRAM)
+                except BlockingIOError:
+                    break
+                except OSError as err:  # e.g. an ICMP error surfacing on the socket: count, go on
+                    self._stats["receive_errors"] += 1
+                    self.last_error = f"receive on {port}: {err}"
+                    break
+                n += 1
+                self._arrived(addr)
+                self._dispatch(port, data, (addr[0], addr[1]))
+        return n
+
+    def _arrived(self, addr) -> None:
+        if addr[1] == self.send_port and self._own_pending > 0:
+            self._own_pending -= 1
+        elif self._any_pending > 0:
+            self._any_pending -= 1
+
+    def _dispatch(self, port: int, data: bytes, addr: tuple[str, int]) -> None:
+        self._stats["received"] += 1
+        if port in self._return_ports or (port == self.gc_port and data[:4] == RETURN_HEADER):
+            if data[:4] != RETURN_HEADER:
+                self._stats["ignored_on_return_port"] += 1
+                return
+            self._stats["returns"] += 1
+            for callback in list(self.on_return):
+                try:
+                    callback(data, addr)
+                except Exception as err:  # noqa: BLE001 - a GameController bug must not stop the robots' network
+                    self._stats["callback_errors"] += 1
+                    self.last_error = f"on_return {callback!r}: {type(err).__name__}: {err}"
+            return
+        item = (data, addr)
+        for rid, boxes in self._inboxes.items():
+            box = boxes[port]
+            if len(box) == box.maxlen:
+                self._dropped[rid] += 1
+            box.append(item)
+            self._stats["delivered"] += 1
+
+    # ---- status and teardown --------------------------------------------------------------------------
+
+    def stats(self) -> dict:
+        """Counters since start: received, delivered (copies queued), dropped per robot, returns,
+        sent, send_errors, receive_errors, late, callback_errors, ignored_on_return_port."""
+        return {**self._stats, "dropped": dict(self._dropped), "gc_port": self.gc_port,
+                "return_port": self.return_port, "bind_host": self.bind_host, "last_error": self.last_error}
+
+    def close(self) -> None:
+        """Close every socket (the ports are free again at once). Safe to call twice."""
+        self.closed = True
+        for s in self._sockets.values():
+            s.close()
+        if self._tx is not None:
+            self._tx.close()
+        self.on_return.clear()
+
+    def __enter__(self) -> UdpHub:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (f"UdpHub({self.bind_host}:{self.gc_port}, return_port={self.return_port}, "
+                f"robots={len(self._inboxes)}, closed={self.closed})")
