@@ -17,6 +17,9 @@ GameController in v7 mode, where robots answer on 3838). With `return_port` (393
 any free port) the hub also owns that port and hands everything arriving there to `on_return`;
 leave it None when a real GameController on this machine listens on 3939 itself.
 
+Each port's socket asks for a 1 MiB receive buffer (`rcvbuf_bytes`, capped by net.core.rmem_max),
+room for a few thousand datagrams between two polls; beyond it the kernel drops them unseen.
+
 Sending goes through one unbound-port socket (`send_port`), broadcast allowed; errors are counted
 (`stats()["send_errors"]`, `last_error`), never raised, so a robot's loop never stops on the network.
 
@@ -83,13 +86,14 @@ def _is_local(host: str) -> bool:
 class UdpHub:
     def __init__(self, bind_host: str = "127.0.0.1", gc_port: int = GC_PORT, *,
                  return_port: int | None = None, inbox_size: int = 64,
-                 expect_timeout_s: float = 0.05, max_per_poll: int = 4096):
+                 expect_timeout_s: float = 0.05, max_per_poll: int = 4096, rcvbuf_bytes: int = 1 << 20):
         if inbox_size < 1:
             raise ValueError(f"inbox_size must be >= 1, got {inbox_size}")
         self.bind_host = bind_host
         self.inbox_size = inbox_size
         self.expect_timeout_s = expect_timeout_s
         self.max_per_poll = max_per_poll
+        self.rcvbuf_bytes = rcvbuf_bytes
         self.on_return: list[ReturnCallback] = []
         self.closed = False
         self._sockets: dict[int, socket.socket] = {}   # bound port -> socket
@@ -122,6 +126,9 @@ class UdpHub:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             s.setblocking(False)
+            # room for bursts between two polls (the default ~200 KiB holds ~270 small datagrams);
+            # the kernel caps it at net.core.rmem_max
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, self.rcvbuf_bytes)
             s.bind((self.bind_host, port))  # no SO_REUSEADDR: a second listener is an error, not a silent split
         except OSError as err:
             s.close()

@@ -126,7 +126,7 @@ class GameControl:
         self._chest = False
         self._left = False
         self._right = False
-        self._last_return = -math.inf
+        self._next_return = -math.inf
         self._write_all()
 
     # ---- the tick ---------------------------------------------------------------------------------
@@ -280,8 +280,11 @@ class GameControl:
     # ---- return packets ---------------------------------------------------------------------------
 
     def _maybe_return(self, now: float) -> None:
-        if self.params.send_returns and now - self._last_return >= self.params.return_period_s:
-            self._last_return = now
+        # on a fixed cadence (not "a period after the last one"), so the tick grid does not stretch it;
+        # 1 us of slack for clocks summed from 10 ms steps
+        if self.params.send_returns and now >= self._next_return - 1e-6:
+            period = self.params.return_period_s
+            self._next_return = self._next_return + period if now - self._next_return < period else now + period
             self._send_return(P.RETURN_ALIVE)
 
     def _send_return(self, message: int) -> None:
