@@ -353,13 +353,32 @@ def control_version(raw: bytes) -> int:
     raise PacketError("version", f"protocol version {found}, this receiver speaks 7 (2013) and 18")
 
 
+# where peek_control finds the two team numbers and the state (reference §2.1/§2.2, §3.1/§3.2)
+TEAM_NUMBER_OFFSETS = {7: (20, 68), 18: (18, 68)}
+STATE_OFFSET = {7: 9, 18: 10}
+
+
+def _sized_version(raw: bytes) -> int:
+    v = control_version(raw)
+    if len(raw) != CONTROL_SIZE[v]:
+        raise PacketError("size", f"{len(raw)} bytes, a v{v} packet is {CONTROL_SIZE[v]} bytes")
+    return v
+
+
+def peek_control(raw: bytes) -> tuple[int, tuple[int, int], int]:
+    """(version, (teams[0] number, teams[1] number), state) of a control packet, checked exactly as
+    parse_control checks it but without decoding the rest (~1 us instead of ~100 us): the receiver
+    filters every datagram with it and decodes only the newest one that is for its team."""
+    v = _sized_version(raw)
+    a, b = TEAM_NUMBER_OFFSETS[v]
+    return v, (raw[a], raw[b]), raw[STATE_OFFSET[v]]
+
+
 def parse_control(raw: bytes) -> GameControlData:
     """A control packet from its bytes; PacketError("size" | "header" | "version", detail) if it is
     not a v7 or v18 packet of the exact size."""
     raw = bytes(raw)
-    v = control_version(raw)
-    if len(raw) != CONTROL_SIZE[v]:
-        raise PacketError("size", f"{len(raw)} bytes, a v{v} packet is {CONTROL_SIZE[v]} bytes")
+    v = _sized_version(raw)
     if v == 7:
         vals = _V7.unpack(raw)
         (_, _, ppt, state, first_half, kick_off, secondary, drop_team, drop_time, secs) = vals[:10]

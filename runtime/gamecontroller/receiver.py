@@ -9,8 +9,9 @@ hands over what arrived since the last call):
   header "RGme", a version this receiver speaks (7 or 18), exactly that version's size, and our
   team number in one of the two teams; anything else is ignored and counted by reason in
   gcm.control (ignored_header, ignored_size, ignored_version, ignored_team; errors for network
-  failures and impossible values such as a state of 9). Accepted packets are applied in arrival
-  order, so the newest wins, and set gcm.game (state, kick-off, half, penalties, time, scores,
+  failures and impossible values such as a state of 9). These checks read only a few bytes
+  (packets.peek_control); of the packets that pass, the newest of the update is decoded and
+  applied (as UPenn keeps the newest), and sets gcm.game (state, kick-off, half, penalties, time, scores,
   players per team) and gcm.team (number, colour, player_id). The state STANDBY (v17+) is shown as
   initial in gcm.game.state (UPenn's GameFSM knows 0..4); gcm.control.gc_state keeps what was sent.
   gcm.team.color is the colour the packet gives our team: v7 teamColour (0 blue, 1 red), v18
@@ -127,6 +128,7 @@ class GameControl:
         self._left = False
         self._right = False
         self._next_return = -math.inf
+        self._written: dict[str, dict] = {"game": {}, "team": {}, "control": {}}  # what shm holds
         self._write_all()
 
     # ---- the tick ---------------------------------------------------------------------------------
@@ -142,8 +144,8 @@ class GameControl:
                 self.counts["errors"] += 1
                 self.last_ignored = f"network: {type(err).__name__}: {err}"[:150]
                 datagrams = ()
-            for data, addr in datagrams:
-                changed |= self._handle(data, addr, now)
+            if datagrams:
+                changed |= self._handle(datagrams, now)
         heard = self.heard(now)
         if not heard and self.mode == MODE_GC:
             self.counts["lost"] += 1
@@ -158,7 +160,9 @@ class GameControl:
         if changed:
             self._write_all()
         else:
-            self._game_w.write(gc_latency=self.game["gc_latency"])
+            if self.heard_at is not None:
+                self._game_w.write(gc_latency=self.game["gc_latency"])
+                self._written["game"]["gc_latency"] = self.game["gc_latency"]
             if sum(self.counts.values()) != counts_before:
                 self._write_control()
 
@@ -171,30 +175,47 @@ class GameControl:
 
     # ---- packets ----------------------------------------------------------------------------------
 
-    def _handle(self, data, addr, now: float) -> bool:
+    def _check(self, data, addr) -> bool:
+        """The receiver rules on one datagram, from its bytes alone; True if it is a packet for us."""
         self.counts["received"] += 1
         try:
-            packet = P.parse_control(data)
+            version, numbers, state = P.peek_control(data)
         except P.PacketError as err:
             self.counts[f"ignored_{err.reason}"] += 1
             self._ignored(f"{err}", addr)
             return False
-        except Exception as err:  # noqa: BLE001 - whatever arrives, the receiver goes on
+        except Exception as err:  # noqa: BLE001 - whatever arrives (not even bytes), the receiver goes on
             self.counts["errors"] += 1
             self._ignored(f"parser: {type(err).__name__}: {err}", addr)
             return False
-        idx = packet.team_index(self.team_number)
-        if idx is None:
+        if self.team_number not in numbers:
             self.counts["ignored_team"] += 1
-            self._ignored(f"team: teams {packet.teams[0].team_number} and {packet.teams[1].team_number}, "
-                          f"we are {self.team_number}", addr)
+            self._ignored(f"team: teams {numbers[0]} and {numbers[1]}, we are {self.team_number}", addr)
             return False
-        if packet.state not in P.STATE_NAMES or (packet.version == 7 and packet.state == P.STATE_STANDBY):
+        if state not in P.STATE_NAMES or (version == 7 and state == P.STATE_STANDBY):
             self.counts["errors"] += 1
-            self._ignored(f"value: state {packet.state} is not a v{packet.version} game state", addr)
+            self._ignored(f"value: state {state} is not a v{version} game state", addr)
             return False
-        self._apply(packet, idx, now)
         self.counts["accepted"] += 1
+        return True
+
+    def _handle(self, datagrams, now: float) -> bool:
+        """Check every datagram; decode and apply the newest packet for us (applying them all in
+        arrival order would leave the same gcm). True if one was applied."""
+        newest = None
+        for data, addr in datagrams:
+            if self._check(data, addr):
+                newest = (data, addr)
+        if newest is None:
+            return False
+        data, addr = newest
+        try:
+            packet = P.parse_control(data)
+        except Exception as err:  # noqa: BLE001 - peek_control passed it: cannot happen, but never raise
+            self.counts["errors"] += 1
+            self._ignored(f"parser: {type(err).__name__}: {err}", addr)
+            return False
+        self._apply(packet, packet.team_index(self.team_number), now)
         self.heard_at = now
         self.version = packet.version
         try:
@@ -336,19 +357,28 @@ class GameControl:
     # ---- shared memory ----------------------------------------------------------------------------
 
     def _write_all(self) -> None:
-        self._game_w.write_many(self.game)
-        self._team_w.write(number=float(self.team_number), color=float(self.colour), player_id=float(self.player))
+        """Write what changed since the last write (a 2 Hz packet mostly repeats the last one)."""
+        self._sync(self._game_w, self.game, self._written["game"])
+        self._sync(self._team_w, {"number": float(self.team_number), "color": float(self.colour),
+                                  "player_id": float(self.player)}, self._written["team"])
         self._write_control()
 
     def _write_control(self) -> None:
         own = self.game["penalty"][self.player - 1]
         source = "" if self.source is None else f"{self.source[0]}:{self.source[1]}"
-        self._control_w.write_many({
+        self._sync(self._control_w, {
             "mode": self.mode, "heard": float(self.mode == MODE_GC), "last_ignored": self.last_ignored,
             "last_source": source[:32], "penalty": own,
             **{k: float(v) for k, v in self.counts.items()},
             **{k: float(v) for k, v in self.control.items()},
-        })
+        }, self._written["control"])
+
+    @staticmethod
+    def _sync(writer, values: dict, written: dict) -> None:
+        changed = {k: v for k, v in values.items() if written.get(k) != v}
+        if changed:
+            writer.write_many(changed)
+            written.update({k: list(v) if isinstance(v, list) else v for k, v in changed.items()})
 
     def status(self) -> dict:
         """What the dashboard shows: mode, version heard, source, counters, the game as written."""

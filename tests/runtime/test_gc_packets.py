@@ -314,6 +314,7 @@ def test_return_packets_are_checked():
 def test_parse_never_raises_anything_but_packet_error():
     rng = random.Random(15)
     raw18, raw7 = fixture_v18()[0], fixture_v7()[0]
+    parsed = 0
     for _ in range(3000):
         kind = rng.randrange(3)
         if kind == 0:
@@ -322,12 +323,23 @@ def test_parse_never_raises_anything_but_packet_error():
             base = bytearray(raw18 if kind == 1 else raw7)
             for _ in range(rng.randrange(4)):
                 base[rng.randrange(len(base))] = rng.randrange(256)
-            raw = bytes(base[:rng.randrange(len(base) + 3)])
+            raw = bytes(base if rng.random() < 0.5 else base[:rng.randrange(len(base) + 3)])
         for parse in (P.parse_control, P.parse_return):
             try:
                 parse(raw)
             except P.PacketError as err:
                 assert err.reason in ("size", "header", "version")
+        # the receiver's cheap filter agrees with the full parser on every input
+        try:
+            d = P.parse_control(raw)
+        except P.PacketError as err:
+            with pytest.raises(P.PacketError) as info:
+                P.peek_control(raw)
+            assert (info.value.reason, info.value.detail) == (err.reason, err.detail)
+        else:
+            parsed += 1
+            assert P.peek_control(raw) == (d.version, (d.teams[0].team_number, d.teams[1].team_number), d.state)
+    assert parsed > 50   # the comparison saw valid packets too
 
 
 # ---- building refuses what does not fit ----------------------------------------------------------------
