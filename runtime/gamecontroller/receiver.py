@@ -30,6 +30,10 @@ the ball (wcm.ball x, y in mm, its age or -1); v7 -> RGrt v1 "alive" to (its hos
 With `network=None` (no GameController at all, UPenn's Webots mode) the robot starts in playing
 and only the buttons change the game (mode "buttons").
 
+It is the only writer of gcm.game, gcm.control and of gcm.team's number, color and player_id, and
+writes only the fields that changed since its last write (so a snapshot restore must restore its
+attributes with the tables, as for every module).
+
 State (picklable attributes): `game` (the gcm.game values), `colour`, `heard_at`, `version`,
 `source`, `counts` (the gcm.control counters), the buttons' last levels, the last return time.
 """
