@@ -194,3 +194,37 @@ def test_bound_to_all_interfaces_it_hears_loopback_and_broadcasts_come_back():
         got = [d for d, _ in net.receive(hub.gc_port)]
         # a machine without a broadcast route refuses the send: counted, never raised
         assert got == [b"broadcast"] or hub.stats()["send_errors"] == 1
+
+
+def test_a_packet_sent_in_a_world_tick_reaches_the_robot_in_that_tick():
+    """The lockstep chain: a GameController stand-in sends through the hub, the hub polls, the robot's
+    receiver reads, all in one World.step; gcm.game shows the packet of the very tick it was sent."""
+    import uuid
+
+    from runtime.gamecontroller.receiver import GameControl
+    from runtime.shm import Blackboard
+    from sim.world import World
+
+    with World("single") as world, UdpHub(gc_port=0) as hub, Blackboard("blue1", f"net{uuid.uuid4().hex[:8]}") as bb:
+        robot = world.robots[world.robot_ids[0]]
+        rx = GameControl(robot.robot_id, robot, bb, hub.port(robot.robot_id), 25, P.TEAM_BLUE, 1, port=hub.gc_port)
+        sent_at = {}
+
+        def gamecontroller():
+            k = world.tick
+            if k % 10 == 0:   # every 10 ticks the next state: initial, ready, set, playing, finished
+                d = P.GameControlData.default(18, (25, 26), state=min(k // 10, P.STATE_FINISHED))
+                hub.send(P.build_control(d), ("127.0.0.1", hub.gc_port))
+                sent_at[d.state] = robot.time_s()
+            hub.poll()
+
+        world.controllers["gamecontroller"] = gamecontroller   # runs before the robot's controller
+        world.controllers[robot.robot_id] = rx.update
+        seen = []
+        for _ in range(50):
+            world.step(1)
+            g = bb["gcm.game"].read()
+            seen.append((int(g["state"]), float(g["last_update"])))
+        assert [s for s, _ in seen[::10]] == [0, 1, 2, 3, 4]
+        assert all(t == sent_at[s] for s, t in seen[::10])      # applied in the tick it was sent
+        assert hub.stats()["late"] == 0 and rx.counts["accepted"] == 5 and not world.faults
