@@ -170,6 +170,8 @@ class GameControl:
             if sum(self.counts.values()) != counts_before:
                 self._write_control()
 
+    tick = update  # a main-loop module (runtime/robot.py) when the robot has no cognition loop
+
     def heard(self, now: float | None = None) -> bool:
         """A GameController packet for our team arrived at most stale_s ago."""
         if self.heard_at is None:
