@@ -421,6 +421,9 @@ class Position(S):
 
     def entry(self, fsm):
         self.pl.motion.request("walk")
+        head = getattr(self.pl.ctx, "head", None)
+        if head is not None and head.state == "headKick":
+            self.pl.set_head("headTrack")  # an approach that did not end in a kick
 
     def target(self, role: int) -> tuple[float, float]:
         v, pp, pl = self.v, self.pl.p.position, self.pl
@@ -674,10 +677,6 @@ class Approach(S):
         pl.foot = 1.0 if self.v.ball_y > 0.0 else -1.0
         pl.kick_choice = pl.choose_kick()
         pl.set_head("headKick")
-
-    def exit(self, fsm):
-        if fsm.state not in ("bodyKick", "bodyWalkKick", "bodyDribble"):
-            self.pl.set_head("headTrack")
 
     def update(self, fsm):
         v, a, pl = self.v, self.pl.p.approach, self.pl
