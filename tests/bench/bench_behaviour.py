@@ -61,6 +61,7 @@ class Timed:
         self.profile = profile
 
     def tick(self) -> None:
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         if self.profile is not None:
             self.profile.enable()
@@ -71,6 +72,7 @@ class Timed:
         else:
             self.module.tick()
         dt = time.perf_counter() - t0
+        self.clock.cpu += time.thread_time() - c0
         self.clock.acc += dt
         self.clock.parts[self.kind] += dt
 
@@ -79,17 +81,19 @@ class TickClock:
     """One robot's main-loop time per tick: behaviour + motion, and each on its own."""
 
     def __init__(self):
-        self.acc = 0.0
+        self.acc = self.cpu = 0.0
         self.parts = {"behaviour": 0.0, "motion": 0.0}
         self.samples: list[float] = []
+        self.cpu_samples: list[float] = []
         self.part_samples: dict[str, list[float]] = {"behaviour": [], "motion": []}
 
     def close_tick(self, keep: bool) -> None:
         if keep and self.acc > 0.0:
             self.samples.append(self.acc)
+            self.cpu_samples.append(self.cpu)
             for k, v in self.parts.items():
                 self.part_samples[k].append(v)
-        self.acc = 0.0
+        self.acc = self.cpu = 0.0
         for k in self.parts:
             self.parts[k] = 0.0
 
@@ -101,26 +105,33 @@ def game_scene(seed: int) -> SceneConfig:
     return SceneConfig(scene=info, ball=base.ball, robots=base.robots)
 
 
-def approach_outcomes(history: list[tuple[float, str]], t_end: float) -> tuple[int, int]:
+def approach_outcomes(history: list[tuple[float, str]], t_end: float,
+                      failures: list | None = None) -> tuple[int, int]:
     """(approaches counted, those followed by a kick within KICK_WINDOW_S); `history` is one
-    robot's (time, state entered) list. Entries later than t_end - window are not counted."""
+    robot's (time, state entered) list. Entries later than t_end - window are not counted. The
+    states a failed approach went through are appended to `failures`."""
     counted = kicked = 0
     for i, (t, state) in enumerate(history):
         if state != "bodyApproach" or t > t_end - KICK_WINDOW_S:
             continue
         counted += 1
+        path = []
         for t2, s2 in history[i + 1:]:
             if t2 - t > KICK_WINDOW_S:
                 break
             if s2 in ("bodyKick", "bodyWalkKick"):
                 kicked += 1
+                path = None
                 break
+            path.append(f"{s2.removeprefix('body')}@{t2 - t:.1f}")
+        if path is not None and failures is not None:
+            failures.append((t, path))
     return counted, kicked
 
 
 def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile | None) -> dict:
     scene = game_scene(seed)
-    out = {"ticks": [], "parts": {"behaviour": [], "motion": []}, "first_touch": math.nan, "approaches": 0, "kicks": 0, "falls": 0}
+    out = {"ticks": [], "cpu": [], "parts": {"behaviour": [], "motion": []}, "first_touch": math.nan, "approaches": 0, "kicks": 0, "falls": 0}
     with bench_world(scene) as world, install_software(world) as software:
         clocks, histories = {}, {}
         for rid in software:
@@ -148,10 +159,14 @@ def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile 
                 out["first_touch"] = world.time_s - t_whistle
         for c in clocks.values():
             out["ticks"].extend(c.samples)
+            out["cpu"].extend(c.cpu_samples)
             for k, v in c.part_samples.items():
                 out["parts"][k].extend(v)
+        out["failures"] = []
         for rid, hist in histories.items():
-            n, k = approach_outcomes(hist, world.time_s)
+            fails = []
+            n, k = approach_outcomes(hist, world.time_s, fails)
+            out["failures"] += [(rid, t, path) for t, path in fails]
             out["approaches"] += n
             out["kicks"] += k
         out["falls"] = sum(software[rid].motion.fall_count for rid in software)
@@ -180,10 +195,12 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
     wall0, cpu0 = time.monotonic(), time.process_time()
     ticks, touches, approaches, kicks, falls = [], [], 0, 0, 0
     parts: dict[str, list[float]] = {"behaviour": [], "motion": []}
+    cpu: list[float] = []
     prof = cProfile.Profile() if profile else None
     for i, seed in enumerate(seed_list):
         r = run_seed(seed, seconds, set_s, prof if i == 0 else None)
         ticks += r["ticks"]
+        cpu += r["cpu"]
         for k, v in r["parts"].items():
             parts[k] += v
         touches.append(r["first_touch"])
@@ -196,10 +213,17 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
               f"{_f(r['first_touch'], 2)} s, approaches {r['approaches']} -> kick within 15 s {r['kicks']}, "
               f"falls {r['falls']}")
         for rid, ((n, k), f) in sorted(r.get("per_robot", {}).items()):
-            print(f"    {rid:6s} approaches {n:3d} kicked {k:3d} falls {f}")
+            if n or f:
+                print(f"    {rid:6s} approaches {n:3d} kicked {k:3d} falls {f}")
+        for rid, t, path in r.get("failures", []):
+            print(f"    no kick: {rid} approach at {t:.1f} s, then {' '.join(path[:8]) or '(stayed)'}")
     arr = np.asarray(ticks) * 1e3
     p50 = float(np.median(arr)) if len(arr) else math.nan
     p95 = float(np.percentile(arr, 95)) if len(arr) else math.nan
+    c = np.asarray(cpu) * 1e3
+    if len(c):
+        print(f"behaviour: the same ticks in thread CPU time (what a busy machine's preemption does not inflate): "
+              f"p50 {_f(float(np.median(c)))} ms, p95 {_f(float(np.percentile(c, 95)))} ms")
     for k, v in parts.items():
         a = np.asarray(v) * 1e3
         if len(a):
