@@ -261,6 +261,12 @@ class Player:
         k = max_speed / (r + 0.1)
         self.walk(k * rx, k * ry, va, slow_for_sonar)
 
+    def note_kick(self, kind: str) -> None:
+        """The head's headKickFollow looks where this kick sends the ball (ctx.extra["kick_kind"])."""
+        extra = getattr(self.ctx, "extra", None)
+        if isinstance(extra, dict):
+            extra["kick_kind"] = kind
+
     def set_head(self, state: str) -> None:
         head = getattr(self.ctx, "head", None)
         if head is not None and state in head.states and head.state != state:
@@ -722,6 +728,7 @@ class Kick(S):
         pl = self.pl
         pl.motion.set_velocity(0.0, 0.0, 0.0)
         kind = "front_left" if self.v.ball_y > 0.0 else "front_right"
+        pl.note_kick(kind)
         pl.motion.request("kick", kind=kind)
         self.started = False
         pl.set_head("headKick")
@@ -750,6 +757,7 @@ class WalkKick(S):
 
     def entry(self, fsm):
         self.kind = "front_left" if self.v.ball_y > 0.0 else "front_right"
+        self.pl.note_kick(self.kind)
         self.accepted = False
         self.pl.set_head("headKick")
 
