@@ -3,7 +3,9 @@
 World: the default scene's two teams of five at their kick-off positions (blue kicks off), every
 robot with its whole software (cognition on oracle percepts with the world model; main loop:
 Game -> Body -> Head FSMs, then motion and walk), one world per seed (`--seeds`, default 7,8,9:
-seeds nobody tuned on). Each robot starts in set (standing); after `set_s` of set the bench writes
+seeds nobody tuned on). Each robot starts in set, penalised for 0.1 s and then not: the world
+model's manual placement (a robot placed by hand in set starts at its player's set position, which
+are the default scene's poses), as after a real game's ready. After `set_s` of set the bench writes
 "playing" into every robot's gcm.game (the kick-off whistle, as a GameController would) and the
 game runs `seconds` more.
 
@@ -47,6 +49,7 @@ TOUCH_M = 0.03
 TICK_P95_BAR_MS = 1.0
 APPROACH_KICK_BAR_PCT = 80.0
 SET, PLAYING = 2.0, 3.0
+PLACE_TICKS = 10  # penalised this long at the start of set (the world model sees it in 3 frames)
 
 QUICK = {"seeds": "7", "seconds": 3.0, "set_s": 0.5, "bars": "report"}
 
@@ -138,13 +141,19 @@ def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile 
             sw = software[rid]
             clock = clocks[rid] = TickClock()
             sw.runtime.modules[:] = [Timed(m, clock, profile) for m in sw.runtime.modules]
-            sw.blackboard["gcm.game"].write(state=SET)
+            # placed by hand in set: a penalty lifted in set puts the world model at the player's
+            # set position (the default scene's poses are those), as after a real game's ready
+            pen = [0.0] * 5
+            pen[int(sw.blackboard["gcm.team"].read()["player_id"]) - 1] = 15.0  # manual
+            sw.blackboard["gcm.game"].write(state=SET, penalty=pen)
             if sw.behaviour is not None:
                 hist = histories[rid] = []
                 sw.behaviour.fsms["body"].listeners.append(
                     lambda fsm, tr, hist=hist: hist.append((world.time_s, tr.target)))
-        set_ticks = round(set_s / TICK_S)
-        world.step(set_ticks)
+        world.step(PLACE_TICKS)
+        for rid in software:
+            software[rid].blackboard["gcm.game"].write(penalty=[0.0] * 5)
+        world.step(max(0, round(set_s / TICK_S) - PLACE_TICKS))
         for c in clocks.values():
             c.close_tick(False)
         for rid in software:
