@@ -20,7 +20,7 @@ A shot passing within `shot_time` stops the walk; at t_pass < `dive_lead` the go
 event carries the numbers that made it fire (t_pass, y_pass, speeds, distances).
 
 Reads:  wcm.ball (v_inf; the rest through ctx.view: wcm.ball, wcm.robot, wcm.goal, gcm, mcm.motion).
-Writes: motion commands (request, set_velocity, the walk's start/stop), ctx.kick_kind, head FSM
+Writes: motion commands (request, set_velocity, the walk's start/stop), ctx.extra["kick_kind"], head FSM
         states (headKick, headKickFollow); gcm.fsm.body_* through the Fsm.
 Params: configs/behaviour/goalie.toml (`GoalieParams`, runtime/behaviour/goalie_params.py).
 """
@@ -84,10 +84,6 @@ GOALIE_TRANSITIONS = (
 
 def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass
@@ -284,16 +280,24 @@ class BodyPositionGoalie(BodyState):
             va = self.p.walk.turn_gain * v.ball_a
         else:
             va = p.attack_turn_gain * v.attack_bearing
-        if math.hypot(rx, ry) < p.arrived_m:
-            rx = ry = 0.0
+        # at home and facing the ball: stand still with the feet together (a block or a dive can
+        # start at once; a walk must first finish its step); go again when home moves away
+        d = math.hypot(rx, ry)
+        facing = abs(va) < self.p.walk.turn_gain * math.radians(p.ready_bearing_deg)
+        if d < p.arrived_m and facing:
+            g.stop()
+            return
+        if g.stopped and d < p.resume_m and facing:
+            return
         g.walk_to_robot(rx, ry, va, self.p.walk.speed_gain, self.p.walk.max_speed_m_s)
 
 
 class BodyAnticipate(BodyState):
-    """A shot is coming: stand with the feet together and block or dive when it arrives."""
+    """A shot is coming: step sideways onto its line while there is time, then block (stand firm,
+    feet together) or dive when it arrives. Our blocks do not reach the ground beyond the feet, so
+    the legs in the ball's way are the save; the dive is for a ball passing just beside them."""
 
     def entry(self, fsm):
-        self.g.stop()
         self.calm_since: float | None = None
 
     def update(self, fsm):
@@ -308,8 +312,9 @@ class BodyAnticipate(BodyState):
                 if abs(shot.y_pass) < a.block_half_width_m:
                     g.dive_side = "block"
                     return "block", shot.values()
-                g.dive_side = "left" if shot.y_pass > 0.0 else "right"
-                return "dive", shot.values()
+                if abs(shot.y_pass) < a.dive_reach_m:
+                    g.dive_side = "left" if shot.y_pass > 0.0 else "right"
+                    return "dive", shot.values()
         else:
             if self.calm_since is None:
                 self.calm_since = t
@@ -317,7 +322,12 @@ class BodyAnticipate(BodyState):
                 return "done", {**shot.values(), "ball_r": self.v.ball_r}
         if t > a.timeout_s:
             return "timeout", {"t": t}
-        self.g.motion.set_velocity(0.0, 0.0, 0.0)
+        if shot.shot and abs(shot.y_pass) > a.block_half_width_m and shot.t_pass > a.stop_before_s:
+            # onto the ball's line (sideways only: the ball is about to arrive)
+            vy = _clamp(a.step_gain * shot.y_pass, -a.step_speed_m_s, a.step_speed_m_s)
+            g.walk(0.0, vy, 0.0)
+        else:
+            g.stop()
 
 
 class BodyDive(BodyState):
@@ -419,7 +429,9 @@ class BodyKick(BodyState):
 
     def entry(self, fsm):
         kind = "front_left" if self.v.ball_y > 0.0 else "front_right"
-        self.g.ctx.kick_kind = kind
+        extra = getattr(self.g.ctx, "extra", None)
+        if isinstance(extra, dict):
+            extra["kick_kind"] = kind  # headKickFollow looks where this kick sends the ball
         self.started = False
         self.g.motion.set_velocity(0.0, 0.0, 0.0)
         self.g.motion.request("kick", kind=kind)

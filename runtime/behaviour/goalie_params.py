@@ -48,7 +48,10 @@ class Position(Strict):
     face_attack_after_s: float = _p(8.0, 0.0, 60.0, "s", "ball unseen this long: turn toward the attacked goal "
                                     "instead of the ball (UPenn 8)")
     attack_turn_gain: float = _p(0.35, 0.0, 5.0, "1/s", "va = gain·attack_bearing then (UPenn 0.35)")
-    arrived_m: float = _p(0.05, 0.0, 0.5, "m", "within this of home the goalie only turns")
+    arrived_m: float = _p(0.08, 0.0, 0.5, "m", "within this of home, facing the ball, the goalie stands still, "
+                          "feet together (Touchline: ready to block at once)")
+    resume_m: float = _p(0.2, 0.0, 1.0, "m", "standing, it walks again when home is farther than this")
+    ready_bearing_deg: float = _p(15.0, 1.0, 90.0, "deg", "... or the ball's bearing beyond this")
     ball_close_m: float = _p(0.5, 0.05, 3.0, "m", "ball nearer than this (and seen): ballClose (UPenn 0.5)")
     ball_close_seen_s: float = _p(3.0, 0.0, 30.0, "s", "... seen within this (UPenn 3)")
     lost_after_s: float = _p(1.0, 0.0, 60.0, "s", "ballLost only after this long in the state (UPenn 1)")
@@ -67,7 +70,12 @@ class Anticipate(Strict):
     reach_line_m: float = _p(0.15, -1.0, 2.0, "m", "it must not stop before this robot-frame x (wcm.ball.v_inf)")
     dive_lead_s: float = _p(0.7, 0.0, 3.0, "s", "dive or block when the ball will pass within this")
     block_half_width_m: float = _p(0.1, 0.0, 1.0, "m", "passing nearer the middle than this: block (stand, "
-                                   "feet together); farther: dive to that side")
+                                   "feet together); farther: step toward it, then dive to that side")
+    dive_reach_m: float = _p(0.3, 0.0, 1.0, "m", "dive only for a ball passing nearer than this (farther, "
+                             "the block cannot reach it: keep stepping)")
+    step_gain: float = _p(3.0, 0.0, 20.0, "1/s", "sidestep vy = gain·y_pass while the shot comes")
+    step_speed_m_s: float = _p(0.18, 0.0, 0.4, "m/s", "sidestep speed limit")
+    stop_before_s: float = _p(0.5, 0.0, 3.0, "s", "stop stepping (feet together) when the ball passes within this")
     reach_m: float = _p(0.9, 0.1, 3.0, "m", "passing farther to the side than this: no dive (it is not a shot at "
                         "the goalie's goal)")
     calm_s: float = _p(0.6, 0.0, 10.0, "s", "no longer a shot for this long: done")

@@ -29,6 +29,7 @@ so every frame can see the ball; the scanning states ask for -1 (alternate), as 
 Reads:  wcm.ball, wcm.goal (through ctx.view), vcm.camera (torso height and tilt), mcm.motion
         (state, playing), Body (time, joint commands, joints and IMU for the fallback).
 Writes: Body HeadYaw/HeadPitch commands; vcm.camera.command; gcm.fsm.head_* through the Fsm.
+The kick kind for headKickFollow comes from ctx.extra["kick_kind"] (the body's bodyKick sets it).
 Params: configs/behaviour/head.toml (`HeadParams`, runtime/behaviour/head_params.py).
 """
 from __future__ import annotations
@@ -392,7 +393,8 @@ class HeadKickFollow(HeadState):
     """After a kick: the eyes follow where the ball went (ahead, or to the side after a side kick)."""
 
     def entry(self, fsm):
-        kind = str(getattr(self.h.ctx, "kick_kind", "") or "")
+        extra = getattr(self.h.ctx, "extra", None)
+        kind = str((extra or {}).get("kick_kind", "") if isinstance(extra, dict) else "")
         self.side = 1.0 if kind == "side_left" else -1.0 if kind == "side_right" else 0.0
         self.h.set_camera(-1)
 
