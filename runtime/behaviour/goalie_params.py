@@ -109,9 +109,9 @@ class Approach(Strict):
     x_target_m: float = _p(0.16, 0.0, 0.5, "m", "the ball's x in front of the robot to walk to (UPenn goalie 0.16; our "
                            "front kicks hit a ball at 0.17)")
     y_target_m: float = _p(0.06, 0.0, 0.2, "m", "... and its |y| (in front of the kicking foot; our kicks: 0.06)")
-    x_kick_m: float = _p(0.21, 0.05, 0.5, "m", "kick when ball x is below this (UPenn goalie 0.22)")
-    y_kick_min_m: float = _p(0.025, 0.0, 0.2, "m", "... and |ball y| above this (UPenn 0.02)")
-    y_kick_max_m: float = _p(0.095, 0.0, 0.3, "m", "... and below this (UPenn 0.05 for its feet; ours at 0.06)")
+    x_kick_m: float = _p(0.19, 0.05, 0.5, "m", "kick when ball x is below this (UPenn goalie 0.22)")
+    y_kick_min_m: float = _p(0.03, 0.0, 0.2, "m", "... and |ball y| above this (UPenn 0.02)")
+    y_kick_max_m: float = _p(0.08, 0.0, 0.3, "m", "... and below this (UPenn 0.05 for its feet; ours at 0.06)")
     r_far_m: float = _p(1.0, 0.1, 5.0, "m", "ballFar (UPenn goalie 1.0)")
     th_align_deg: float = _p(60.0, 1.0, 180.0, "deg", "ballAlign (back to orbit) beyond this (UPenn goalie 60°)")
     lost_s: float = _p(3.0, 0.1, 30.0, "s", "UPenn tLost 3")
