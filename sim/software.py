@@ -49,6 +49,7 @@ from runtime.motion.walk import Walk
 from runtime.motion.walk_params import WalkParams
 from runtime.behaviour.behaviour import Behaviour
 from runtime.cognition import Cognition, PerceptSource
+from runtime.gamecontroller.receiver import GameControl, load_receiver_params
 from runtime.world.field_map import FieldMap
 from runtime.world.world_model import BLUE, RED, WorldModel
 from runtime.robot import RobotRuntime
@@ -56,15 +57,17 @@ from runtime.shm import Blackboard
 from sim.robot import SimRobot
 from sim.world import World
 
-# the GameController stand-in (`game_stand_in`) writes these until the behaviour issue's GameController
 READS: tuple[str, ...] = ()
-WRITES = ("gcm.game", "gcm.team", "gcm.fsm")  # gcm.fsm: created for behaviour before Motion
+WRITES = ("gcm.fsm",)  # created for behaviour before Motion (gcm.game/team: the GameControl receiver)
+
+SPL_TEAMS = {"blue": 25, "red": 26}  # SPL team numbers when the scene gives none (UPenn's was 25)
 
 # the tables the robot's modules declare they write, created on its blackboard
 SOFTWARE_TABLES = tuple(dict.fromkeys(motion_module.WRITES + walk_module.WRITES))
 
 
 _private = itertools.count()
+COGNITION_PERIOD = 3  # ticks between GameController updates of a robot without a cognition loop (33 Hz)
 
 
 @dataclass
@@ -76,34 +79,47 @@ class RobotSoftware:
     cognition: Cognition | None = None
     perception: str = "off"
     behaviour: Behaviour | None = None  # Game, Body and Head FSMs (`.fsms`), when the scene asks for it
+    gamecontrol: GameControl | None = None  # GameController packets and buttons -> gcm (with a blackboard)
     controller: Callable[[], None] = field(default=None, repr=False)  # the world controller: both loops
 
 
 class Loops:
-    """A robot's world controller: its cognition loop on every `period`-th tick of the world's
-    grid (before the main loop of that tick), its main loop on every tick."""
+    """A robot's world controller: on every `period`-th tick of the world's grid (before the main
+    loop of that tick) its GameController receiver and then its cognition loop (UPenn's
+    run_cognition: GameControl.update() every frame), its main loop on every tick."""
 
-    def __init__(self, world: World, main: Callable[[], None], cognition: Cognition):
+    def __init__(self, world: World, main: Callable[[], None], cognition: Cognition | None = None,
+                 gamecontrol: GameControl | None = None, period: int | None = None):
         self.world = world
         self.main = main
         self.cognition = cognition
-        self.period = cognition.period_ticks
+        self.gamecontrol = gamecontrol
+        self.period = period or (cognition.period_ticks if cognition is not None else COGNITION_PERIOD)
 
     def __call__(self) -> None:
         if self.world.tick % self.period == 0:
-            self.cognition.update()
+            if self.gamecontrol is not None:
+                self.gamecontrol.update()
+            if self.cognition is not None:
+                self.cognition.update()
         self.main()
 
 
 def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    walk_params: WalkParams | None = None, perception: str = "off",
                    percepts: PerceptSource | None = None, field: FieldMap | None = None,
-                   seed: int = 0, behaviour: bool = False) -> RobotSoftware:
+                   seed: int = 0, behaviour: bool = False, network=None,
+                   team_number: int | None = None, gc_port: int | None = None,
+                   return_port: int | None = None) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
     on the same blackboard, with the world model on `field` (its pose filter seeded by
     (`seed`, robot index)); with `behaviour` the Game, Body and Head FSMs run before motion in
-    the main loop (they need perception)."""
+    the main loop (they need perception). With a blackboard the robot's GameController receiver
+    writes gcm.game/gcm.team: from packets on `network` (a runtime.ports.Network, e.g. a
+    sim.network.UdpHub's port, with the hub's `gc_port`/`return_port`) for SPL team
+    `team_number`, or with no network in UPenn's Webots mode (playing from the start; the
+    buttons change it)."""
     if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
     if perception == "oracle" and percepts is None:
@@ -117,10 +133,16 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
     runtime = RobotRuntime(robot.robot_id, robot, robot, blackboard)
     cognition = None
     plays = None
+    gamecontrol = None
+    if blackboard is not None:
+        returns = {18: return_port} if return_port else None
+        gamecontrol = GameControl(robot.robot_id, robot, blackboard, network,
+                                  SPL_TEAMS[robot.team] if team_number is None else team_number,
+                                  0 if robot.team == "blue" else 1, robot.number, load_receiver_params(),
+                                  port=gc_port or 3838, return_ports=returns)
     if perception != "off":
         if field is None:
             raise ValueError(f"{robot.robot_id}: a cognition loop needs the field map for its world model")
-        game_stand_in(blackboard, robot.team, robot.number)
         world = WorldModel(robot.robot_id, robot, blackboard, field,
                            rng=np.random.default_rng([seed, robot.index, 14]),
                            color=BLUE if robot.team == "blue" else RED, player=robot.number)
@@ -130,17 +152,8 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
         plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
                                       rng=np.random.default_rng([seed, robot.index, 15])))
     runtime.add(motion)
-    return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, runtime.tick)
-
-
-def game_stand_in(blackboard: Blackboard, team: str, number: int) -> None:
-    """gcm.team from the robot's team and number, and gcm.game "playing": what a GameController
-    will write (the behaviour issue); until then the robots' world models track at once."""
-    for table in ("gcm.game", "gcm.team"):
-        if table not in blackboard:
-            blackboard.create(table)
-    blackboard["gcm.team"].write(color=0.0 if team == "blue" else 1.0, player_id=float(number), number=1.0)
-    blackboard["gcm.game"].write(state=3.0, nplayers=5.0, half=1.0, kickoff=float(team == "blue"))
+    return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, gamecontrol,
+                         runtime.tick)
 
 
 def oracle_source(world: World, robot_id: str) -> PerceptSource:
@@ -154,9 +167,13 @@ class InstalledSoftware:
     """Every robot's software on one world, as the world's controllers."""
 
     def __init__(self, world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                 robots: list[str] | None = None):
+                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None):
         self.world = world
         self.namespace = namespace
+        self.network = network  # a sim.network.UdpHub, polled at the start of every tick, or None
+        self.teams = dict(SPL_TEAMS if teams is None else teams)
+        if network is not None and network.poll not in world.before_tick:
+            world.before_tick.append(network.poll)
         self._robots: dict[str, RobotSoftware] = {}
         self._taken: set[str] = set()
         self._private_ns: str | None = None
@@ -182,11 +199,18 @@ class InstalledSoftware:
     def _build(self, rid: str, board: Blackboard | None, walk_params: WalkParams | None,
                perception: str) -> RobotSoftware:
         percepts = oracle_source(self.world, rid) if perception == "oracle" else None
-        software = build_software(self.world.robots[rid], board, walk_params, perception, percepts,
+        robot = self.world.robots[rid]
+        hub = self.network
+        software = build_software(robot, board, walk_params, perception, percepts,
                                   field=self.field_map, seed=self.world.scene.scene.seed,
-                                  behaviour=self.world.scene.behaviour_of(rid))
-        if software.cognition is not None:
-            software.controller = Loops(self.world, software.runtime.tick, software.cognition)
+                                  behaviour=self.world.scene.behaviour_of(rid),
+                                  network=hub.port(rid) if hub is not None else None,
+                                  team_number=self.teams[robot.team],
+                                  gc_port=hub.gc_port if hub is not None else None,
+                                  return_port=getattr(hub, "return_port", None) if hub is not None else None)
+        if software.cognition is not None or software.gamecontrol is not None:
+            software.controller = Loops(self.world, software.runtime.tick, software.cognition,
+                                        software.gamecontrol)
         return software
 
     # a read-only mapping of robot id -> RobotSoftware
@@ -239,6 +263,8 @@ class InstalledSoftware:
         return new
 
     def close(self) -> None:
+        if self.network is not None and self.network.poll in self.world.before_tick:
+            self.world.before_tick.remove(self.network.poll)
         for rid, s in self._robots.items():
             if self.world.controllers.get(rid) == s.controller:
                 del self.world.controllers[rid]
@@ -254,9 +280,12 @@ class InstalledSoftware:
 
 
 def install_software(world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                     robots: list[str] | None = None) -> InstalledSoftware:
-    """Every robot of `world` (or those named) runs its software from the next tick on."""
-    return InstalledSoftware(world, namespace, walk_params, robots)
+                     robots: list[str] | None = None, network=None,
+                     teams: dict[str, int] | None = None) -> InstalledSoftware:
+    """Every robot of `world` (or those named) runs its software from the next tick on; with
+    `network` (a sim.network.UdpHub) their GameController receivers listen on it, for the SPL team
+    numbers `teams` ({"blue": 25, "red": 26} when not given)."""
+    return InstalledSoftware(world, namespace, walk_params, robots, network, teams)
 
 
 def close_software(software: InstalledSoftware) -> None:

@@ -74,6 +74,9 @@ class World:
         # robot id -> callable run at the start of every tick, before the servos take the
         # commands: the robot's main loop (e.g. RobotRuntime.tick)
         self.controllers: dict[str, Callable[[], None]] = {}
+        # run at the start of every tick, before the controllers: the network's delivery of what
+        # arrived (sim/network.py UdpHub.poll), a built-in GameController's packets before that
+        self.before_tick: list[Callable[["World"], None]] = []
         self.faults: list[tuple[float, str, str, str]] = []  # (time, robot, error, traceback)
         self.reset()
 
@@ -369,6 +372,8 @@ class World:
         m, d = self.model, self.data
         act = self.actuator_ids
         for _ in range(ticks):
+            for hook in self.before_tick:
+                hook(self)
             self._run_controllers()
             self.servo.advance()
             self._update_torque_limits()

@@ -316,11 +316,15 @@ def test_perception_is_per_scene_and_per_robot_and_off_by_default(tmp_path):
         load_scene(tmp_path / "bad.toml")
 
 
-def test_without_perception_the_main_loop_alone_is_the_controller(ns):
+def test_without_perception_only_the_main_loop_and_the_gamecontroller_receiver_run(ns):
     with World("single") as world, install_software(world, ns) as software:
         s = software["blue1"]
-        assert s.cognition is None and world.controllers["blue1"] == s.runtime.tick
+        loops = world.controllers["blue1"]
+        assert s.cognition is None and loops.cognition is None and loops.main == s.runtime.tick
+        assert loops.gamecontrol is s.gamecontrol is not None and loops.period == 3
         assert "vcm.image" not in s.blackboard
+    with World("single") as world, install_software(world) as software:  # no blackboard: no receiver
+        assert software["blue1"].gamecontrol is None and world.controllers["blue1"] == software["blue1"].runtime.tick
 
 
 def test_the_two_loops_share_no_python_objects_but_the_blackboard_and_ports(ns):

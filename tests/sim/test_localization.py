@@ -92,11 +92,13 @@ def test_a_kidnapped_robot_recovers(sideline_walker):
     assert error(world, software, "blue2")[0] < 0.3
     world.place_robot("blue2", -3.0, 0.5, 0.0)   # carried 3.4 m and turned by 90 degrees
     assert error(world, software, "blue2")[0] > 3.0
+    kidnapped = world.time_s
     log = run(world, software, "blue2", 16.0, lambda t: walk(software, "blue2", 0.0, 0.0, 0.35))
-    good = [e for e in log if e[1] < 0.4]
-    assert good, [round(e[1], 2) for e in log]
-    recovered = good[0][0]
-    assert all(e[1] < 0.5 for e in log if e[0] >= recovered + 2.0), [round(e[1], 2) for e in log]
+    # recovered: from when on the error stays below 0.5 m (the bench's measure: a first good
+    # sample may still be followed by a second or two of a competing cluster)
+    bad = [e[0] for e in log if e[1] >= 0.5]
+    recovered = bad[-1] if bad else kidnapped
+    assert recovered - kidnapped < 8.0 and log[-1][0] - recovered > 5.0, [round(e[1], 2) for e in log]
     assert software["blue2"].cognition.world.injections >= 1
 
 
