@@ -263,7 +263,10 @@ WCM_PARTICLE = register(TableSchema("wcm", "particle", (
     array("y", MAX_PARTICLES, "m", "particle field y"),
     array("a", MAX_PARTICLES, "rad", "particle heading"),
     array("w", MAX_PARTICLES, "", "particle log-weight (0 = best)"),
-), "the pose filter's particles"))
+    array("pxx", MAX_PARTICLES, "m^2", "position covariance xx of each hypothesis (the paper's filter; 0 for particles)"),
+    array("pyy", MAX_PARTICLES, "m^2", "position covariance yy of each hypothesis (0 for particles)"),
+    array("pxy", MAX_PARTICLES, "m^2", "position covariance xy of each hypothesis (0 for particles)"),
+), "the pose filter's particles (or the paper's filter's hypotheses: heading, position mean and covariance)"))
 
 WCM_BALL = register(TableSchema("wcm", "ball", (
     scalar("x", "m", "ball x relative to the robot"),

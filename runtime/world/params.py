@@ -11,6 +11,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from typing import Literal
+
 from pydantic import Field
 
 from runtime.config import Strict, load_config
@@ -32,9 +34,36 @@ class Pose(Strict):
     a_deg: float = _p(0.0, -360.0, 360.0, "deg", "heading in the own-half frame (0: towards the attacked goal)")
 
 
+FilterKind = Literal["particles", "rao_blackwellized"]
+
+
+class RaoBlackwellizedParams(Strict):
+    """The paper's filter (runtime/world/rb_filter.py): heading samples, each with a Gaussian
+    over the position. Its observation models, odometry noise, bounds and kidnap rules are the
+    particle filter's parameters above."""
+
+    n: int = Field(100, ge=1, le=1000, description="heading hypotheses (the paper: 200 particles); 100 matches "
+                   "the particle filter's accuracy with 200 (touchline bench localize --compare)",
+                   json_schema_extra={"unit": ""})
+    resample_period_s: float = _p(0.1, 0.0, 10.0, "s", "stratified resampling this often, whatever the weights "
+                                  "(the paper: every 0.1 s)")
+    heading_noise_deg: float = _p(1.0, 0.0, 45.0, "deg", "heading noise after resampling, so copies of a "
+                                  "hypothesis explore nearby headings")
+    process_noise_m: float = _p(0.005, 0.0, 1.0, "m", "position sd added to every covariance per frame with "
+                                "motion, on top of the odometry's share of the distance walked")
+    inject_sd_m: float = _p(0.3, 0.01, 5.0, "m", "position sd of an injected hypothesis (kidnap recovery)")
+
+
 class LocalizationParams(Strict):
     """One robot's pose filter."""
 
+    filter: FilterKind = Field("particles", description="pose filter: 'particles' (the 2013 code's particle "
+                               "filter) or 'rao_blackwellized' (the paper's filter)", json_schema_extra={"unit": ""})
+    filter_by_robot: dict[str, FilterKind] = Field(default_factory=dict, description="per robot id (e.g. "
+                                                   "blue2) a filter other than `filter`",
+                                                   json_schema_extra={"unit": ""})
+    rao_blackwellized: RaoBlackwellizedParams = Field(default_factory=RaoBlackwellizedParams,
+                                                      description="the paper's filter")
     n: int = Field(200, ge=10, le=1000, description="number of particles (UPenn world.n)",
                    json_schema_extra={"unit": ""})
     margin_m: float = _p(0.2, 0.0, 2.0, "m", "particles may leave the field lines by this much before they are "
@@ -116,6 +145,11 @@ class LocalizationParams(Strict):
                                      "(1 first) when we kick off")
     kickoff_theirs: list[Pose] = Field(default_factory=list, description="own-half set positions per player number "
                                        "when the opponents kick off")
+
+
+def filter_for(params: LocalizationParams, robot_id: str) -> str:
+    """The filter a robot uses: its entry in filter_by_robot, else `filter`."""
+    return params.filter_by_robot.get(robot_id, params.filter)
 
 
 def load_localization_params(path: str | os.PathLike[str] | None = None) -> LocalizationParams:

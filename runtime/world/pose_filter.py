@@ -271,10 +271,11 @@ class PoseFilter:
 
     # ---- upkeep ---------------------------------------------------------------------------------
 
-    def finish_frame(self, hold: bool = False) -> bool:
+    def finish_frame(self, hold: bool = False, t: float | None = None) -> bool:
         """Field bounds, non-finite particles, normalisation; resample if the weights have
         degenerated, unless `hold` (the weights keep collecting evidence, e.g. between two
-        clusters just after an initialisation). True if it resampled."""
+        clusters just after an initialisation). True if it resampled. `t` (robot time) is for
+        the paper's filter's resampling clock; this filter resamples on the weights."""
         p, f = self.params, self.field
         bad = ~(np.isfinite(self.x) & np.isfinite(self.y) & np.isfinite(self.a) & np.isfinite(self.w))
         if bad.any():

@@ -27,10 +27,15 @@ Per frame:
    poses consistent with this frame's observations (or uniform ones), at most once per
    `inject_cooldown_s`: sensor resetting, candidates that fit this frame's observations scored
    against all of them and against where the robot got lost (`_inject`). (UPenn has none.)
-6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle, wcm.ball (robot and
+6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle (with the paper's
+   filter each hypothesis' position covariance too), wcm.ball (robot and
    field frame), wcm.goal (attacked and defended goal, bearings, the ball's angle to the goal,
    time since each landmark was seen), wcm.status. The filter never writes a NaN pose: non-finite
    particles are dropped and, if all are bad, the filter re-initialises (counted in resets).
+
+The filter: `filter` in configs/world/localization.toml (per robot: `filter_by_robot`), the
+particle filter of the 2013 code (pose_filter.py) or the paper's Rao-Blackwellized filter
+(rb_filter.py); both offer the same interface, wcm.status.filter names the one in use.
 
 Sides: blue defends -x and red defends +x (the default scene's kick-off). Poses are in the field
 frame (runtime/field.py), so both teams' estimates compare directly with the ground truth.
@@ -50,8 +55,9 @@ import numpy as np
 from runtime.ports import Body
 from runtime.world.ball_filter import BallFilter
 from runtime.world.field_map import FieldMap
-from runtime.world.params import LocalizationParams, load_localization_params
+from runtime.world.params import LocalizationParams, filter_for, load_localization_params
 from runtime.world.pose_filter import PoseFilter, wrap
+from runtime.world.rb_filter import RaoBlackwellizedFilter
 
 READS = ("vcm.goal", "vcm.corner", "vcm.line", "vcm.ball", "vcm.image", "mcm.walk", "mcm.motion",
          "gcm.game", "gcm.team")
@@ -80,7 +86,10 @@ class WorldModel:
         self.blackboard = blackboard
         self.field = field
         self.params = params or load_localization_params()
-        self.filter = PoseFilter(field, self.params, rng if rng is not None else np.random.default_rng(0))
+        # the particle filter (the 2013 code) or the paper's Rao-Blackwellized filter: one interface
+        self.filter_kind = filter_for(self.params, robot_id)
+        make = RaoBlackwellizedFilter if self.filter_kind == "rao_blackwellized" else PoseFilter
+        self.filter = make(field, self.params, rng if rng is not None else np.random.default_rng(0))
         self.ball = ball_filter or BallFilter()
         self.color, self.player = color, player
         for table in WRITES:
@@ -251,7 +260,7 @@ class WorldModel:
             self._observe_ball_only(t)
         # just after an initialisation the clouds (two sidelines, a fall's headings) collect a
         # second's evidence before resampling may drop one: one false corner must not decide
-        pf.finish_frame(hold=t - self.reset_time < p.settle_s)
+        pf.finish_frame(hold=t - self.reset_time < p.settle_s, t=t)
         self.pose, std, cov = pf.estimate()
         if not _finite(*self.pose, *std, *cov):
             self._init_sidelines(t, "non-finite estimate")
@@ -428,6 +437,9 @@ class WorldModel:
             part.view("y")[:n] = pf.y
             part.view("a")[:n] = pf.a
             part.view("w")[:n] = pf.w
+            for name in ("pxx", "pyy", "pxy"):   # the paper's filter's Gaussians; particles have none
+                cov = getattr(pf, name, None)
+                part.view(name)[:n] = 0.0 if cov is None else cov
         ball = self.ball.fields(t)
         c, s = math.cos(a), math.sin(a)
         bx, by = x + c * ball["x"] - s * ball["y"], y + s * ball["x"] + c * ball["y"]
@@ -456,7 +468,7 @@ class WorldModel:
             "since_ball": since["ball"],
         })
         bb["wcm.status"].write_many({
-            "filter": "particle", "mode": self.mode, "updates": self.updates, "observations": self.observations,
+            "filter": self.filter_kind, "mode": self.mode, "updates": self.updates, "observations": self.observations,
             "dropped": self.dropped + self.ball.dropped, "resets": self.resets,
             "lastReset": self.last_reset, "resamples": pf.resamples, "ess": pf.ess(),
             "agreement": self.agreement, "injections": self.injections, "odomJumps": self.odom_jumps,

@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from runtime.world import world_model
+from runtime.world.params import load_localization_params
 from runtime.world.pose_filter import wrap
 from sim.scene import SceneConfig
 from sim.software import install_software
@@ -49,6 +51,15 @@ def walk(software, rid, vx=0.0, vy=0.0, va=0.0):
     m.set_velocity(vx, vy, va)
 
 
+FILTERS = ("particles", "rao_blackwellized")
+
+
+def use_filter(monkeypatch, kind):
+    """Every world model built from here on uses filter `kind` (localization.toml's `filter`)."""
+    params = load_localization_params().model_copy(update={"filter": kind})
+    monkeypatch.setattr(world_model, "load_localization_params", lambda: params)
+
+
 @pytest.fixture
 def sideline_walker():
     """blue2 on the right sideline of blue's half (x = -2.25, y = -3), facing in: where its
@@ -60,8 +71,20 @@ def sideline_walker():
     world.close()
 
 
-def test_a_walking_robot_converges_from_the_sidelines(sideline_walker):
-    world, software = sideline_walker
+@pytest.fixture(params=FILTERS)
+def walker_with_filter(request, monkeypatch):
+    """The sideline walker with each pose filter."""
+    use_filter(monkeypatch, request.param)
+    world = World(oracle_scene([("blue", 2, (-2.25, -3.0, 90.0))]))
+    software = install_software(world)
+    assert software["blue2"].blackboard["wcm.status"].read()["filter"] == request.param
+    yield world, software
+    software.close()
+    world.close()
+
+
+def test_a_walking_robot_converges_from_the_sidelines(walker_with_filter):
+    world, software = walker_with_filter
     wm = software["blue2"].cognition.world
     assert wm.filter.estimate()[1][1] > 2.0  # starts split between both sidelines
 
@@ -86,8 +109,8 @@ def test_a_walking_robot_converges_from_the_sidelines(sideline_walker):
     assert status["mode"] == "tracking" and status["observations"] > 100 and status["injections"] == 0
 
 
-def test_a_kidnapped_robot_recovers(sideline_walker):
-    world, software = sideline_walker
+def test_a_kidnapped_robot_recovers(walker_with_filter):
+    world, software = walker_with_filter
     run(world, software, "blue2", 6.0, lambda t: walk(software, "blue2", 0.1, 0.0, 0.0))
     assert error(world, software, "blue2")[0] < 0.3
     world.place_robot("blue2", -3.0, 0.5, 0.0)   # carried 3.4 m and turned by 90 degrees
