@@ -66,6 +66,7 @@ kidnaps not recovered; falls: over every robot and mode; update_ms: mean and p95
 of every mode; a mode not run gives nan).
 """
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -75,6 +76,9 @@ import typer
 
 from harness import bench_world
 from runtime.motion.walk import pose_relative, wrap
+from runtime.shm.blackboard import Blackboard
+from runtime.world.params import load_localization_params
+from runtime.world.world_model import READS as WORLD_READS, WorldModel
 from sim.scene import BallPlacement, RobotPlacement, SceneConfig, SceneInfo, load_scene
 from sim.software import install_software
 from sim.world import World
@@ -113,6 +117,9 @@ SEED_STREAM = 0x6C6F63  # "loc"
 
 # options of a run of a few seconds (tests/server/test_bench_faults.py): oracle only
 QUICK = {"seconds": 4.0, "modes": "oracle", "robots": 2}
+FILTERS = (("pf", "particles"), ("rb", "rao_blackwellized"))
+SWEEP = (25, 50, 100, 200)
+MATCH_TOLERANCE = 0.05  # rb_n_for_pf_accuracy: mean position error within 5 % of the particle filter's
 
 
 # ============================================================== pure logic (tests/sim/test_bench_localize.py)
@@ -220,20 +227,59 @@ class Track:
     down: bool = False
     falls_motion: int = 0
     status_updates: int | None = None  # the world model's own count (wcm.status.updates) at the end
+    variants: dict = field(default_factory=dict)  # --compare: name -> Shadow
 
     @property
     def falls(self) -> int:
         return max(self.falls_truth, self.falls_motion)
 
 
-def _wrap_update(track: Track, software) -> None:
-    """Time the world model's per-frame update and keep its estimate (wcm.robot.pose) after it."""
+@dataclass
+class Shadow:
+    """--compare: a second world model of a robot, with another filter, on a shadow blackboard."""
+
+    name: str          # e.g. rb100
+    kind: str          # particles | rao_blackwellized
+    n: int
+    world: WorldModel
+    update_s: list = field(default_factory=list)
+    est: list = field(default_factory=list)
+
+
+def variant_params(kind: str, n: int):
+    """localization.toml with filter `kind` at n particles / hypotheses."""
+    p = load_localization_params()
+    if kind == "particles":
+        return p.model_copy(update={"filter": "particles", "filter_by_robot": {}, "n": n})
+    rb = p.rao_blackwellized.model_copy(update={"n": n})
+    return p.model_copy(update={"filter": kind, "filter_by_robot": {}, "rao_blackwellized": rb})
+
+
+def add_shadows(track: Track, software, seed: int, index: int, sweep: tuple[int, ...]) -> Blackboard:
+    """--compare: one shadow world model per filter and n of `sweep`, on one shadow blackboard
+    (its own seeded RNG each). Before they update, the tables the world model reads are copied
+    from the robot's blackboard, so every model sees the same percepts, odometry and game state."""
+    wm = software.cognition.world
+    shadow = Blackboard(f"{track.rid}-compare", tables=[t for t in WORLD_READS if t in software.blackboard])
+    for k, (short, kind) in enumerate(FILTERS):
+        for n in sweep:
+            model = WorldModel(f"{track.rid}-{short}{n}", wm.body, shadow, wm.field, params=variant_params(kind, n),
+                               rng=np.random.default_rng([seed, SEED_STREAM, index, k, n]), color=wm.color,
+                               player=wm.player)
+            track.variants[f"{short}{n}"] = Shadow(f"{short}{n}", kind, n, model)
+    return shadow
+
+
+def _wrap_update(track: Track, software, shadow: Blackboard | None = None) -> None:
+    """Time the world model's per-frame update and keep its estimate (wcm.robot.pose) after it;
+    with a shadow blackboard, then update (and time) every shadow world model on the same input."""
     cognition = software.cognition
     wm = getattr(cognition, "world", None) if cognition is not None else None
     if wm is None or not callable(getattr(wm, "update", None)):
         return
     board = software.blackboard
     original = wm.update
+    copied = [t for t in WORLD_READS if shadow is not None and t in board and t in shadow]
 
     def update(*args, **kwargs):
         t0 = time.perf_counter()
@@ -242,6 +288,12 @@ def _wrap_update(track: Track, software) -> None:
         track.updates += 1
         track.last_pose = (np.array(board["wcm.robot"].read()["pose"], float)
                            if board is not None and "wcm.robot" in board else None)
+        for table in copied:
+            shadow[table].write_raw(board[table].read_raw())
+        for v in track.variants.values():
+            t0 = time.perf_counter()
+            v.world.update()
+            v.update_s.append(time.perf_counter() - t0)
         return result
 
     wm.update = update
@@ -323,8 +375,10 @@ def _drive(world: World, software, track: Track, tracks: dict[str, Track], rng: 
     motion.set_velocity(*command)
 
 
-def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) -> list[Track]:
-    """One world with n_robots robots perceiving with `mode`, driven and measured for `seconds`."""
+def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool,
+             sweep: tuple[int, ...] = ()) -> list[Track]:
+    """One world with n_robots robots perceiving with `mode`, driven and measured for `seconds`;
+    with `sweep` each robot also carries shadow world models (both filters, each n)."""
     rng = np.random.default_rng([seed, SEED_STREAM])
     starts = sideline_starts(n_robots, rng)
     base = load_scene("single").scene
@@ -334,11 +388,16 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
         ball=BallPlacement(position_m=BALL_AWAY_XY_M),
         robots=[RobotPlacement(team=team, number=number, pose=pose) for team, number, pose in starts])
     steps = round(seconds / TICK_S)
+    shadows: list[Blackboard] = []
     with bench_world(scene) as world, install_software(world) as software:
         tracks = {p.robot_id: Track(p.robot_id, tuple(p.pose)) for p in scene.robots}
         rngs = {rid: np.random.default_rng([seed, SEED_STREAM, k]) for k, rid in enumerate(tracks)}
-        for rid, track in tracks.items():
-            _wrap_update(track, software[rid])
+        for k, (rid, track) in enumerate(tracks.items()):
+            shadow = None
+            if sweep and software[rid].cognition is not None:
+                shadow = add_shadows(track, software[rid], seed, k, sweep)
+                shadows.append(shadow)
+            _wrap_update(track, software[rid], shadow)
             if kidnap:
                 track.wanted_kidnap = True
                 track.kidnap_t = round(rngs[rid].uniform(*KIDNAP_WINDOW) * seconds / TICK_S) * TICK_S
@@ -373,6 +432,8 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
                     track.t.append(now)
                     track.truth.append(truth)
                     track.est.append(est if est is not None else np.full(3, np.nan))
+                    for v in track.variants.values():
+                        v.est.append(np.array(v.world.pose, float) if fresh else np.full(3, np.nan))
                 xy = world.torso_pose(rid)[:2]
                 if track.prev_xy is not None:
                     track.walked_m += float(np.hypot(*(xy - track.prev_xy)))
@@ -387,6 +448,8 @@ def run_mode(mode: str, seconds: float, n_robots: int, seed: int, kidnap: bool) 
             board = software[rid].blackboard
             if board is not None and "wcm.status" in board:
                 track.status_updates = int(board["wcm.status"].read()["updates"])
+    for shadow in shadows:
+        shadow.close()
     return tracks
 
 
@@ -494,13 +557,73 @@ def report_mode(mode: str, tracks: dict[str, Track], seconds: float, wall_s: flo
     return total
 
 
+def compare_figures(tracks: dict[str, Track], seconds: float) -> dict[str, Figures]:
+    """--compare: per shadow variant (pf25, rb100, ...) its figures over every robot."""
+    out: dict[str, Figures] = {}
+    for track in tracks.values():
+        for name, v in track.variants.items():
+            f = figures(dataclasses.replace(track, est=v.est, update_s=v.update_s, variants={}), seconds)
+            out[name] = out[name].add(f) if name in out else f
+    return out
+
+
+COMPARE_HEADER = (f"{'filter':7s} {'n':>4s} {'pos cm':>7s} {'p95 cm':>7s} {'head deg':>8s} {'flip %':>6s} "
+                  f"{'recovery':>9s} {'lost':>4s} {'5s after cm':>11s} {'upd ms':>6s} {'p95 ms':>6s}")
+
+
+def _compare_row(name: str, f: Figures) -> str:
+    upd = np.array(f.update_s) * 1000.0
+    head = math.degrees(_mean(f.head)) if len(f.head) else float("nan")
+    rec = f"{np.median(f.kidnap_s):.1f}s" if f.kidnap_s else "-"
+    kind = "particles" if name.startswith("pf") else "RB"
+    return (f"{kind:7s} {name[2:]:>4s} {_f(100 * _mean(f.pos)):>7s} {_f(100 * _p95(f.pos)):>7s} {_f(head):>8s} "
+            f"{_f(100 * _mean(f.flipped)):>6s} {rec:>9s} {sum(not ok for ok in f.kidnap_ok):4d} "
+            f"{_f(100 * _mean(f.after_kidnap)):>11s} {_f(_mean(upd), 2):>6s} {_f(_p95(upd), 2):>6s}")
+
+
+def report_compare(mode: str, results: dict[str, Figures]) -> None:
+    print(f"localize compare {mode}: both filters on the same percepts (shadow world models), per n "
+          f"(particles / heading hypotheses); recovery: median over the kidnaps")
+    print(COMPARE_HEADER)
+    for name in sorted(results, key=lambda k: (k[:2], int(k[2:]))):
+        print(_compare_row(name, results[name]))
+
+
+def compare_summary(per_mode: dict[str, dict[str, Figures]], sweep: tuple[int, ...], pf_n: int, rb_n: int) -> str:
+    """The last line of --compare: the particle filter at its configured n against the paper's
+    filter at its configured n, over every mode; rb_n_for_pf_accuracy: the smallest n of the
+    sweep at which the paper's filter's mean position error is within 5 % of the particle
+    filter's (nan if none)."""
+    every: dict[str, Figures] = {}
+    for results in per_mode.values():
+        for name, f in results.items():
+            every[name] = every[name].add(f) if name in every else f
+
+    def keys(short: str, n: int) -> str:
+        f = every[f"{short}{n}"]
+        head = math.degrees(_mean(f.head)) if len(f.head) else float("nan")
+        kid = float(np.median(f.kidnap_s)) if f.kidnap_s else float("nan")
+        return (f"{short}_pos_cm={_f(100 * _mean(f.pos))} {short}_p95_cm={_f(100 * _p95(f.pos))} "
+                f"{short}_head_deg={_f(head)} {short}_flipped_pct={_f(100 * _mean(f.flipped))} "
+                f"{short}_kidnap_s={_f(kid)} {short}_kidnap_lost={sum(not ok for ok in f.kidnap_ok)} "
+                f"{short}_ms={_f(1000 * _mean(f.update_s), 2)}")
+
+    target = _mean(every[f"pf{pf_n}"].pos) * (1 + MATCH_TOLERANCE)
+    match = next((n for n in sorted(sweep) if _mean(every[f"rb{n}"].pos) <= target), float("nan"))
+    return (f"localize_compare modes={','.join(per_mode)} pf_n={pf_n} rb_n={rb_n} {keys('pf', pf_n)} "
+            f"{keys('rb', rb_n)} rb_n_for_pf_accuracy={match}")
+
+
 def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 3, seed: int = 1,
-        kidnap: bool = True) -> str:
+        kidnap: bool = True, compare: bool = False, sweep: str = "25,50,100,200") -> str:
     """Robots (`robots`, 1-4, alternating blue and red) walking seeded random paths (`seed`) for
     `seconds` from a sideline initialisation pose, with each perception of `modes` (oracle,
     vision), kidnapped once each: the world model's position and heading error against ground
     truth every cognition frame, time flipped to the mirrored pose, kidnap recovery time, falls
-    and the world model's update time."""
+    and the world model's update time. With `compare`, every robot also carries shadow world
+    models fed the same input, the particle filter and the paper's Rao-Blackwellized filter at
+    each n of `sweep` (and at the n of localization.toml): their figures side by side, and the
+    last line `localize_compare ...`."""
     wanted = [m.strip() for m in modes.split(",") if m.strip()]
     bad = [m for m in wanted if m not in MODES]
     if bad or not wanted:
@@ -510,12 +633,28 @@ def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 3, se
         raise typer.BadParameter(f"{robots}: must be 1 to {MAX_ROBOTS}", param_hint="--robots")
     if seconds <= 0:
         raise typer.BadParameter(f"{seconds:g}: must be > 0", param_hint="--seconds")
+    ns: tuple[int, ...] = ()
+    if compare:
+        try:
+            ns = tuple(int(v) for v in sweep.split(",") if v.strip())
+        except ValueError:
+            ns = ()
+        if not ns or any(not 1 <= n <= 1000 for n in ns):
+            raise typer.BadParameter(f"{sweep!r}: give a comma-separated list of n, each 1 to 1000",
+                                     param_hint="--sweep")
+        config = load_localization_params()
+        pf_n, rb_n = config.n, config.rao_blackwellized.n
+        ns = tuple(sorted(set(ns) | {pf_n, rb_n}))
     t_start, c_start = time.monotonic(), time.process_time()
     results: dict[str, Figures] = {}
+    compared: dict[str, dict[str, Figures]] = {}
     for mode in wanted:
         t0, c0 = time.monotonic(), time.process_time()
-        tracks = run_mode(mode, seconds, robots, seed, kidnap)
+        tracks = run_mode(mode, seconds, robots, seed, kidnap, ns)
         results[mode] = report_mode(mode, tracks, seconds, time.monotonic() - t0, time.process_time() - c0)
+        if compare:
+            compared[mode] = compare_figures(tracks, seconds)
+            report_compare(mode, compared[mode])
     every = Figures()
     for f in results.values():
         every = every.add(f)
@@ -530,9 +669,13 @@ def run(seconds: float = 60.0, modes: str = "oracle,vision", robots: int = 3, se
 
     kidnap_s = float(np.median(every.kidnap_s)) if every.kidnap_s else float("nan")
     upd = np.array(every.update_s) * 1000.0
-    return (f"localize {mode_keys('oracle')} {mode_keys('vision')} flipped_pct={_f(100 * _mean(every.flipped))} "
+    line = (f"localize {mode_keys('oracle')} {mode_keys('vision')} flipped_pct={_f(100 * _mean(every.flipped))} "
             f"kidnap_s={_f(kidnap_s)} kidnap_lost={sum(not ok for ok in every.kidnap_ok)} falls={every.falls} "
             f"update_ms={_f(_mean(upd), 2)} update_p95_ms={_f(_p95(upd), 2)}")
+    if not compare:
+        return line
+    print(line)
+    return compare_summary(compared, ns, pf_n, rb_n)
 
 
 if __name__ == "__main__":
