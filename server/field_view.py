@@ -20,7 +20,8 @@ Message (JSON text; floats rounded to mm and mrad):
                  "sees"?: {"ball"?: [x, y], "posts"?: [[x, y], ...], "postType"?: 0..3,
                            "corner"?: {"v": [x, y], "type": 1 L | 2 T},
                            "lines"?: [[x1, y1, x2, y2], ...], "spot"?: [x, y]}}],
-     "selected"?: robot, "particles"?: {"n", "x": [...], "y": [...], "a": [...], "w": [...]},
+     "selected"?: robot, "particles"?: {"n", "x": [...], "y": [...], "a": [...], "w": [...],
+                                         "pxx"?, "pyy"?, "pxy"?: [...] (the paper's filter's covariances)},
      "status"?: {"mode", "filter", "ess", "agreement", "resets", "lastReset", "dropped", "injections"}}
 """
 from __future__ import annotations
@@ -148,7 +149,10 @@ def robot_entry(rid: str, team: str, number: int, pose, upright: float,
 
 def particles(p: dict[str, Any]) -> dict[str, Any]:
     n = int(min(max(p["n"], 0), len(p["x"])))
-    return {"n": n, "x": _rl(p["x"][:n]), "y": _rl(p["y"][:n]), "a": _rl(p["a"][:n]), "w": _rl(p["w"][:n], 2)}
+    out = {"n": n, "x": _rl(p["x"][:n]), "y": _rl(p["y"][:n]), "a": _rl(p["a"][:n]), "w": _rl(p["w"][:n], 2)}
+    if "pxx" in p and np.any(np.asarray(p["pxx"][:n]) != 0):   # the paper's filter: each hypothesis' Gaussian
+        out.update(pxx=_rl(p["pxx"][:n], 4), pyy=_rl(p["pyy"][:n], 4), pxy=_rl(p["pxy"][:n], 4))
+    return out
 
 
 def filter_status(s: dict[str, Any]) -> dict[str, Any]:

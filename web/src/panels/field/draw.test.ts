@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import {
-  DEFAULT_OPTIONS, canvasAngle, covEllipse, fitView, frameShapes, hitRobot, particleAlpha, poseError, readout, robotToField,
+  DEFAULT_OPTIONS, canvasAngle, covEllipse, gaussianEllipses, fitView, frameShapes, hitRobot, particleAlpha, poseError, readout, robotToField,
   toCanvas, toField, wrapAngle, type FieldMsg, type Shape,
 } from "./draw";
 
@@ -189,5 +189,26 @@ describe("trail", () => {
     back.sim_time_s = 1; // a reset: time went back
     expect(extendTrail(t, back, "blue2").t).toEqual([1]);
     expect(extendTrail(t, back, "red3").robot).toBe("red3");
+  });
+});
+
+describe("the paper's filter's Gaussians", () => {
+  it("are 2-sigma ellipses of each hypothesis' covariance", () => {
+    const g = gaussianEllipses([0.04, 0.025], [0.01, 0.025], [0, 0.015]);
+    expect(g.a[0]).toBeCloseTo(0.4, 9); // 2 x 0.2 m along x
+    expect(g.b[0]).toBeCloseTo(0.2, 9);
+    expect(g.angle[0]).toBeCloseTo(0, 9);
+    expect(g.a[1]).toBeCloseTo(0.4, 9); // the same ellipse turned by 45 deg
+    expect(g.b[1]).toBeCloseTo(0.2, 9);
+    expect(g.angle[1]).toBeCloseTo(Math.PI / 4, 9);
+  });
+
+  it("come with the hypotheses when the message carries covariances, not for particles", () => {
+    const m = msg();
+    const rb = { ...m, particles: { ...m.particles!, pxx: [0.01, 0.04, 0.09], pyy: [0.01, 0.04, 0.09], pxy: [0, 0, 0] } };
+    const shape = of(frameShapes(rb, "blue2", DEFAULT_OPTIONS), "particles")[0] as Extract<Shape, { k: "particles" }>;
+    expect(shape.ell!.a.map((v) => +v.toFixed(9))).toEqual([0.2, 0.4, 0.6]);
+    const pf = of(frameShapes(m, "blue2", DEFAULT_OPTIONS), "particles")[0] as Extract<Shape, { k: "particles" }>;
+    expect(pf.ell).toBeUndefined();
   });
 });

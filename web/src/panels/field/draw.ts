@@ -50,7 +50,8 @@ export type FieldMsg = {
   ball: Vec2 | null;
   robots: FieldRobot[];
   selected?: string;
-  particles?: { n: number; x: number[]; y: number[]; a: number[]; w: number[] };
+  // pxx, pyy, pxy: the paper's filter's position covariance per hypothesis (absent for particles)
+  particles?: { n: number; x: number[]; y: number[]; a: number[]; w: number[]; pxx?: number[]; pyy?: number[]; pxy?: number[] };
   status?: { mode: string; filter: string; ess: number; agreement: number; resets: number; lastReset: string; dropped: number; injections: number };
 };
 
@@ -191,6 +192,20 @@ export function covEllipse(cov: [number, number, number]): { a: number; b: numbe
   return { a: Math.sqrt(Math.max(0, mean + d)), b: Math.sqrt(Math.max(0, mean - d)), angle: 0.5 * Math.atan2(2 * xy, xx - yy) };
 }
 
+/** Per hypothesis of the paper's filter, the 2-sigma ellipse of its position Gaussian (m, rad). */
+export type Gaussians = { a: number[]; b: number[]; angle: number[] };
+
+export function gaussianEllipses(pxx: number[], pyy: number[], pxy: number[], sigmas = 2): Gaussians {
+  const out: Gaussians = { a: [], b: [], angle: [] };
+  for (let i = 0; i < pxx.length; i++) {
+    const e = covEllipse([pxx[i], pyy[i], pxy[i]]);
+    out.a.push(sigmas * e.a);
+    out.b.push(sigmas * e.b);
+    out.angle.push(e.angle);
+  }
+  return out;
+}
+
 /** Opacity of a particle from its log-weight (0 = best). */
 export function particleAlpha(w: number): number {
   return Number.isFinite(w) ? Math.min(1, Math.max(0.12, Math.exp(w))) : 0.12;
@@ -229,7 +244,7 @@ export type Shape =
   | { k: "line"; role: Role; x1: number; y1: number; x2: number; y2: number; color: string; widthPx: number; dash?: number[]; alpha?: number; id?: string; what?: string }
   | { k: "dot"; role: Role; x: number; y: number; rPx: number; color: string; fill: boolean; alpha?: number; id?: string; what?: string }
   | { k: "ellipse"; role: Role; x: number; y: number; a: number; b: number; angle: number; color: string; id?: string }
-  | { k: "particles"; role: Role; x: number[]; y: number[]; a: number[]; alpha: number[]; color: string }
+  | { k: "particles"; role: Role; x: number[]; y: number[]; a: number[]; alpha: number[]; color: string; ell?: Gaussians }
   | { k: "text"; role: Role; x: number; y: number; text: string; color: string }
   | { k: "path"; role: Role; xy: number[]; color: string; widthPx: number; dash?: number[]; alpha?: number };
 
@@ -276,7 +291,9 @@ export function frameShapes(msg: FieldMsg, selected: string, o: Options, drag: D
 
   if (o.particles && msg.particles && msg.selected === selected) {
     const p = msg.particles;
-    out.push({ k: "particles", role: "particles", x: p.x, y: p.y, a: p.a, alpha: p.w.map(particleAlpha), color: PARTICLE_COLOR });
+    const shape: Shape = { k: "particles", role: "particles", x: p.x, y: p.y, a: p.a, alpha: p.w.map(particleAlpha), color: PARTICLE_COLOR };
+    if (p.pxx && p.pyy && p.pxy && p.pxx.length === p.x.length) shape.ell = gaussianEllipses(p.pxx, p.pyy, p.pxy);
+    out.push(shape);
   }
   for (const r of robots) {
     if (!r.est || !o.estimates) continue;
@@ -471,21 +488,35 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
         ctx.strokeStyle = s.color;
         ctx.lineWidth = 1;
         for (let level = 0; level < LEVELS; level++) {
-          ctx.beginPath();
-          let any = false;
+          const members: number[] = [];
           for (let i = 0; i < s.x.length; i++) {
-            if (Math.min(LEVELS - 1, Math.floor(s.alpha[i] * LEVELS)) !== level) continue;
+            if (Math.min(LEVELS - 1, Math.floor(s.alpha[i] * LEVELS)) === level) members.push(i);
+          }
+          if (!members.length) continue;
+          ctx.globalAlpha = (level + 1) / LEVELS;
+          ctx.beginPath();
+          for (const i of members) {
             const [px, py] = toCanvas(v, s.x[i], s.y[i]);
             const a = canvasAngle(v, s.a[i]);
             ctx.rect(px - 1.5, py - 1.5, 3, 3);
             ctx.moveTo(px, py);
             ctx.lineTo(px + len * Math.cos(a), py + len * Math.sin(a));
-            any = true;
           }
-          if (!any) continue;
-          ctx.globalAlpha = (level + 1) / LEVELS;
           ctx.fill();
           ctx.stroke();
+          if (s.ell) {
+            // the paper's filter: each hypothesis' position Gaussian (2 sigma) around its mean, outlined
+            ctx.beginPath();
+            for (const i of members) {
+              const [px, py] = toCanvas(v, s.x[i], s.y[i]);
+              const ea = Math.max(1, s.ell.a[i] * v.scale);
+              const ang = canvasAngle(v, s.ell.angle[i]);
+              ctx.moveTo(px + ea * Math.cos(ang), py + ea * Math.sin(ang));
+              ctx.ellipse(px, py, ea, Math.max(1, s.ell.b[i] * v.scale), ang, 0, 2 * Math.PI);
+            }
+            ctx.globalAlpha = 0.5 * (level + 1) / LEVELS;
+            ctx.stroke();
+          }
         }
         break;
       }
