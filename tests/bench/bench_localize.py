@@ -260,7 +260,7 @@ def add_shadows(track: Track, software, seed: int, index: int, sweep: tuple[int,
     (its own seeded RNG each). Before they update, the tables the world model reads are copied
     from the robot's blackboard, so every model sees the same percepts, odometry and game state."""
     wm = software.cognition.world
-    shadow = Blackboard(f"{track.rid}-compare", tables=[t for t in WORLD_READS if t in software.blackboard])
+    shadow = Blackboard(f"{track.rid}-compare", namespace=software.blackboard.namespace, tables=[t for t in WORLD_READS if t in software.blackboard])
     for k, (short, kind) in enumerate(FILTERS):
         for n in sweep:
             model = WorldModel(f"{track.rid}-{short}{n}", wm.body, shadow, wm.field, params=variant_params(kind, n),

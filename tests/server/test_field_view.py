@@ -192,3 +192,14 @@ def test_the_world_models_estimate_and_particles_reach_the_field_channel():
     assert math.dist(b2["est"]["pose"][:2], b2["pose"][:2]) < 0.5, b2
     p = msg["particles"]
     assert p["n"] > 0 and len(p["x"]) == p["n"] and "mode" in msg["status"]
+
+
+def test_the_papers_filter_sends_each_hypothesis_covariance_and_particles_none():
+    from server.field_view import particles
+
+    z = np.zeros(6)
+    base = {"n": 3, "x": np.arange(6.0), "y": z, "a": z, "w": z}
+    pf = particles({**base, "pxx": z, "pyy": z, "pxy": z})
+    assert "pxx" not in pf and pf["x"] == [0.0, 1.0, 2.0]
+    rb = particles({**base, "pxx": np.full(6, 0.04), "pyy": np.full(6, 0.01), "pxy": np.full(6, -0.005)})
+    assert rb["pxx"] == [0.04] * 3 and rb["pyy"] == [0.01] * 3 and rb["pxy"] == [-0.005] * 3
