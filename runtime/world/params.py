@@ -42,8 +42,8 @@ class RaoBlackwellizedParams(Strict):
     over the position. Its observation models, odometry noise, bounds and kidnap rules are the
     particle filter's parameters above."""
 
-    n: int = Field(100, ge=1, le=1000, description="heading hypotheses (the paper: 200 particles); 100 matches "
-                   "the particle filter's accuracy with 200 (touchline bench localize --compare)",
+    n: int = Field(100, ge=1, le=1000, description="heading hypotheses (the paper: 200 particles); compare n "
+                   "with `touchline bench localize --compare --sweep ...`",
                    json_schema_extra={"unit": ""})
     resample_period_s: float = _p(0.1, 0.0, 10.0, "s", "stratified resampling this often, whatever the weights "
                                   "(the paper: every 0.1 s)")
