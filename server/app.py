@@ -21,7 +21,7 @@ from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagge
 
 from server.routers import ROUTERS
 from server.security import Guard, Policy
-from server.session import Session
+from server.session import GameControllerOptions, Session
 from server.streams import Hub
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -38,13 +38,14 @@ def meshcat_script() -> Path:
 
 
 def create_app(scene: str = "default", shm_namespace: str = "serve", web_dist: Path = WEB_DIST,
-               policy: Policy | None = None) -> FastAPI:
-    """`policy`: the access token and allowed Host names (server/security.py; default: no token, any Host)."""
+               policy: Policy | None = None, gamecontroller: GameControllerOptions | None = None) -> FastAPI:
+    """`policy`: the access token and allowed Host names (server/security.py; default: no token, any Host);
+    `gamecontroller`: builtin (default), external or none, its port and protocol (server/session.py)."""
     session_box: dict[str, Session] = {}
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
-        session = Session(scene, shm_namespace)
+        session = Session(scene, shm_namespace, gamecontroller=gamecontroller)
         app.state.session = session
         app.state.hub = Hub(session, asyncio.get_running_loop())
         session_box["s"] = session

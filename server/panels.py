@@ -16,4 +16,7 @@ PANELS = [
                                                           "ghost preview, tests in physics"},
     {"id": "walk", "title": "Walk tuner", "description": "walk parameters live, presets and A/B, driving, "
                                                          "plots and metrics"},
+    {"id": "gamecontroller", "title": "GameController", "description": "the built-in GameController: state "
+                                                                    "buttons, score, clock, kick-off, penalties "
+                                                                    "with countdowns, robots heard"},
 ]

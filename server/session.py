@@ -16,7 +16,9 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import dataclasses
+import errno
 import queue
+import socket
 import threading
 import time
 import traceback
@@ -55,6 +57,43 @@ class CameraImage:
     rgb: np.ndarray        # the camera's frame as RGB (yuyv_to_rgb of `yuyv`)
     tick_wall_s: float = 0.0  # time.time() when the rendered tick finished (its Frame's wall_s)
     yuyv: np.ndarray | None = None  # the frame as the camera delivers it (through its camera model)
+
+
+@dataclasses.dataclass(frozen=True)
+class GameControllerOptions:
+    """How the robots get their game state (`touchline serve --gamecontroller ...`):
+    builtin  the server's own GameController (sim/gamecontroller.py) sends to the robots' hub;
+    external the hub listens on `port` for a standard GameController on this machine;
+    none     no network at all: the robots play on their buttons (UPenn's Webots mode)."""
+    mode: str = "builtin"
+    port: int = 3838        # the robots' GameController port (the hub binds it)
+    protocol: int = 18      # what the built-in GameController sends: 7 (2013) or 18 (current)
+    bind: str = "127.0.0.1"  # where the hub (and the built-in GameController's return socket) bind
+
+    def __post_init__(self):
+        if self.mode not in ("builtin", "external", "none"):
+            raise ValueError(f"gamecontroller mode must be builtin, external or none, got {self.mode!r}")
+        if self.protocol not in (7, 18):
+            raise ValueError(f"gamecontroller protocol must be 7 or 18, got {self.protocol!r}")
+        if not 0 <= self.port <= 65535:
+            raise ValueError(f"gamecontroller port must be 0-65535, got {self.port}")
+
+
+class GcPortBusy(OSError):
+    """The GameController UDP port is taken (external mode: the user must choose another)."""
+
+
+def udp_port_busy(host: str, port: int) -> bool:
+    """True if a UDP socket is bound to (host, port). The probe sets no SO_REUSEADDR, so it fails on
+    any socket bound there, also one that set it (which a second bind would silently share)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as err:
+            if err.errno == errno.EADDRINUSE:
+                return True
+            raise
+    return False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,8 +148,10 @@ class SpeedMeter:
 
 
 class Session:
-    def __init__(self, scene: str = "default", shm_namespace: str = "serve", settings: DashboardConfig | None = None):
+    def __init__(self, scene: str = "default", shm_namespace: str = "serve", settings: DashboardConfig | None = None,
+                 gamecontroller: GameControllerOptions | None = None):
         from server.scene3d import moving_bodies
+        from sim.gamecontroller import load_gamecontroller_params
 
         self._moving_bodies = moving_bodies
         self.settings = settings or load_dashboard_config()  # push limits, ball put-back (raises ConfigError)
@@ -134,6 +175,13 @@ class Session:
         self.world: World | None = None
         self.software: InstalledSoftware | None = None
         self.publisher: ShmPublisher | None = None
+        # the simulated network and the GameController (builtin: ours, per world; external: none here)
+        self.gc_options = gamecontroller or GameControllerOptions()
+        self.gc_params = load_gamecontroller_params()  # raises ConfigError before any thread starts
+        self.hub = None          # sim.network.UdpHub, for the whole session (the port stays the same)
+        self.gc = None           # sim.gamecontroller.BuiltinGameController of the current world
+        self._gc_tx: socket.socket | None = None
+        self._gc_notes: list[tuple[str, str]] = []  # (level, message) said once the world is loaded
         self._render_busy = threading.Event()  # set while the render thread works on a job
         self._render_job = None
         self._snapshot = None  # (generation, model, MjData copy) for the render thread
@@ -146,8 +194,10 @@ class Session:
     # ------------------------------------------------------------ thread-side
     def _main(self, scene: str) -> None:
         try:
+            self._open_network()
             self._load(scene)
         except BaseException as err:  # noqa: BLE001 - reported to the constructor
+            self._close_network()
             self._ready.set_exception(err)
             return
         self._ready.set_result(True)
@@ -180,6 +230,97 @@ class Session:
                 self.emit("warning", warning)
             self._render_cameras(rendered_at)
         self._close_world()
+        self._close_network()
+
+    # ------------------------------------------------------------ the GameController
+    def _open_network(self) -> None:
+        """The robots' UDP hub on the GameController port. Builtin: a busy port falls back to a free one
+        (said in the events); external: a busy port is an error (the GameController could not reach us)."""
+        o = self.gc_options
+        if o.mode == "none":
+            return
+        from sim.network import UdpHub
+
+        port = o.port
+        if port and udp_port_busy(o.bind, port):
+            if o.mode == "external":
+                raise GcPortBusy(f"UDP port {port} on {o.bind} is already in use (another touchline serve or "
+                                 f"GameController receiver?): stop it or choose another with --gc-port")
+            port = 0
+        self.hub = UdpHub(bind_host=o.bind, gc_port=port)
+        if port != o.port:
+            self._gc_notes.append(("warning", f"GameController port {o.port} on {o.bind} is busy (another touchline "
+                                              f"serve?): the built-in GameController and the robots use UDP port "
+                                              f"{self.hub.gc_port} instead"))
+        if o.mode == "builtin":
+            self._gc_tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.hub.on_return.append(self._gc_return)
+        else:
+            self._gc_notes.append(("info", f"GameController: external; the robots listen on UDP {o.bind}:"
+                                           f"{self.hub.gc_port} (start the GameController on this machine)"))
+
+    def _close_network(self) -> None:
+        if self.gc is not None:
+            self.gc.close()
+            self.gc = None
+        if self._gc_tx is not None:
+            self._gc_tx.close()
+            self._gc_tx = None
+        if self.hub is not None:
+            self.hub.close()
+            self.hub = None
+
+    def _gc_send(self, data: bytes) -> None:
+        """A control packet of the built-in GameController: real UDP to the robots' hub, which then
+        waits for it in this tick's poll (so a seeded game is the same on every run)."""
+        host = "127.0.0.1" if self.gc_options.bind in ("0.0.0.0", "") else self.gc_options.bind
+        self._gc_tx.sendto(data, (host, self.hub.gc_port))
+        self.hub.expect(1)
+
+    def _gc_return(self, data: bytes, address) -> None:  # the hub: RGrt on the GameController port (v1)
+        if self.gc is not None:
+            self.gc.on_return(data, address)
+
+    def _gc_event(self, level: str, message: str, robot: str | None = None) -> None:
+        self.emit(level, message, robot=robot)
+
+    def _new_gamecontroller(self, world: World) -> None:
+        if self.gc is not None:
+            self.gc.close()
+            self.gc = None
+        if self.gc_options.mode != "builtin":
+            return
+        from sim.gamecontroller import BuiltinGameController
+
+        o = self.gc_options
+        self.gc = BuiltinGameController(
+            teams={"blue": world.scene.teams.blue, "red": world.scene.teams.red}, protocol=o.protocol,
+            send=self._gc_send, world=world, params=self.gc_params, bind_host=o.bind, on_event=self._gc_event)
+        ret = (f"return packets on UDP {self.gc.return_port}" if o.protocol == 18
+               else f"return packets on UDP {self.hub.gc_port}")
+        self._gc_notes.append(("info", f"GameController: built-in, protocol {o.protocol}, teams "
+                                       f"{world.scene.teams.blue} (blue) and {world.scene.teams.red} (red), packets "
+                                       f"at 2 Hz to UDP {self.hub.gc_port}, {ret}"))
+        if self.gc.return_port_busy:
+            self._gc_notes.append(("warning", f"GameController: return port {self.gc.return_port_asked} is busy (another "
+                                              f"GameController or touchline serve?): robots' return packets are not "
+                                              f"heard (they send to {self.gc.return_port_asked})"))
+
+    def gc_status(self) -> dict[str, Any]:
+        """The GameController as the dashboard shows it (safe from any thread)."""
+        o, hub, gc = self.gc_options, self.hub, self.gc
+        out = {"mode": o.mode, "protocol": o.protocol if o.mode == "builtin" else None,
+               "port": hub.gc_port if hub is not None else None, "port_asked": o.port, "bind": o.bind,
+               "return_port": None, "message": None, "game": None}
+        if o.mode == "builtin" and gc is not None:
+            out["return_port"] = gc.return_port if o.protocol == 18 else (hub.gc_port if hub else None)
+            out["game"] = gc.status()
+        elif o.mode == "external":
+            out["message"] = (f"an external GameController runs the game; the robots listen on UDP "
+                              f"{o.bind}:{out['port']}")
+        elif o.mode == "none":
+            out["message"] = "no GameController (--gamecontroller none): the robots play on their chest buttons"
+        return out
 
     def _wait(self, seconds: float) -> None:
         """Sleep until a command arrives or `seconds` pass."""
@@ -222,7 +363,8 @@ class Session:
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
             # every robot runs its software (motion state machine + walk) as its controller
-            self.software = install_software(world, self.shm_namespace)
+            self.software = install_software(world, self.shm_namespace, network=self.hub)
+            self._new_gamecontroller(world)
         except BaseException:
             self._close_world()
             raise
@@ -233,8 +375,14 @@ class Session:
         self.images = {}
         self._publish_frame()
         self.emit("info", f"scene {self.scene_name!r} loaded: {len(world.robot_ids)} robots")
+        notes, self._gc_notes = self._gc_notes, []
+        for level, message in notes:
+            self.emit(level, message)
 
     def _close_world(self) -> None:
+        if self.gc is not None:
+            self.gc.close()
+            self.gc = None
         if self.software is not None:
             self.software.close()
             self.software = None
@@ -246,6 +394,11 @@ class Session:
             self.world = None
 
     def _tick(self) -> None:
+        # the GameController sends before the robots run, and the hub hands this tick's packets over
+        if self.gc is not None:
+            self.gc.tick()
+        if self.hub is not None:
+            self.hub.poll()
         self.world.step(1)
         self._ticks_run += 1
         self._put_ball_back()
@@ -396,6 +549,8 @@ class Session:
 
     def reset(self) -> None:
         def go(world):
+            if self.gc is not None:
+                self.gc.reset()  # first: it puts penalised robots back, then the world puts everyone at the start
             world.reset()
             world.faults.clear()
             self._faults_seen = 0

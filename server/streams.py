@@ -11,7 +11,8 @@ Server -> client:
     `wall_s` (time.time()) is when the tick finished for status, shm and scene3d messages, and
     when rendering finished for camera images, whose `tick_wall_s` is when the rendered tick did.
 
-Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`,
+Channels: `status`, `events`, `scene3d`, `gamecontroller` (the GameController's status, as
+GET /api/gamecontroller), `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`,
 `field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
 percepts; with a robot, also its particles and filter status; message format in server/field_view.py).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
@@ -41,7 +42,7 @@ if TYPE_CHECKING:
 
     from server.session import Event, Session
 
-RATES_HZ = {"status": (10.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
+RATES_HZ = {"status": (10.0, 1.0, 30.0), "gamecontroller": (5.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0)}  # default, min, max
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
@@ -175,7 +176,7 @@ class Subscription:
         self.kind = parts[0]
         self.key: Any = None
         session = client.hub.session
-        if self.kind in ("status", "events", "scene3d") and len(parts) == 1:
+        if self.kind in ("status", "events", "scene3d", "gamecontroller") and len(parts) == 1:
             pass
         elif self.kind == "shm" and len(parts) == 3:
             self.key = (parts[1], parts[2])
@@ -191,7 +192,7 @@ class Subscription:
                 raise NotFound(f"unknown camera {parts[2]!r}; cameras: top, bottom")
             self.key = (parts[1], parts[2])
         else:
-            raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, "
+            raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, gamecontroller, "
                            f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
@@ -229,6 +230,9 @@ class Subscription:
                 if self.kind == "status":
                     client.offer(self.channel, {"channel": "status", "type": "status", "wall_s": frame.wall_s,
                                                 **session.status()})
+                elif self.kind == "gamecontroller":
+                    client.offer(self.channel, {"channel": "gamecontroller", "type": "gamecontroller",
+                                                "wall_s": frame.wall_s, **session.gc_status()})
                 elif self.kind == "shm":
                     if frame.tick != last_tick or frame.generation != last_gen:
                         client.offer(self.channel, hub.shm_message(self.key, frame))

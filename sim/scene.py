@@ -84,9 +84,27 @@ class Lighting(Strict):
         return self.intensity * np.array(self.tint_rgb, float)
 
 
+class TeamNumbers(Strict):
+    """`[teams]`: each team's SPL team number, as the GameController packets carry it (the robots find
+    their team in a packet by it). Left out: blue 25 (UPennalizers' number in 2013), red 26."""
+    blue: int = Field(25, ge=1, le=254, description="SPL team number of the blue (cyan) team")
+    red: int = Field(26, ge=1, le=254, description="SPL team number of the red (magenta) team")
+
+    @model_validator(mode="after")
+    def _different(self) -> "TeamNumbers":
+        if self.blue == self.red:
+            raise ValueError(f"blue and red need different team numbers, both are {self.blue}")
+        return self
+
+    def of(self, team: str) -> int:
+        return self.blue if team == "blue" else self.red
+
+
 class SceneConfig(Strict):
     scene: SceneInfo
     ball: BallPlacement
+    teams: TeamNumbers = Field(default_factory=TeamNumbers, description="SPL team numbers ([teams], optional; "
+                                                                       "default blue 25, red 26)")
     lighting: Lighting = Field(default_factory=Lighting, description="the hall's light ([lighting], optional)")
     robots: list[RobotPlacement] = Field(..., min_length=1, max_length=MAX_ROBOTS,
                                          description=f"1 to {MAX_ROBOTS} robots")

@@ -143,9 +143,10 @@ class InstalledSoftware:
     """Every robot's software on one world, as the world's controllers."""
 
     def __init__(self, world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                 robots: list[str] | None = None):
+                 robots: list[str] | None = None, network=None):
         self.world = world
         self.namespace = namespace
+        self.network = network  # the simulated network (sim.network.UdpHub) or None: no GameController
         self._robots: dict[str, RobotSoftware] = {}
         self._taken: set[str] = set()
         self._private_ns: str | None = None
@@ -242,9 +243,10 @@ class InstalledSoftware:
 
 
 def install_software(world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                     robots: list[str] | None = None) -> InstalledSoftware:
-    """Every robot of `world` (or those named) runs its software from the next tick on."""
-    return InstalledSoftware(world, namespace, walk_params, robots)
+                     robots: list[str] | None = None, network=None) -> InstalledSoftware:
+    """Every robot of `world` (or those named) runs its software from the next tick on; `network` is the
+    hub the robots reach the GameController through (None: no GameController)."""
+    return InstalledSoftware(world, namespace, walk_params, robots, network=network)
 
 
 def close_software(software: InstalledSoftware) -> None:

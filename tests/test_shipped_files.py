@@ -14,6 +14,7 @@ from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
 from sim.oracle import load_oracle_params
+from sim.gamecontroller import load_gamecontroller_params
 from sim.scene import load_scene
 
 
@@ -41,6 +42,7 @@ ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
            "configs/server": load_dashboard_config, "configs/vision": load_vision_file,
+           "configs/game": load_gamecontroller_params,
            # files of a folder with another schema than the folder's: by their own path
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
            "configs/world/localization.toml": load_localization_params}
