@@ -41,6 +41,7 @@ const DEFAULT_LAYOUT: IJsonModel = {
             weight: 55,
             children: [
               { type: "tab", name: "Shared memory", component: "shm" },
+              { type: "tab", name: "GameController", component: "gamecontroller" },
             ],
           },
         ],
