@@ -45,7 +45,8 @@ export default function GameController() {
         {status.return_port !== null && <span>returns on {status.return_port}</span>}
         {game && (
           <span className="muted">
-            packet #{game.packet_number} · {game.packets_sent} sent at {(1 / game.packet_period_s).toFixed(0)} Hz ·{" "}
+            {game.packets_sent ? `last packet #${(game.packet_number + 255) % 256} · ` : ""}
+            {game.packets_sent} sent at {(1 / game.packet_period_s).toFixed(0)} Hz ·{" "}
             {game.returns_heard} returns heard{game.returns_ignored ? `, ${game.returns_ignored} ignored` : ""}
           </span>
         )}
