@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from runtime.gamecontroller.receiver import load_receiver_params
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
 from runtime.motion.walk_params import load_walk_params
@@ -45,7 +46,8 @@ LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_param
            "configs/game": load_gamecontroller_params,
            # files of a folder with another schema than the folder's: by their own path
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
-           "configs/world/localization.toml": load_localization_params}
+           "configs/world/localization.toml": load_localization_params,
+           "configs/gamecontroller/receiver.toml": load_receiver_params}
 
 
 def loader(path: Path):
