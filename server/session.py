@@ -234,30 +234,49 @@ class Session:
 
     # ------------------------------------------------------------ the GameController
     def _open_network(self) -> None:
-        """The robots' UDP hub on the GameController port. Builtin: a busy port falls back to a free one
-        (said in the events); external: a busy port is an error (the GameController could not reach us)."""
+        """The robots' UDP hub on the GameController port and, for the built-in GameController in protocol
+        18, on the return port 3939 (the hub hands the return packets to the GameController). Builtin: a
+        busy port falls back to a free one (said in the events; `hub.gc_port` / `hub.return_port` are the
+        numbers the robots use); external: a busy port is an error (the GameController could not reach us)."""
         o = self.gc_options
         if o.mode == "none":
             return
-        from sim.network import UdpHub
+        from runtime.gamecontroller.packets import RETURN_PORT
+        from sim.network import PortInUse, UdpHub
 
-        port = o.port
-        if port and udp_port_busy(o.bind, port):
-            if o.mode == "external":
-                raise GcPortBusy(f"UDP port {port} on {o.bind} is already in use (another touchline serve or "
-                                 f"GameController receiver?): stop it or choose another with --gc-port")
-            port = 0
-        self.hub = UdpHub(bind_host=o.bind, gc_port=port)
-        if port != o.port:
+        gc_port = o.port
+        ret = RETURN_PORT[18] if o.mode == "builtin" and o.protocol == 18 else None
+        for _ in range(3):
+            try:
+                self.hub = UdpHub(bind_host=o.bind, gc_port=gc_port, return_port=ret)
+                break
+            except PortInUse as err:
+                if o.mode == "external":
+                    raise GcPortBusy(f"UDP port {gc_port} on {o.bind} is already in use (another touchline serve "
+                                     f"or GameController receiver?): stop it or choose another with --gc-port") from None
+                if err.port == gc_port and gc_port != 0:
+                    gc_port = 0
+                elif ret and err.port == ret:
+                    ret = 0
+                else:
+                    raise
+        else:
+            raise GcPortBusy(f"no free UDP ports on {o.bind} for the GameController")
+        h = self.hub
+        if h.gc_port != o.port:
             self._gc_notes.append(("warning", f"GameController port {o.port} on {o.bind} is busy (another touchline "
                                               f"serve?): the built-in GameController and the robots use UDP port "
-                                              f"{self.hub.gc_port} instead"))
+                                              f"{h.gc_port} instead"))
+        if ret is not None and h.return_port != RETURN_PORT[18]:
+            self._gc_notes.append(("warning", f"GameController return port {RETURN_PORT[18]} on {o.bind} is busy "
+                                              f"(another GameController or touchline serve?): the robots' return "
+                                              f"packets go to UDP {h.return_port} instead"))
         if o.mode == "builtin":
             self._gc_tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.hub.on_return.append(self._gc_return)
+            h.on_return.append(self._gc_return)
         else:
             self._gc_notes.append(("info", f"GameController: external; the robots listen on UDP {o.bind}:"
-                                           f"{self.hub.gc_port} (start the GameController on this machine)"))
+                                           f"{h.gc_port} (start the GameController on this machine)"))
 
     def _close_network(self) -> None:
         if self.gc is not None:
@@ -277,7 +296,7 @@ class Session:
         self._gc_tx.sendto(data, (host, self.hub.gc_port))
         self.hub.expect(1)
 
-    def _gc_return(self, data: bytes, address) -> None:  # the hub: RGrt on the GameController port (v1)
+    def _gc_return(self, data: bytes, address) -> None:  # the hub: RGrt on the GameController port (v1) or 3939 (v4)
         if self.gc is not None:
             self.gc.on_return(data, address)
 
@@ -295,16 +314,12 @@ class Session:
         o = self.gc_options
         self.gc = BuiltinGameController(
             teams={"blue": world.scene.teams.blue, "red": world.scene.teams.red}, protocol=o.protocol,
-            send=self._gc_send, world=world, params=self.gc_params, bind_host=o.bind, on_event=self._gc_event)
-        ret = (f"return packets on UDP {self.gc.return_port}" if o.protocol == 18
-               else f"return packets on UDP {self.hub.gc_port}")
+            send=self._gc_send, world=world, params=self.gc_params, on_event=self._gc_event,
+            return_port=self.hub.return_port if o.protocol == 18 else self.hub.gc_port, listen_returns=False)
         self._gc_notes.append(("info", f"GameController: built-in, protocol {o.protocol}, teams "
                                        f"{world.scene.teams.blue} (blue) and {world.scene.teams.red} (red), packets "
-                                       f"at 2 Hz to UDP {self.hub.gc_port}, {ret}"))
-        if self.gc.return_port_busy:
-            self._gc_notes.append(("warning", f"GameController: return port {self.gc.return_port_asked} is busy (another "
-                                              f"GameController or touchline serve?): robots' return packets are not "
-                                              f"heard (they send to {self.gc.return_port_asked})"))
+                                       f"at 2 Hz to UDP {self.hub.gc_port}, return packets on UDP "
+                                       f"{self.gc.return_port}"))
 
     def gc_status(self) -> dict[str, Any]:
         """The GameController as the dashboard shows it (safe from any thread)."""
@@ -313,7 +328,7 @@ class Session:
                "port": hub.gc_port if hub is not None else None, "port_asked": o.port, "bind": o.bind,
                "return_port": None, "message": None, "game": None}
         if o.mode == "builtin" and gc is not None:
-            out["return_port"] = gc.return_port if o.protocol == 18 else (hub.gc_port if hub else None)
+            out["return_port"] = gc.return_port
             out["game"] = gc.status()
         elif o.mode == "external":
             out["message"] = (f"an external GameController runs the game; the robots listen on UDP "

@@ -34,9 +34,10 @@ What it models (2013 rules, configs/game/gamecontroller.toml; reference/field-an
 
 Packets (runtime/gamecontroller/packets.py, protocol 7 or 18) go out every `packet_period_s`
 (0.5 s: 2 Hz) of simulation time through `send(bytes)` (the session sends them over a real UDP
-socket to the robots' hub). Return packets: v4 (protocol 18) on the GameController's own UDP socket,
-bound to `return_port` (3939) and read in `tick()`; v1 (protocol 7, to port 3838 where the robots'
-hub is bound) through `on_return(data, address)`, which the hub calls. Per robot the last one heard
+socket to the robots' hub). Return packets reach it either through `on_return(data, address)`,
+which the hub calls for RGrt datagrams (v1 on the GameController port 3838 in protocol 7; v4 on the
+return port 3939 the hub owns in protocol 18: the server's way, `listen_returns=False`), or, on its
+own, through a UDP socket it binds to `return_port` and reads in `tick()` (protocol 18). Per robot the last one heard
 is kept (time, fallen, pose, ball age); v1 manual penalise / unpenalise messages are applied (code 15).
 
 Commands that are not allowed now raise `GcRefused` (the dashboard answers 409), unknown names or
@@ -196,7 +197,8 @@ class BuiltinGameController:
                  send: Callable[[bytes], None] | None = None, clock: Callable[[], float] | None = None,
                  world=None, params: GameControllerParams | None = None,
                  robots: list[tuple[str, str, int]] | None = None, return_port: int | None = None,
-                 bind_host: str = "127.0.0.1", on_event: Callable[..., None] | None = None):
+                 bind_host: str = "127.0.0.1", on_event: Callable[..., None] | None = None,
+                 listen_returns: bool = True):
         if protocol not in PENALTIES:
             raise GcInvalid(f"protocol must be 7 or 18, got {protocol!r}")
         self.teams = dict(teams or {"blue": 25, "red": 26})
@@ -220,12 +222,14 @@ class BuiltinGameController:
         self._lock = threading.RLock()
         self.send_errors = 0
         self.last_send_error: str | None = None
-        # v4 return packets come to our own socket (protocol 18); v1 through on_return (the hub)
-        self.return_port: int | None = None
-        self.return_port_asked: int | None = None
+        # protocol 18 with `listen_returns`: v4 return packets come to our own socket on `return_port`
+        # (3939; 0 any free port); otherwise everything comes through on_return (the hub: v1 on the
+        # GameController port, v4 on the return port it owns) and `return_port` only says where that is
+        self.return_port: int | None = return_port
+        self.return_port_asked: int | None = return_port
         self.return_port_busy = False
         self._sock: socket.socket | None = None
-        if protocol == 18:
+        if protocol == 18 and listen_returns:
             self.return_port_asked = pk.RETURN_PORT[18] if return_port is None else return_port
             self._sock = self._bind_return(bind_host, self.return_port_asked)
             self.return_port = self._sock.getsockname()[1]

@@ -389,7 +389,7 @@ def test_v4_return_packets_over_udp_are_heard_per_robot(wire):
 def test_v1_manual_penalise_and_unpenalise_messages_are_applied(wire):
     gc, clock = make(wire, protocol=7)
     try:
-        assert gc.return_port is None  # v1 comes through the hub (on_return), on the GameController port
+        # v1 comes through the hub (on_return), on the GameController port
         gc.set_state("ready")
         gc.on_return(pk.build_return(pk.ReturnData(version=1, team=25, player=4, message=0)), ("127.0.0.1", 5000))
         assert gc.penalties["blue4"] == {"code": 15, "left": None}
@@ -401,6 +401,37 @@ def test_v1_manual_penalise_and_unpenalise_messages_are_applied(wire):
         heard = gc.status()["teams"][0]["robots"][3]["heard"]
         assert heard["message"] == "alive" and heard["count"] == 3 and heard["fallen"] is None
     finally:
+        gc.close()
+
+
+def test_through_the_robots_hub_v4_returns_on_its_return_port_reach_the_gamecontroller():
+    """The server's wiring: the hub owns the GameController and return ports, the GameController sends to
+    the hub over UDP and hears returns through hub.on_return."""
+    from sim.network import UdpHub
+
+    with UdpHub(gc_port=0, return_port=0) as hub, socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as robot:
+        clock = Clock()
+
+        def send(data: bytes) -> None:
+            tx.sendto(data, ("127.0.0.1", hub.gc_port))
+            hub.expect(1)
+
+        gc = BuiltinGameController(send=send, clock=clock, robots=ROBOTS, return_port=hub.return_port,
+                                   listen_returns=False)
+        hub.on_return.append(gc.on_return)
+        net = hub.port("blue2")
+        gc.set_state("ready")
+        gc.tick()
+        hub.poll()
+        got = net.receive(hub.gc_port)
+        assert len(got) == 1 and pk.parse_control(got[0][0]).state == pk.STATE_READY  # in the same tick
+        robot.sendto(pk.build_return(pk.ReturnData(version=4, team=25, player=2, fallen=0, pose=(10.0, 20.0, 0.5))),
+                     ("127.0.0.1", hub.return_port))
+        hub.expect(1)
+        hub.poll()
+        heard = gc.status()["teams"][0]["robots"][1]["heard"]
+        assert heard is not None and heard["pose"] == pytest.approx([10.0, 20.0, 0.5]) and heard["fallen"] is False
         gc.close()
 
 
