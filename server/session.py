@@ -300,6 +300,23 @@ class Session:
         if self.gc is not None:
             self.gc.on_return(data, address)
 
+    def _hook_network(self, world: World) -> None:
+        """At the start of every world tick (also ticks a trial runs): the built-in GameController sends,
+        then the hub hands this tick's datagrams to the robots, then the robots run. The session owns
+        this order; install_software's own `hub.poll` hook is replaced (it is called with the world,
+        which UdpHub.poll does not take)."""
+        if self.hub is None:
+            return
+        if self.hub.poll in world.before_tick:
+            world.before_tick.remove(self.hub.poll)
+        world.before_tick.insert(0, self._before_tick)
+
+    def _before_tick(self, world: World) -> None:
+        if self.gc is not None:
+            self.gc.tick()
+        if self.hub is not None:
+            self.hub.poll()
+
     def _gc_event(self, level: str, message: str, robot: str | None = None) -> None:
         self.emit(level, message, robot=robot)
 
@@ -378,8 +395,10 @@ class Session:
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
             # every robot runs its software (motion state machine + walk) as its controller
-            self.software = install_software(world, self.shm_namespace, network=self.hub)
+            self.software = install_software(world, self.shm_namespace, network=self.hub,
+                                             teams={"blue": world.scene.teams.blue, "red": world.scene.teams.red})
             self._new_gamecontroller(world)
+            self._hook_network(world)
         except BaseException:
             self._close_world()
             raise
@@ -409,12 +428,7 @@ class Session:
             self.world = None
 
     def _tick(self) -> None:
-        # the GameController sends before the robots run, and the hub hands this tick's packets over
-        if self.gc is not None:
-            self.gc.tick()
-        if self.hub is not None:
-            self.hub.poll()
-        self.world.step(1)
+        self.world.step(1)  # its first hook: `_before_tick` (GameController, then the robots' network)
         self._ticks_run += 1
         self._put_ball_back()
         self._publish_frame()

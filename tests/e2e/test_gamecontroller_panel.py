@@ -3,7 +3,6 @@
 penalising a robot from the panel's menu shows its countdown."""
 import json
 import os
-import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -36,14 +35,10 @@ def test_ready_in_the_panel_reaches_the_game_and_a_penalty_counts_down(start_ser
         assert "current" in page.get_attribute("[data-testid=gc-state-btn-ready]", "class")
         assert api(url, "/api/gamecontroller")["game"]["state"] == "ready"
 
-        api(url, "/api/sim/step", {"ticks": 60})  # packets go out with simulation time
-        try:
-            api(url, "/api/shm/blue2/gcm.control")
-            receiver = True
-        except urllib.error.HTTPError:
-            receiver = False  # the robots' GameController receiver (runtime/gamecontroller/receiver.py) is not in
-        if receiver:
-            assert api(url, "/api/shm/blue2/gcm.game")["values"]["state"] == 1
+        api(url, "/api/sim/step", {"ticks": 60})  # packets go out with simulation time, over UDP to the robots
+        for robot in ("blue2", "red5"):
+            assert api(url, f"/api/shm/{robot}/gcm.game")["values"]["state"] == 1  # their receivers: ready
+            assert api(url, f"/api/shm/{robot}/gcm.control")["values"]["accepted"] > 0
 
         page.select_option("[data-testid=gc-penalise-red3]", "2")
         page.wait_for_selector("[data-testid=gc-pen-red3]", timeout=10_000)

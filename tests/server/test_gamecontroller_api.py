@@ -73,6 +73,12 @@ def test_the_buttons_run_a_game_and_the_packets_go_out_with_sim_time(game):
     assert g["packets_sent"] - before == 4  # 2 Hz
     assert g["time_s"] == pytest.approx(s["sim_time_s"] - 0.01)  # it ticked before each of the 200 world ticks
     assert g["secondary_s"] == 44  # 45 - 1.99 s, rounded up as the GameController shows it
+    # the robots' receivers got the packets over UDP, and answer with return packets (v4, 1 Hz)
+    _, table = call(game, "GET", "/api/shm/blue4/gcm.game")
+    assert table["values"]["state"] == 1
+    heard = next(r for r in g["teams"][0]["robots"] if r["robot"] == "blue4")["heard"]
+    assert g["returns_heard"] >= 10 and heard is not None and heard["version"] == 4 and heard["age_s"] <= 1.0
+    assert heard["fallen"] is False and len(heard["pose"]) == 3
     for state in ("set", "playing"):
         assert call(game, "POST", "/api/gamecontroller/state", {"state": state})[0] == 200
     code, st = call(game, "POST", "/api/gamecontroller/goal", {"team": "red"})
