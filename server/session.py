@@ -301,21 +301,15 @@ class Session:
             self.gc.on_return(data, address)
 
     def _hook_network(self, world: World) -> None:
-        """At the start of every world tick (also ticks a trial runs): the built-in GameController sends,
-        then the hub hands this tick's datagrams to the robots, then the robots run. The session owns
-        this order; install_software's own `hub.poll` hook is replaced (it is called with the world,
-        which UdpHub.poll does not take)."""
-        if self.hub is None:
-            return
-        if self.hub.poll in world.before_tick:
-            world.before_tick.remove(self.hub.poll)
-        world.before_tick.insert(0, self._before_tick)
+        """At the start of every world tick (also ticks a trial runs): the built-in GameController sends
+        first, then install_software's hook has the hub hand this tick's datagrams to the robots,
+        then the robots run."""
+        if self.hub is not None:
+            world.before_tick.insert(0, self._before_tick)
 
     def _before_tick(self, world: World) -> None:
         if self.gc is not None:
             self.gc.tick()
-        if self.hub is not None:
-            self.hub.poll()
 
     def _gc_event(self, level: str, message: str, robot: str | None = None) -> None:
         self.emit(level, message, robot=robot)

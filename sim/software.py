@@ -172,8 +172,8 @@ class InstalledSoftware:
         self.namespace = namespace
         self.network = network  # a sim.network.UdpHub, polled at the start of every tick, or None
         self.teams = dict(SPL_TEAMS if teams is None else teams)
-        if network is not None and network.poll not in world.before_tick:
-            world.before_tick.append(network.poll)
+        if network is not None:
+            world.before_tick.append(self._poll_network)
         self._robots: dict[str, RobotSoftware] = {}
         self._taken: set[str] = set()
         self._private_ns: str | None = None
@@ -190,6 +190,10 @@ class InstalledSoftware:
         except BaseException:
             self.close()
             raise
+
+    def _poll_network(self, world: World) -> None:
+        """A world hook at the start of every tick: the datagrams that arrived go to the robots."""
+        self.network.poll()
 
     def _private_namespace(self) -> str:
         if self._private_ns is None:
@@ -263,8 +267,8 @@ class InstalledSoftware:
         return new
 
     def close(self) -> None:
-        if self.network is not None and self.network.poll in self.world.before_tick:
-            self.world.before_tick.remove(self.network.poll)
+        if self._poll_network in self.world.before_tick:
+            self.world.before_tick.remove(self._poll_network)
         for rid, s in self._robots.items():
             if self.world.controllers.get(rid) == s.controller:
                 del self.world.controllers[rid]

@@ -87,3 +87,51 @@ def test_initial_is_not_penalisable_and_penalised_ready_waits(robot):
     assert beh.fsms["game"].state == "gamePenalized"
     _run(world, beh, state=game.SET, penalty=0)
     assert beh.fsms["game"].state == "gameSet"
+
+
+# ---- driven only by UDP packets (the issue's Must-show) ----------------------------------------------
+
+def test_a_robot_follows_real_gamecontroller_packets_through_the_whole_game(request):
+    """initial → ready → set → playing → penalized → playing → finished, each step only a real v18
+    packet on the loopback to the robots' UDP hub; the goalie's own Body/Head machines follow."""
+    import socket
+
+    from runtime.gamecontroller import packets as P
+    from sim.network import UdpHub
+    from sim.scene import SceneConfig
+    from sim.software import install_software
+    from sim.world import World
+
+    scene = SceneConfig.model_validate({
+        "scene": {"name": "gc-test", "field": "spl2013", "robot": "nao", "timestep_s": 0.002, "seed": 5,
+                  "perception": "oracle", "behaviour": True},
+        "ball": {"position_m": [0.0, 0.0]},
+        "robots": [{"team": "blue", "number": 1, "pose": [-2.55, -3.0, 90.0]}]})
+    with UdpHub("127.0.0.1", 0) as hub, World(scene) as world, \
+            install_software(world, f"gcfsm{request.node.name[-8:]}", network=hub) as software, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gc:
+        fsms = software["blue1"].behaviour.fsms
+        packet = P.GameControlData.default(18)
+
+        def send(state, penalty=0, seconds=1.0):
+            packet.state = state
+            packet.teams[0].players[0].penalty = penalty
+            packet.teams[0].players[0].secs_till_unpenalised = 30 if penalty else 0
+            packet.packet_number = (packet.packet_number + 1) % 256
+            for _ in range(int(seconds * 2)):  # 2 Hz, as a GameController sends
+                gc.sendto(P.build_control(packet), ("127.0.0.1", hub.gc_port))
+                hub.expect(1)
+                world.step(50)
+            return fsms["game"].state, fsms["body"].state
+
+        assert fsms["game"].state == "gameInitial"
+        assert send(P.STATE_READY) == ("gameReady", "bodyReady")
+        assert send(P.STATE_SET) == ("gameSet", "bodyStop")
+        assert send(P.STATE_PLAYING)[0] == "gamePlaying"
+        assert send(P.STATE_PLAYING, penalty=2) == ("gamePenalized", "bodyIdle")
+        assert send(P.STATE_PLAYING)[0] == "gamePlaying"
+        assert send(P.STATE_FINISHED) == ("gameFinished", "bodyIdle")
+        assert [t.target for t in fsms["game"].history] == [
+            "gameReady", "gameSet", "gamePlaying", "gamePenalized", "gamePlaying", "gameFinished"]
+        control = software["blue1"].blackboard["gcm.control"].read()
+        assert control["accepted"] >= 12 and control["mode"] == "gamecontroller"
