@@ -16,4 +16,6 @@ PANELS = [
                                                           "ghost preview, tests in physics"},
     {"id": "walk", "title": "Walk tuner", "description": "walk parameters live, presets and A/B, driving, "
                                                          "plots and metrics"},
+    {"id": "fsm", "title": "FSM graph", "description": "the selected robot's Game, Body and Head state machines live: "
+                                                      "graph, history, time in states, force, events, breakpoints"},
 ]

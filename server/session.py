@@ -137,6 +137,10 @@ class Session:
         self._render_busy = threading.Event()  # set while the render thread works on a job
         self._render_job = None
         self._snapshot = None  # (generation, model, MjData copy) for the render thread
+        self._pause_request: tuple[str, str | None] | None = None  # set inside a tick: pause at its end
+        from server.fsm_debug import FsmDebug
+
+        self.fsm_debug = FsmDebug(self)  # behaviour machines: read, forced, breakpoints (a frame listener)
         self._thread = threading.Thread(target=self._main, args=(scene,), name="touchline-sim", daemon=True)
         self._thread.start()
         self._render_thread = threading.Thread(target=self._render_main, name="touchline-render", daemon=True)
@@ -165,7 +169,8 @@ class Session:
                     behind = (time.perf_counter() - wall0) * self.speed - (self.world.time_s - sim0)
                     if behind >= TICK_S:
                         for _ in range(min(int(behind / TICK_S), 5)):
-                            self._tick()
+                            if self._tick():
+                                break
                         if behind > 0.25:  # fell far behind (slow machine): do not try to catch up
                             wall0, sim0 = time.perf_counter(), self.world.time_s
                     else:
@@ -245,7 +250,8 @@ class Session:
             self.world.close()
             self.world = None
 
-    def _tick(self) -> None:
+    def _tick(self) -> bool:
+        """One tick; True when something in it (an FSM breakpoint) paused the simulation at its end."""
         self.world.step(1)
         self._ticks_run += 1
         self._put_ball_back()
@@ -254,6 +260,19 @@ class Session:
             for t, rid, err, tb in self.world.faults[self._faults_seen:]:
                 self.emit("error", f"{rid} stopped: {err}", robot=rid, detail=tb, time_s=t)
             self._faults_seen = len(self.world.faults)
+        if self._pause_request is None:
+            return False
+        message, robot = self._pause_request
+        self._pause_request = None
+        self.running = False
+        self.emit("warning", message, robot=robot)
+        return True
+
+    def request_pause(self, message: str, robot: str | None = None) -> None:
+        """Pause at the end of the current tick and say why (simulation thread, inside a tick: the FSM
+        breakpoints); the first request of a tick wins."""
+        if self._pause_request is None:
+            self._pause_request = (message, robot)
 
     def _put_ball_back(self) -> None:
         """A ball whose centre left the carpet goes back onto the field, at rest (until a referee does it)."""
@@ -385,7 +404,8 @@ class Session:
         def run(world):
             self.running = False
             for _ in range(ticks):
-                self._tick()
+                if self._tick():  # a breakpoint stops a step of many ticks too
+                    break
             return world.tick
         return self.call(run, timeout_s=600)
 

@@ -13,7 +13,9 @@ Server -> client:
 
 Channels: `status`, `events`, `scene3d`, `shm/<robot>/<module.table>`, `camera/<robot>/<top|bottom>`,
 `field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
-percepts; with a robot, also its particles and filter status; message format in server/field_view.py).
+percepts; with a robot, also its particles and filter status; message format in server/field_view.py),
+`fsm/<robot>` (its behaviour machines: current states, time in state and in each state, the last
+transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 
@@ -42,7 +44,8 @@ if TYPE_CHECKING:
     from server.session import Event, Session
 
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
-            "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0)}  # default, min, max
+            "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0),
+            "fsm": (10.0, 1.0, 30.0)}  # default, min, max
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
 MAX_QUEUED_REPLIES = 32
@@ -184,6 +187,10 @@ class Subscription:
             if len(parts) == 2:
                 client.hub.field.check_robot(parts[1])  # NotFound -> error reply
                 self.key = parts[1]
+        elif self.kind == "fsm" and len(parts) == 2:
+            if parts[1] not in session.world.robots:
+                raise NotFound(f"unknown robot {parts[1]!r}; robots: {', '.join(session.world.robot_ids)}")
+            self.key = parts[1]
         elif self.kind == "camera" and len(parts) == 3:
             if parts[1] not in session.world.robots:
                 raise NotFound(f"unknown robot {parts[1]!r}; robots: {', '.join(session.world.robot_ids)}")
@@ -192,7 +199,8 @@ class Subscription:
             self.key = (parts[1], parts[2])
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, "
-                           f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>")
+                           f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>, "
+                           f"fsm/<robot>")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -202,6 +210,8 @@ class Subscription:
         self.task: asyncio.Task | None = None
 
     def start(self) -> None:
+        if self.kind == "fsm":
+            self.client.hub.session.fsm_debug.watch(self.key, +1)
         if self.kind != "events":
             self.task = asyncio.ensure_future(self._run())
         else:
@@ -211,6 +221,8 @@ class Subscription:
     def stop(self) -> None:
         if self.task is not None:
             self.task.cancel()
+            if self.kind == "fsm":
+                self.client.hub.session.fsm_debug.watch(self.key, -1)
 
     async def _run(self) -> None:
         hub, client = self.client.hub, self.client
@@ -219,6 +231,7 @@ class Subscription:
         last_tick, last_gen = None, None
         last_frame = None
         poses = None
+        last_snap: Any = None  # fsm: the snapshot sent last
         try:
             while True:
                 t0 = time.perf_counter()
@@ -239,6 +252,17 @@ class Subscription:
                         if text is not None:  # None: the scene is being replaced; the next frame is the new one
                             client.offer(self.channel, text)
                             last_frame = frame
+                elif self.kind == "fsm":
+                    snap = session.fsm_debug.take(self.key)
+                    if snap is None and last_snap is None:  # the first, at once (also while paused)
+                        last_snap = False
+                        snap = await hub.loop.run_in_executor(
+                            None, lambda: session.call(lambda w: session.fsm_debug.refresh(self.key)))
+                    if snap is not None and snap is not last_snap:
+                        last_snap = snap
+                        client.offer(self.channel, json.dumps({"channel": self.channel, "type": "fsm",
+                                                               "wall_s": frame.wall_s, **snap},
+                                                              separators=(",", ":"), allow_nan=False))
                 elif self.kind == "camera":
                     image = session.images.get(self.key)
                     if image is not None and (image.tick, frame.generation) != (last_tick, last_gen):

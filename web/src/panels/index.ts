@@ -4,6 +4,7 @@ import type { ComponentType } from "react";
 import Cameras from "./cameras/Cameras";
 import Events from "./events/Events";
 import FieldView from "./field/FieldView";
+import FsmPanel from "./fsm/FsmPanel";
 import Keyframes from "./keyframes/Keyframes";
 import Robots from "./robots/Robots";
 import Scene3D from "./scene3d/Scene3D";
@@ -23,6 +24,7 @@ export const PANELS: PanelDef[] = [
   { id: "field", title: "Field view", component: FieldView },
   { id: "keyframes", title: "Keyframes", component: Keyframes },
   { id: "walk", title: "Walk tuner", component: WalkPanel },
+  { id: "fsm", title: "FSM graph", component: FsmPanel },
 ];
 
 export const PANEL_BY_ID = Object.fromEntries(PANELS.map((p) => [p.id, p]));
