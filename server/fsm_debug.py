@@ -179,7 +179,7 @@ class FsmDebug:
                              list(fsm.states))
         fsm.set_state(state)
         self._pending[(robot, machine)] = (state, fsm.count)
-        self._refresh(robot)
+        self._refresh(robot, now=True)
         return {"robot": robot, "machine": machine, "state": fsm.state, "pending": state,
                 "message": f"{robot} {machine}: {state} forced; it takes effect on the robot's next tick"}
 
@@ -190,7 +190,7 @@ class FsmDebug:
                              list(fsm.events))
         fsm.add_event(event, values)
         target = next((d for s, e, d in fsm.transitions if s == fsm.state and e == event), None)
-        self._refresh(robot)
+        self._refresh(robot, now=True)
         return {"robot": robot, "machine": machine, "event": event, "state": fsm.state, "leads_to": target,
                 "message": (f"{robot} {machine}: {event} queued; from {fsm.state} it leads to {target} on the next tick"
                             if target is not None else
@@ -273,6 +273,8 @@ class FsmDebug:
             self._next_hit += 1
             self.hits.append(hit)
             self.session.request_pause(message, robot=robot)
+            for w in self._watch.values():  # the tick's end shows it, whether or not the last was taken
+                w.want = True
 
     # ------------------------------------------------------------ the live stream
     def watch(self, robot: str, delta: int) -> None:
@@ -291,11 +293,10 @@ class FsmDebug:
         return w.snapshot
 
     def refresh(self, robot: str) -> dict[str, Any] | None:
-        """Build the snapshot now (simulation thread; a new viewer while paused gets one at once)."""
+        """Build the snapshot now (simulation thread): for a stream whose last one is older than the frame
+        while the simulation stands still (a new viewer while paused; the last ticks before a pause)."""
         w = self._watch.get(robot)
-        if w is not None:
-            w.want = True
-        self._refresh(robot)
+        self._refresh(robot, now=True)
         return w.snapshot if w is not None else None
 
     def _snapshot(self, robot: str) -> dict[str, Any]:
@@ -311,18 +312,16 @@ class FsmDebug:
             msg["machines"][name] = self._status(robot, name, fsm, recent=RECENT)
         return msg
 
-    def _refresh(self, robot: str) -> None:
+    def _refresh(self, robot: str, now: bool = False) -> None:
+        """A new snapshot if the last was taken (or `now`: after a change made between ticks)."""
         w = self._watch.get(robot)
-        if w is not None and w.want and self.session.world is not None:
+        if w is not None and (w.want or now) and self.session.world is not None:
             w.want = False
             w.snapshot = self._snapshot(robot)
 
     def _refresh_all(self) -> None:
         for robot in list(self._watch):
-            w = self._watch.get(robot)
-            if w is not None:
-                w.want = True
-            self._refresh(robot)
+            self._refresh(robot, now=True)
 
     def _on_frame(self, frame) -> None:  # simulation thread, after every tick (and placements, loads)
         world = self.session.world

@@ -254,10 +254,13 @@ class Subscription:
                             last_frame = frame
                 elif self.kind == "fsm":
                     snap = session.fsm_debug.take(self.key)
-                    if snap is None and last_snap is None:  # the first, at once (also while paused)
-                        last_snap = False
+                    behind = snap is None or (snap["tick"], snap["generation"]) != (frame.tick, frame.generation)
+                    if behind and frame is last_frame:
+                        # built at the stream's rate by the ticks; the simulation stands still (paused) and the
+                        # last one is older than its frame (a new viewer, the last ticks before the pause): now
                         snap = await hub.loop.run_in_executor(
                             None, lambda: session.call(lambda w: session.fsm_debug.refresh(self.key)))
+                    last_frame = frame
                     if snap is not None and snap is not last_snap:
                         last_snap = snap
                         client.offer(self.channel, json.dumps({"channel": self.channel, "type": "fsm",

@@ -27,7 +27,7 @@ export type EdgeData = {
   breakEvents: string[]; // its events that have a breakpoint
   live: boolean; // leaves the current state: sending its event would take it
   flash: number; // > 0: taken just now
-  menu: (x: number, y: number) => void; // right-click on the label
+  menu: (x: number, y: number) => void; // a click or right-click on the label
 };
 
 type StateNode = Node<StateData, "state">;
@@ -37,7 +37,7 @@ const StateBox = memo(function StateBox({ data }: NodeProps<StateNode>) {
   const cls = ["fsm-node", data.current && "current", data.pending && "pending", data.initial && "initial"].filter(Boolean).join(" ");
   return (
     <div className={cls} data-testid="fsm-node" data-state={data.state} data-current={data.current ? "true" : "false"}
-      data-breaks={data.breaks} title={`${data.state}${data.initial ? " (initial)" : ""}: right-click to force it or break on entering it`}>
+      data-breaks={data.breaks} title={`${data.state}${data.initial ? " (initial)" : ""}: click to force it or break on entering it`}>
       <Handle type="target" position={Position.Top} className="fsm-handle" isConnectable={false} />
       {data.flash > 0 && <span key={data.flash} className="fsm-flash" />}
       <span className="fsm-node-name">{data.state}</span>
@@ -67,6 +67,7 @@ function RoutedEdgeView({ id, data, markerEnd }: EdgeProps<RoutedEdge>) {
             ev.preventDefault();
             data.menu(ev.clientX, ev.clientY);
           }}
+          onClick={(ev) => data.menu(ev.clientX, ev.clientY)}
         >
           {data.events.map((e, i) => (
             <span key={e} className={data.breakEvents.includes(e) ? "bp" : undefined}>
@@ -181,10 +182,14 @@ export function FsmGraphView({ laid, live, onNodeMenu, onEdgeMenu }: {
       nodesConnectable={false}
       elementsSelectable={false}
       proOptions={{ hideAttribution: true }}
+      // a click or a right-click opens a state's menu (a handler also makes React Flow give the
+      // non-draggable, non-selectable nodes pointer events at all)
+      onNodeClick={(ev, n) => onNodeMenu(n.id, ev.clientX, ev.clientY)}
       onNodeContextMenu={(ev, n) => {
         ev.preventDefault();
         onNodeMenu(n.id, ev.clientX, ev.clientY);
       }}
+      onEdgeClick={(ev, e) => onEdgeMenu({ from: e.source, to: e.target, events: (e.data as EdgeData).events }, ev.clientX, ev.clientY)}
       onEdgeContextMenu={(ev, e) => {
         ev.preventDefault();
         const d = e.data as EdgeData;

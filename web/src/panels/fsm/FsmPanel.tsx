@@ -269,6 +269,23 @@ export default function FsmPanel() {
     );
   }
   const targets = graph && status ? targetsFrom(graph, status.state) : new Map<string, string>();
+  const eventButton = (ev: string, to: string | null) => {
+    const spec = { robot, machine: active!, event: ev };
+    const bp = findBreakpoint(bps, spec);
+    return (
+      <span key={ev} className={`fsm-event ${to ? "live" : ""}`}>
+        <button data-testid="fsm-send" data-event={ev} onClick={() => send(ev)}
+          title={to ? `send ${ev}: ${status!.state} –${ev}→ ${to}` : `send ${ev}: no transition on it from ${status!.state}, it would be dropped`}>
+          {ev}
+        </button>
+        {to && <span className="fsm-event-to">→ {to}</span>}
+        <button className={`fsm-bp-toggle ${bp ? "on" : ""}`} data-testid="fsm-break-event" data-event={ev}
+          onClick={() => toggleBreak(spec)} title={bp ? `remove the breakpoint on ${ev}` : `break: pause when ${robot} fires ${ev}`}>
+          ●
+        </button>
+      </span>
+    );
+  };
   const pausedHere = !!hit && !running && hit.tick === tick;
   const history = (allMachines
     ? order.flatMap((m) => (histories[m] ?? []).map((t) => ({ ...t, machine: m })))
@@ -303,12 +320,15 @@ export default function FsmPanel() {
         </button>
       </div>
       {pausedHere && hit && (
-        <div className="fsm-hit" data-testid="fsm-hit">
-          <span className="fsm-hit-icon">⏸</span>
+        <div className="fsm-hit" data-testid="fsm-hit" title={hit.message}>
+          <span className="fsm-hit-icon">❚❚</span>
           <span className="fsm-hit-text">
-            <strong>Paused by breakpoint #{hit.breakpoint.id}</strong>: {hit.robot} {hit.machine} {hit.transition.from} –{hit.transition.event}→{" "}
-            {hit.transition.to} at {hit.time_s.toFixed(2)} s (tick {hit.tick})
-            {Object.keys(hit.transition.values).length > 0 && <span className="muted"> {formatValues(hit.transition.values)}</span>}
+            <strong>Paused by breakpoint #{hit.breakpoint.id}</strong>
+            <span className="fsm-hit-short">: {hit.transition.to}</span>
+            <span className="fsm-hit-detail">
+              : {hit.robot} {hit.machine} {hit.transition.from} –{hit.transition.event}→ {hit.transition.to} at {hit.time_s.toFixed(2)} s (tick {hit.tick})
+              {Object.keys(hit.transition.values).length > 0 && <span className="muted"> {formatValues(hit.transition.values)}</span>}
+            </span>
           </span>
           {hit.robot !== robot && <button onClick={() => selectRobot(hit.robot)}>show {hit.robot}</button>}
           <button data-testid="fsm-continue" onClick={() => act("continue", () => api("POST", "/api/sim/play"))}>▶ Continue</button>
@@ -321,6 +341,7 @@ export default function FsmPanel() {
       )}
       <div className="fsm-body">
         <div className="fsm-graph" data-testid="fsm-graph" data-machine={active ?? ""}>
+          <div className="fsm-narrow-hint muted">narrow: double-click the tab to maximise</div>
           {laid && liveView ? (
             <FsmGraphView
               key={`${active}|${direction}|${info?.version}`}
@@ -356,30 +377,17 @@ export default function FsmPanel() {
             </section>
             <section>
               <h4>Events</h4>
+              {/* the events with a transition from the current state first, with where they lead */}
               <div className="fsm-events">
-                {graph.events.map((ev) => {
-                  const to = targets.get(ev);
-                  const spec = { robot, machine: active!, event: ev };
-                  const bp = findBreakpoint(bps, spec);
-                  return (
-                    <div key={ev} className={`fsm-event ${to ? "live" : ""}`}>
-                      <button data-testid="fsm-send" data-event={ev} onClick={() => send(ev)}
-                        title={to ? `${status.state} –${ev}→ ${to}` : `no transition on ${ev} from ${status.state}: it would be dropped`}>
-                        {ev}
-                      </button>
-                      <span className="fsm-event-to">{to ? `→ ${to}` : ""}</span>
-                      <button className={`fsm-bp-toggle ${bp ? "on" : ""}`} data-testid="fsm-break-event" data-event={ev}
-                        onClick={() => toggleBreak(spec)} title={bp ? `remove the breakpoint on ${ev}` : `pause when ${robot} fires ${ev}`}>
-                        ●
-                      </button>
-                    </div>
-                  );
-                })}
+                {graph.events.filter((ev) => targets.has(ev)).map((ev) => eventButton(ev, targets.get(ev)!))}
+              </div>
+              <div className="fsm-events-other">
+                {graph.events.filter((ev) => !targets.has(ev)).map((ev) => eventButton(ev, null))}
               </div>
             </section>
             <section>
               <h4>Breakpoints {bps.length > 0 && <span className="muted">({bps.length})</span>}</h4>
-              {bps.length === 0 && <div className="muted">none: right-click a state or an edge label</div>}
+              {bps.length === 0 && <div className="muted">none: click a state or an edge label</div>}
               {bps.map((b) => (
                 <div key={b.id} className="fsm-bp" data-testid="fsm-breakpoint">
                   <span className="fsm-bp-dot-inline">●</span>
