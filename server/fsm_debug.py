@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from runtime.fsm import Fsm, Transition
-    from server.session import Session
 
 RECENT = 20   # transitions per machine in each stream frame (more between two frames: the client asks GET)
 HITS_KEPT = 20
@@ -103,7 +102,7 @@ class _Hooked:
 
 
 class FsmDebug:
-    def __init__(self, session: "Session"):
+    def __init__(self, session: Any):  # server.session.Session (which makes this one: no import back)
         self.session = session
         self.breakpoints: dict[int, Breakpoint] = {}
         self.hits: deque[dict[str, Any]] = deque(maxlen=HITS_KEPT)
