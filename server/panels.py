@@ -19,4 +19,6 @@ PANELS = [
     {"id": "gamecontroller", "title": "GameController", "description": "the built-in GameController: state "
                                                                     "buttons, score, clock, kick-off, penalties "
                                                                     "with countdowns, robots heard"},
+    {"id": "fsm", "title": "FSM graph", "description": "the selected robot's Game, Body and Head state machines live: "
+                                                      "graph, history, time in states, force, events, breakpoints"},
 ]
