@@ -4,6 +4,8 @@ from pathlib import Path
 
 import pytest
 
+from runtime.behaviour.goalie_params import load_goalie_params
+from runtime.behaviour.head_params import load_head_params
 from runtime.gamecontroller.receiver import load_receiver_params
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
@@ -15,6 +17,7 @@ from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
 from sim.oracle import load_oracle_params
+from sim.gamecontroller import load_gamecontroller_params
 from sim.scene import load_scene
 
 
@@ -42,10 +45,12 @@ ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
            "configs/server": load_dashboard_config, "configs/vision": load_vision_file,
+           "configs/game": load_gamecontroller_params,
            # files of a folder with another schema than the folder's: by their own path
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
            "configs/world/localization.toml": load_localization_params,
-           "configs/gamecontroller/receiver.toml": load_receiver_params}
+           "configs/gamecontroller/receiver.toml": load_receiver_params,
+           "configs/behaviour/head.toml": load_head_params, "configs/behaviour/goalie.toml": load_goalie_params}
 
 
 def loader(path: Path):

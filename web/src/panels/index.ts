@@ -4,6 +4,8 @@ import type { ComponentType } from "react";
 import Cameras from "./cameras/Cameras";
 import Events from "./events/Events";
 import FieldView from "./field/FieldView";
+import GameController from "./gamecontroller/GameController";
+import FsmPanel from "./fsm/FsmPanel";
 import Keyframes from "./keyframes/Keyframes";
 import Robots from "./robots/Robots";
 import Scene3D from "./scene3d/Scene3D";
@@ -23,6 +25,8 @@ export const PANELS: PanelDef[] = [
   { id: "field", title: "Field view", component: FieldView },
   { id: "keyframes", title: "Keyframes", component: Keyframes },
   { id: "walk", title: "Walk tuner", component: WalkPanel },
+  { id: "gamecontroller", title: "GameController", component: GameController },
+  { id: "fsm", title: "FSM graph", component: FsmPanel },
 ];
 
 export const PANEL_BY_ID = Object.fromEntries(PANELS.map((p) => [p.id, p]));
