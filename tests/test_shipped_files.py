@@ -6,6 +6,7 @@ import pytest
 
 from runtime.behaviour.goalie_params import load_goalie_params
 from runtime.behaviour.head_params import load_head_params
+from runtime.behaviour.params import load_player_params
 from runtime.gamecontroller.receiver import load_receiver_params
 from runtime.motion.keyframes import load_motion
 from runtime.motion.motion import load_motion_params
@@ -50,7 +51,8 @@ LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_param
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
            "configs/world/localization.toml": load_localization_params,
            "configs/gamecontroller/receiver.toml": load_receiver_params,
-           "configs/behaviour/head.toml": load_head_params, "configs/behaviour/goalie.toml": load_goalie_params}
+           "configs/behaviour/head.toml": load_head_params, "configs/behaviour/goalie.toml": load_goalie_params,
+           "configs/behaviour/player.toml": load_player_params}
 
 
 def loader(path: Path):
