@@ -472,7 +472,10 @@ class Position(S):
             return "fall", {"t": t}
         pl.ensure_walk()
         seen = pl.ball_ok(pp.ball_seen_s)
-        if seen and v.ball_r < pp.r_close_m:
+        # a ball rolling past is not approached (designed; 2013 has no such check): it would be
+        # gone before the robot reached it
+        rolling = math.hypot(v.ball_vx, v.ball_vy) > pp.approach_ball_speed_m_s
+        if seen and v.ball_r < pp.r_close_m and not rolling:
             if abs(v.ball_attack_bearing) > 90.0 * DEG and role == ATTACKER:
                 return "ballAlign", {**self.ball_values(), "attack_bearing": v.ball_attack_bearing}
             return "approach", self.ball_values()

@@ -73,6 +73,8 @@ class PositionParams(Strict):
     turn_gain: float = _f(0.0, 5.0, "1/s", "turn rate per rad of ball bearing (UPenn 0.5)")
     r_close_m: float = _f(0.05, 2.0, "m", "ball closer than this (and seen < ball_seen_s ago): approach (UPenn rClose 0.28)")
     ball_seen_s: float = _f(0.0, 10.0, "s", "the ball counts as seen for approach/chase if seen this recently (UPenn 1)")
+    approach_ball_speed_m_s: float = _f(0.0, 10.0, "m/s", "a ball rolling faster is not approached (designed: it "
+                                        "would be gone before the robot got there)")
     t_lost_s: float = _f(0.0, 60.0, "s", "ball unseen this long ...  (UPenn tLost 3)")
     lost_after_s: float = _f(0.0, 60.0, "s", "... and at least this long in the state: ballLost (UPenn 5)")
     obstacle_after_s: float = _f(0.0, 60.0, "s", "sonar checked after this long in the state (UPenn 2.5)")

@@ -50,7 +50,7 @@ class FakeMotion:
 
 
 def view(**kw):
-    v = SimpleNamespace(ball_x=1.0, ball_y=0.0, ball_r=1.0, ball_a=0.0, ball_age=0.0, ball_field=(0.0, 0.0),
+    v = SimpleNamespace(ball_x=1.0, ball_y=0.0, ball_r=1.0, ball_a=0.0, ball_age=0.0, ball_vx=0.0, ball_vy=0.0, ball_field=(0.0, 0.0),
                         pose=(-2.0, 0.0, 0.0), attack_goal=(4.5, 0.0), defend_goal=(-4.5, 0.0),
                         attack_bearing=0.0, defend_bearing=math.pi, ball_attack_bearing=0.0, attack_side=1.0,
                         player=2, role=0.0, color=0, kickoff=True, game_state=3, penalised=False,
@@ -97,6 +97,11 @@ def test_position_fires_approach_with_its_trigger_values_at_rclose():
     assert fsm.state == "bodyApproach"
     last = fsm.history[-1]
     assert last.event == "approach" and last.values["ball_r"] == pytest.approx(0.2707, abs=1e-3)
+    # a ball rolling past (0.5 m/s) is not approached
+    fsm3, ctx3, clock3 = machine(ball_x=0.25, ball_r=0.25, ball_vx=-0.5)
+    fsm3.set_state("bodyPosition")
+    fsm3.update()
+    assert fsm3.state == "bodyPosition"
     # a ball seen more than 1 s ago does not count, however near
     fsm2, ctx2, clock2 = machine(ball_x=0.2, ball_r=0.2, ball_age=1.5)
     fsm2.set_state("bodyPosition")
