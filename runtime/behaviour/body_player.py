@@ -643,11 +643,23 @@ class ObstacleAvoid(S):
 
 
 class Orbit(S):
-    """Sidestep around the ball, facing it, until the ball-goal line is in front (UPenn bodyOrbit)."""
+    """Walk around the ball, facing it, until the ball-goal line is in front (UPenn bodyOrbit).
+
+    UPenn's orbit only sidesteps (vx = 0) and turns toward the ball as it drifts aside: the turn
+    lags, every step carries the robot a little off the circle, and the ball passed rFar (or left
+    the view) in every failed approach the bench traced. Here the step is the sum of a tangential
+    sidestep and a radial correction that holds the ball at r_orbit, the turn adds the sidestep's
+    own rate around the ball (feed-forward), the direction is chosen on entry (the shorter way)
+    and kept, the sidestep slows near the alignment window (no overshoot) and while the ball is
+    off the circle, and the head keeps its eyes on the ball (headKick)."""
 
     def entry(self, fsm):
-        self.pl.motion.set_velocity(0.0, 0.0, 0.0)
-        self.pl.kick_choice = self.pl.choose_kick()
+        pl = self.pl
+        pl.motion.set_velocity(0.0, 0.0, 0.0)
+        pl.kick_choice = pl.choose_kick()
+        pl.set_head("headKick")
+        # +1: step left (the ball-goal line is to the right of the robot's heading), -1 right
+        self.side = -1.0 if self.v.ball_attack_bearing > 0.0 else 1.0
 
     def update(self, fsm):
         v, o, pl = self.v, self.pl.p.orbit, self.pl
@@ -664,14 +676,19 @@ class Orbit(S):
         ab = v.ball_attack_bearing
         th = o.th_align_walk_kick_deg if pl.kick_choice == WALK_KICK else o.th_align_deg
         if abs(ab) < th * DEG:
-            return "done", {"attack_bearing": ab}
+            return "done", {"attack_bearing": ab, "ball_r": v.ball_r}
         if t < o.delay_s:
             pl.motion.set_velocity(0.0, 0.0, 0.0)
             return None
-        d = 1.0 if ab > 0.0 else -1.0
-        ball_a = math.atan2(v.ball_y, v.ball_x + o.ball_x_offset_m)
-        a_step = ball_a - d * (HALF_PI - (v.ball_r - o.r_orbit_m) / o.radial_m)
-        pl.walk(0.0, o.max_speed_m_s * math.sin(a_step), o.turn_gain * ball_a, slow_for_sonar=False)
+        x, y, r = v.ball_x, v.ball_y, max(v.ball_r, 0.05)
+        c, s = x / r, y / r  # unit vector toward the ball
+        off = r - o.r_orbit_m
+        frac = min(1.0, abs(ab) / (o.slow_deg * DEG), max(0.0, 1.0 - abs(off) / o.r_tol_m))
+        vt = self.side * o.max_speed_m_s * max(o.min_speed_frac, frac)
+        vr = clamp(o.radial_gain * off, -o.radial_max_m_s, o.radial_max_m_s)
+        ball_a = math.atan2(y, x + o.ball_x_offset_m)
+        va = o.turn_gain * ball_a - vt / r
+        pl.walk(vr * c - vt * s, vr * s + vt * c, va, slow_for_sonar=False)
         return None
 
 

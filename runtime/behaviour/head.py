@@ -376,13 +376,19 @@ class HeadSweep(HeadState):
 
 
 class HeadKick(HeadState):
-    """Eyes down on the ball at the feet (approach and kick)."""
+    """Eyes down on the ball at the feet (approach, orbit and kick). While the body orbits, the
+    cameras alternate (kick.orbit_camera): the orbit steers by the heading, which needs landmarks."""
+
+    def camera(self) -> int:
+        body = getattr(self.h.ctx, "body_fsm", None)
+        return self.p.kick.orbit_camera if getattr(body, "state", "") == "bodyOrbit" else self.p.kick.camera
 
     def entry(self, fsm):
-        self.h.set_camera(self.p.kick.camera)
+        self.h.set_camera(self.camera())
 
     def update(self, fsm):
         h, p = self.h, self.p.kick
+        h.set_camera(self.camera())
         x, y, _ = h.ball_target()
         yaw, _ = h.aim(x, y, h.ball_z, "bottom")
         lim = D(p.yaw_max_deg)

@@ -137,6 +137,10 @@ class Kick(Strict):
     follow_ball_s: float = _p(0.3, 0.0, 5.0, "s", "headKickFollow: a ball seen within this: ball")
     camera: int = Field(1, ge=-1, le=1, description="vcm.camera.command in headKick (the ball is at the feet: "
                         "bottom)", json_schema_extra={"unit": ""})
+    orbit_camera: int = Field(-1, ge=-1, le=1, description="vcm.camera.command in headKick while the body orbits "
+                              "the ball (-1 alternate: the top camera's lines and posts keep the heading the "
+                              "orbit steers by; with the bottom camera alone it drifted by tens of degrees)",
+                              json_schema_extra={"unit": ""})
 
 
 class HeadParams(Strict):

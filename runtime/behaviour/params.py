@@ -156,8 +156,16 @@ class OrbitParams(Strict):
     th_align_deg: float = _f(0.0, 90.0, "deg", "aligned within this (standing kick): done (UPenn 10)")
     th_align_walk_kick_deg: float = _f(0.0, 90.0, "deg", "aligned within this (walk-kick): done (UPenn 20)")
     max_speed_m_s: float = _f(0.0, 0.3, "m/s", "sidestep speed (UPenn maxStep 0.06)")
-    radial_m: float = _f(0.01, 2.0, "m", "vy = max * sin(ballA - dir * (90 deg - (r - rOrbit) / this)) (UPenn 0.40)")
-    turn_gain: float = _f(0.0, 5.0, "1/s", "va = this * ballA (UPenn 0.6/step)")
+    radial_gain: float = _f(0.0, 10.0, "1/s", "radial speed toward the orbit circle: this * (r - rOrbit) (designed: "
+                            "UPenn's orbit only sidesteps (vx = 0) and drifts outward, losing the ball)")
+    radial_max_m_s: float = _f(0.0, 0.3, "m/s", "radial speed cap")
+    slow_deg: float = _f(1.0, 180.0, "deg", "the sidestep slows in proportion below this attack bearing (no "
+                         "overshoot past the alignment window; designed)")
+    min_speed_frac: float = _f(0.0, 1.0, "", "... to at least this share of max_speed_m_s")
+    r_tol_m: float = _f(0.01, 1.0, "m", "the sidestep slows as the ball leaves the circle, to min_speed_frac "
+                        "this far off it (the radial correction first; designed)")
+    turn_gain: float = _f(0.0, 5.0, "1/s", "va = this * ballA - the sidestep's own turn rate around the ball "
+                          "(UPenn 0.6/step, without the feed-forward)")
     ball_x_offset_m: float = _f(0.0, 1.0, "m", "ballA = atan2(y, x + this) (UPenn 0.10)")
     delay_s: float = _f(0.0, 5.0, "s", "stand still this long on entry (UPenn tDelay 0.6)")
     timeout_s: float = _f(0.1, 600.0, "s", "(UPenn 30)")

@@ -16,9 +16,17 @@ Figures:
   robot, tick and seed after the whistle.
 - first_touch_s: from the whistle to the first tick the ball has moved 3 cm from its spot
   (median over the seeds).
-- approach_kick_pct: entries into bodyApproach (every field player) followed by bodyKick or
-  bodyWalkKick of the same robot within 15 s; entries in the last 15 s of a run are not counted
-  (their outcome is unknown).
+- approach_kick_pct: entries into bodyApproach followed by bodyKick or bodyWalkKick of the same
+  robot within 15 s, over the games (every field player; entries in the last 15 s of a run are
+  not counted: their outcome is unknown) and the approach trials below, which give most of them
+  (a 10-robot game of 30 s has a handful of approaches; `game N/M` and `trials N/M` are printed
+  apart).
+- approach trials (`--trials` per seed, default 10): a single striker (blue 2, its whole software
+  on oracle percepts) and the ball, placed by the seed: the ball anywhere on the field inside
+  the penalty-box lines' x, the robot 0.4-1.2 m from it on any side (so a third of them stand on
+  the goal side and must go round the ball: bodyOrbit), facing the ball within 45 deg; its world
+  model is told where it stands (placed by hand, as in the game's set). A trial ends 1 s after
+  the first kick starts, or 15 s after its last approach began, or at `trial_s`.
 - falls: the motion state machines' fall counts, summed.
 
 Bars (issue 15): tick p95 <= 1 ms (aim 0.5), approach-to-kick >= 80 %. Each is printed with
@@ -40,7 +48,7 @@ import numpy as np
 import typer
 
 from harness import LOG, bench_world
-from sim.scene import SceneConfig, load_scene
+from sim.scene import BallPlacement, RobotPlacement, SceneConfig, load_scene
 from sim.software import install_software
 
 TICK_S = 0.01
@@ -51,7 +59,8 @@ APPROACH_KICK_BAR_PCT = 80.0
 SET, PLAYING = 2.0, 3.0
 PLACE_TICKS = 10  # penalised this long at the start of set (the world model sees it in 3 frames)
 
-QUICK = {"seeds": "7", "seconds": 3.0, "set_s": 0.5, "bars": "report"}
+QUICK = {"seeds": "7", "seconds": 3.0, "set_s": 0.5, "trials": 1, "trial_s": 3.0, "bars": "report"}
+TRIAL_SALT = 0x617070  # "app": the trials' placements draw from their own stream of the seed
 
 
 class Timed:
@@ -108,28 +117,76 @@ def game_scene(seed: int) -> SceneConfig:
     return SceneConfig(scene=info, ball=base.ball, robots=base.robots)
 
 
-def approach_outcomes(history: list[tuple[float, str]], t_end: float,
-                      failures: list | None = None) -> tuple[int, int]:
+def approach_outcomes(history: list[tuple[float, str]], t_end: float, failures: list | None = None,
+                      stopped_at_kick: bool = False) -> tuple[int, int]:
     """(approaches counted, those followed by a kick within KICK_WINDOW_S); `history` is one
-    robot's (time, state entered) list. Entries later than t_end - window are not counted. The
-    states a failed approach went through are appended to `failures`."""
+    robot's (time, state entered) list. Entries later than t_end - window are not counted (their
+    outcome is unknown), except, in a run that stopped at a kick (`stopped_at_kick`, the trials),
+    those that kicked. The states a failed approach went through are appended to `failures`."""
     counted = kicked = 0
     for i, (t, state) in enumerate(history):
-        if state != "bodyApproach" or t > t_end - KICK_WINDOW_S:
+        if state != "bodyApproach":
             continue
-        counted += 1
         path = []
         for t2, s2 in history[i + 1:]:
             if t2 - t > KICK_WINDOW_S:
                 break
             if s2 in ("bodyKick", "bodyWalkKick"):
-                kicked += 1
                 path = None
                 break
             path.append(f"{s2.removeprefix('body')}@{t2 - t:.1f}")
-        if path is not None and failures is not None:
-            failures.append((t, path))
+        late = t > t_end - KICK_WINDOW_S
+        if path is None and (stopped_at_kick or not late):
+            counted += 1
+            kicked += 1
+        elif path is not None and not late:
+            counted += 1
+            if failures is not None:
+                failures.append((t, path))
     return counted, kicked
+
+
+def trial_scene(seed: int, k: int) -> SceneConfig:
+    """Approach trial k of a seed: the ball and one striker 0.4-1.2 m from it, on any side."""
+    rng = np.random.default_rng([seed, k, TRIAL_SALT])
+    bx, by = rng.uniform(-3.2, 3.2), rng.uniform(-2.2, 2.2)
+    d, around = rng.uniform(0.4, 1.2), rng.uniform(-math.pi, math.pi)
+    x, y = bx + d * math.cos(around), by + d * math.sin(around)
+    heading = math.degrees(math.atan2(by - y, bx - x)) + rng.uniform(-45.0, 45.0)
+    base = load_scene("single").scene
+    info = base.model_copy(update={"name": "bench_approach", "seed": seed * 1000 + k, "perception": "oracle",
+                                   "behaviour": True})
+    return SceneConfig(scene=info, ball=BallPlacement(position_m=(bx, by)),
+                       robots=[RobotPlacement(team="blue", number=2, pose=(x, y, heading))])
+
+
+def run_trial(seed: int, k: int, limit_s: float) -> dict:
+    scene = trial_scene(seed, k)
+    placement = scene.robots[0]
+    with bench_world(scene) as world, install_software(world) as software:
+        sw = software[placement.robot_id]
+        x, y, heading = placement.pose
+        # placed by hand where the robot knows it stands (as the game's manual placement in set)
+        sw.cognition.world.filter.init_clusters([(x, y, math.radians(heading))], (0.03, 0.03, math.radians(3.0)))
+        hist: list[tuple[float, str]] = []
+        body = sw.behaviour.fsms["body"] if sw.behaviour is not None else None
+        if body is not None:
+            body.listeners.append(lambda fsm, tr: hist.append((world.time_s, tr.target)))
+        kicked_at = None
+        while world.time_s < limit_s:
+            world.step(10)
+            if kicked_at is None and hist and hist[-1][1] in ("bodyKick", "bodyWalkKick"):
+                kicked_at = world.time_s
+            if kicked_at is not None and world.time_s > kicked_at + 1.0:
+                break
+            last = max((t for t, st in hist if st == "bodyApproach"), default=None)
+            if kicked_at is None and last is not None and world.time_s > last + KICK_WINDOW_S:
+                break
+        fails: list = []
+        n, kicks = approach_outcomes(hist, world.time_s, fails, stopped_at_kick=True)
+        return {"approaches": n, "kicks": kicks, "failures": fails, "sim_s": world.time_s,
+                "kick_s": kicked_at, "falls": sw.motion.fall_count,
+                "orbit": any(st == "bodyOrbit" for _, st in hist)}
 
 
 def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile | None) -> dict:
@@ -188,8 +245,8 @@ def _f(v: float, nd: int = 3) -> str:
     return "nan" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
 
 
-def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile: bool = False,
-        bars: str = "check") -> str:
+def run(seeds: str = "7,8,9", seconds: float = 30.0, set_s: float = 2.0, trials: int = 10, trial_s: float = 35.0,
+        profile: bool = False, bars: str = "check") -> str:
     """Behaviour tick time (10 robots), kick-off to first touch, approaches ending in a kick."""
     try:
         seed_list = [int(s) for s in seeds.split(",") if s.strip()]
@@ -201,8 +258,11 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
         raise typer.BadParameter(f"{bars!r}: check (a failed bar exits 1) or report", param_hint="--bars")
     if seconds <= 0 or set_s < 0:
         raise typer.BadParameter("--seconds must be > 0 and --set-s >= 0")
+    if trials < 0 or trial_s <= 0:
+        raise typer.BadParameter("--trials must be >= 0 and --trial-s > 0")
     wall0, cpu0 = time.monotonic(), time.process_time()
     ticks, touches, approaches, kicks, falls = [], [], 0, 0, 0
+    game_n = game_k = trial_n = trial_k = 0
     parts: dict[str, list[float]] = {"behaviour": [], "motion": []}
     cpu: list[float] = []
     prof = cProfile.Profile() if profile else None
@@ -213,8 +273,6 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
         for k, v in r["parts"].items():
             parts[k] += v
         touches.append(r["first_touch"])
-        approaches += r["approaches"]
-        kicks += r["kicks"]
         falls += r["falls"]
         arr = np.asarray(r["ticks"]) * 1e3
         print(f"behaviour seed {seed}: {seconds:g} s of play, tick p50 {_f(np.median(arr) if len(arr) else math.nan)} "
@@ -226,6 +284,18 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
                 print(f"    {rid:6s} approaches {n:3d} kicked {k:3d} falls {f}")
         for rid, t, path in r.get("failures", []):
             print(f"    no kick: {rid} approach at {t:.1f} s, then {' '.join(path[:8]) or '(stayed)'}")
+        game_n, game_k = game_n + r["approaches"], game_k + r["kicks"]
+        seed_n = seed_k = seed_orbits = 0
+        for k in range(trials):
+            tr = run_trial(seed, k, trial_s)
+            seed_n, seed_k, falls = seed_n + tr["approaches"], seed_k + tr["kicks"], falls + tr["falls"]
+            seed_orbits += tr["orbit"]
+            for t, path in tr["failures"]:
+                print(f"    no kick: trial {seed}/{k} approach at {t:.1f} s, then {' '.join(path[:8]) or '(stayed)'}")
+        if trials:
+            print(f"behaviour seed {seed}: {trials} approach trials ({seed_orbits} went round the ball), approaches "
+                  f"{seed_n} -> kick within 15 s {seed_k}")
+        trial_n, trial_k = trial_n + seed_n, trial_k + seed_k
     arr = np.asarray(ticks) * 1e3
     p50 = float(np.median(arr)) if len(arr) else math.nan
     p95 = float(np.percentile(arr, 95)) if len(arr) else math.nan
@@ -240,7 +310,9 @@ def run(seeds: str = "7,8,9", seconds: float = 60.0, set_s: float = 2.0, profile
                   f"p95 {_f(float(np.percentile(a, 95)))} ms")
     finite = [t for t in touches if math.isfinite(t)]
     first = float(np.median(finite)) if finite else math.nan
+    approaches, kicks = game_n + trial_n, game_k + trial_k
     pct = 100.0 * kicks / approaches if approaches else math.nan
+    print(f"behaviour: approaches ending in a kick within 15 s: game {game_k}/{game_n}, trials {trial_k}/{trial_n}")
     print(f"behaviour: {len(seed_list)} runs, {time.monotonic() - wall0:.0f} s wall, "
           f"{time.process_time() - cpu0:.0f} s CPU; first touch per seed {[_f(t, 2) for t in touches]}")
     ok_tick = math.isfinite(p95) and p95 <= TICK_P95_BAR_MS

@@ -140,6 +140,49 @@ def test_approach_sends_a_misaligned_ball_to_orbit():
     assert fsm.state == "bodyOrbit" and fsm.history[-1].event == "ballAlign"
 
 
+def orbit_command(**kw):
+    fsm, ctx, clock = machine(**kw)
+    fsm.set_state("bodyOrbit")
+    fsm.update()
+    clock.t = PARAMS.orbit.delay_s + 0.1
+    fsm.update()
+    assert fsm.state == "bodyOrbit"
+    return ctx.motion.velocity
+
+
+def test_orbit_steps_round_the_ball_and_holds_it_at_the_orbit_radius():
+    r0 = PARAMS.orbit.r_orbit_m
+    # the goal-from-ball direction 60 deg to the left: step right, turning left to keep facing the ball
+    vx, vy, va = orbit_command(ball_x=r0, ball_y=0.0, ball_r=r0, ball_attack_bearing=math.radians(60))
+    assert vy < -0.1 and abs(vx) < 1e-9 and va > 0.3
+    # the same with the ball too far: the step also closes in (UPenn's orbit has vx = 0 and drifts out)
+    vx_far, vy_far, _ = orbit_command(ball_x=r0 + 0.1, ball_y=0.0, ball_r=r0 + 0.1,
+                                      ball_attack_bearing=math.radians(60))
+    assert vx_far > 0.05 and vy_far < 0.0
+    # too near: it backs off; the other side: it steps left, turning right
+    vx_near, _, _ = orbit_command(ball_x=r0 - 0.06, ball_y=0.0, ball_r=r0 - 0.06, ball_attack_bearing=math.radians(60))
+    assert vx_near < -0.03
+    _, vy_l, va_l = orbit_command(ball_x=r0, ball_y=0.0, ball_r=r0, ball_attack_bearing=math.radians(-60))
+    assert vy_l > 0.1 and va_l < -0.3
+    # nearly aligned: it slows down so as not to overshoot the window
+    _, vy_slow, _ = orbit_command(ball_x=r0, ball_y=0.0, ball_r=r0, ball_attack_bearing=math.radians(12))
+    assert abs(vy_slow) < 0.6 * abs(vy)
+
+
+def test_orbit_keeps_its_direction_and_ends_aligned():
+    fsm, ctx, clock = machine(ball_x=0.2, ball_y=0.0, ball_r=0.2, ball_attack_bearing=math.radians(170))
+    fsm.set_state("bodyOrbit")
+    fsm.update()
+    clock.t = 1.0
+    ctx.view.ball_attack_bearing = math.radians(-175)  # past 180 deg: still the same way round
+    fsm.update()
+    assert ctx.motion.velocity[1] < 0.0
+    ctx.view.ball_attack_bearing = math.radians(5)
+    clock.t = 1.1
+    fsm.update()
+    assert fsm.state == "bodyApproach" and fsm.history[-1].event == "done"
+
+
 def test_roles_fall_back_to_the_player_number():
     assert bp.role_of(view(player=2, role=0.0)) == bp.ATTACKER
     assert bp.role_of(view(player=3, role=0.0)) == bp.DEFENDER
@@ -155,7 +198,7 @@ def test_home_positions_are_the_2013_table_scaled_to_9x6_and_rotated_for_red():
     state = fsm.states["bodyReadyMove"]
     assert state.home() == (2.625, -1.875)
     assert PARAMS.position.box_clamp_x_m == pytest.approx(2.2 * 1.5)
-    assert PARAMS.position.r_close_m == 0.28 and PARAMS.orbit.r_orbit_m == 0.15  # robot scale: unscaled
+    assert PARAMS.position.r_close_m == 0.28 and PARAMS.approach.x_target_m == 0.15  # robot scale: unscaled
 
 
 def test_defender_stays_out_of_its_own_box():
