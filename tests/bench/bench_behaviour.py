@@ -7,7 +7,8 @@ seeds nobody tuned on). Each robot starts in set, penalised for 0.1 s and then n
 model's manual placement (a robot placed by hand in set starts at its player's set position, which
 are the default scene's poses), as after a real game's ready. After `set_s` of set the bench writes
 "playing" into every robot's gcm.game (the kick-off whistle, as a GameController would) and the
-game runs `seconds` more.
+game runs `seconds` more (default 15 s: the game gives the tick times and the first touch; its
+few approaches count only with `--seconds` above 15, e.g. 45).
 
 Figures:
 - tick_ms p50 / p95: per robot and main-loop tick, the wall time of its behaviour tick (Game +
@@ -124,17 +125,17 @@ def approach_outcomes(history: list[tuple[float, str]], t_end: float, failures: 
     outcome is unknown), except, in a run that stopped at a kick (`stopped_at_kick`, the trials),
     those that kicked. The states a failed approach went through are appended to `failures`."""
     counted = kicked = 0
-    for i, (t, state) in enumerate(history):
+    for i, (t, state, *_) in enumerate(history):
         if state != "bodyApproach":
             continue
         path = []
-        for t2, s2 in history[i + 1:]:
+        for t2, s2, *event in history[i + 1:]:
             if t2 - t > KICK_WINDOW_S:
                 break
             if s2 in ("bodyKick", "bodyWalkKick"):
                 path = None
                 break
-            path.append(f"{s2.removeprefix('body')}@{t2 - t:.1f}")
+            path.append(f"{s2.removeprefix('body')}{'(' + event[0] + ')' if event else ''}@{t2 - t:.1f}")
         late = t > t_end - KICK_WINDOW_S
         if path is None and (stopped_at_kick or not late):
             counted += 1
@@ -171,7 +172,7 @@ def run_trial(seed: int, k: int, limit_s: float) -> dict:
         hist: list[tuple[float, str]] = []
         body = sw.behaviour.fsms["body"] if sw.behaviour is not None else None
         if body is not None:
-            body.listeners.append(lambda fsm, tr: hist.append((world.time_s, tr.target)))
+            body.listeners.append(lambda fsm, tr: hist.append((world.time_s, tr.target, tr.event)))
         kicked_at = None
         while world.time_s < limit_s:
             world.step(10)
@@ -179,14 +180,14 @@ def run_trial(seed: int, k: int, limit_s: float) -> dict:
                 kicked_at = world.time_s
             if kicked_at is not None and world.time_s > kicked_at + 1.0:
                 break
-            last = max((t for t, st in hist if st == "bodyApproach"), default=None)
+            last = max((t for t, st, _ in hist if st == "bodyApproach"), default=None)
             if kicked_at is None and last is not None and world.time_s > last + KICK_WINDOW_S:
                 break
         fails: list = []
         n, kicks = approach_outcomes(hist, world.time_s, fails, stopped_at_kick=True)
         return {"approaches": n, "kicks": kicks, "failures": fails, "sim_s": world.time_s,
                 "kick_s": kicked_at, "falls": sw.motion.fall_count,
-                "orbit": any(st == "bodyOrbit" for _, st in hist)}
+                "orbit": any(st == "bodyOrbit" for _, st, _ in hist)}
 
 
 def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile | None) -> dict:
@@ -206,7 +207,7 @@ def run_seed(seed: int, seconds: float, set_s: float, profile: cProfile.Profile 
             if sw.behaviour is not None:
                 hist = histories[rid] = []
                 sw.behaviour.fsms["body"].listeners.append(
-                    lambda fsm, tr, hist=hist: hist.append((world.time_s, tr.target)))
+                    lambda fsm, tr, hist=hist: hist.append((world.time_s, tr.target, tr.event)))
         world.step(PLACE_TICKS)
         for rid in software:
             software[rid].blackboard["gcm.game"].write(penalty=[0.0] * 5)
@@ -245,7 +246,7 @@ def _f(v: float, nd: int = 3) -> str:
     return "nan" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
 
 
-def run(seeds: str = "7,8,9", seconds: float = 30.0, set_s: float = 2.0, trials: int = 10, trial_s: float = 35.0,
+def run(seeds: str = "7,8,9", seconds: float = 15.0, set_s: float = 2.0, trials: int = 10, trial_s: float = 35.0,
         profile: bool = False, bars: str = "check") -> str:
     """Behaviour tick time (10 robots), kick-off to first touch, approaches ending in a kick."""
     try:
