@@ -17,6 +17,8 @@ Joint vectors per leg are (HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 HIP_OFFSET_Y_M = 0.050
@@ -37,17 +39,17 @@ _HYP_SIGN = {"L": -1.0, "R": 1.0}
 
 
 def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -113,11 +115,16 @@ def _in_hip_frame(side: str, foot_in_torso: np.ndarray) -> tuple[np.ndarray, np.
     return tilt_inv @ (ankle - hip_position(side)), rot
 
 
+def clamp(x: float, lo: float, hi: float) -> float:
+    """A scalar clamped to [lo, hi] (np.clip costs ~5 us on a scalar; this ~0.1)."""
+    return float(lo if x < lo else hi if x > hi else x)
+
+
 def _knee_rad(dist_m: float) -> float:
     l1, l2 = THIGH_LENGTH_M, TIBIA_LENGTH_M
-    d = np.clip(dist_m, abs(l1 - l2) + 1e-9, l1 + l2)
-    cos_inner = np.clip((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0)
-    return float(np.pi - np.arccos(cos_inner))
+    d = clamp(dist_m, abs(l1 - l2) + 1e-9, l1 + l2)
+    cos_inner = clamp((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0)
+    return math.pi - math.acos(cos_inner)
 
 
 def hip_yaw_pitch_for(side: str, foot_in_torso: np.ndarray) -> float:
@@ -125,15 +132,16 @@ def hip_yaw_pitch_for(side: str, foot_in_torso: np.ndarray) -> float:
     ankle, rot = _in_hip_frame(side, foot_in_torso)
     # Hip seen from the ankle, in the foot frame: fixes knee, ankle pitch and ankle roll.
     v = rot.T @ (-ankle)
-    knee = _knee_rad(float(np.linalg.norm(v)))
-    ankle_roll = np.arctan2(v[1], v[2])
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    knee = _knee_rad(math.sqrt(vx * vx + vy * vy + vz * vz))
+    ankle_roll = math.atan2(vy, vz)
     # the shank-thigh pair seen from the ankle: angle between the hip direction and the tibia
     l1, l2 = THIGH_LENGTH_M, TIBIA_LENGTH_M
-    w = np.array([-l1 * np.sin(knee), l2 + l1 * np.cos(knee)])  # hip in the tibia frame (x, z), from the ankle
-    ankle_pitch = np.arctan2(w[0], w[1]) - np.arctan2(v[0], np.hypot(v[1], v[2]))
+    w0, w1 = -l1 * math.sin(knee), l2 + l1 * math.cos(knee)  # hip in the tibia frame (x, z), from the ankle
+    ankle_pitch = math.atan2(w0, w1) - math.atan2(vx, math.hypot(vy, vz))
     # Hip rotation = foot rotation without the lower joints: Rz(yaw)·Rx(roll')·Ry(pitch).
     hip_rot = rot @ rot_x(-ankle_roll) @ rot_y(-(knee + ankle_pitch))
-    yaw = np.arctan2(-hip_rot[0, 1], hip_rot[1, 1])
+    yaw = math.atan2(-float(hip_rot[0, 1]), float(hip_rot[1, 1]))
     return float(_HYP_SIGN[side] * yaw)
 
 
@@ -149,20 +157,21 @@ def inverse_leg(side: str, foot_in_torso: np.ndarray, q_hyp: float) -> np.ndarra
     tilt = _HYP_TILT_RAD[side]
     # Below the HipYawPitch joint the chain is Rx(hip roll − tilt)·Ry(hip pitch)·...
     p = yaw_rot.T @ ankle
-    r_rel = np.arctan2(p[1], -p[2])
+    px, py, pz = float(p[0]), float(p[1]), float(p[2])
+    r_rel = math.atan2(py, -pz)
     hip_roll = r_rel + tilt
-    knee = _knee_rad(float(np.linalg.norm(p)))
+    knee = _knee_rad(math.sqrt(px * px + py * py + pz * pz))
     # ankle in the hip-roll frame lies in its x-z plane
     u = rot_x(-r_rel) @ p
     l1, l2 = THIGH_LENGTH_M, TIBIA_LENGTH_M
-    w = np.array([-l2 * np.sin(knee), -l1 - l2 * np.cos(knee)])  # ankle in the thigh frame (x, z)
-    hip_pitch = np.arctan2(u[0], u[2]) - np.arctan2(w[0], w[1])
-    hip_pitch = (hip_pitch + np.pi) % (2 * np.pi) - np.pi
+    w0, w1 = -l2 * math.sin(knee), -l1 - l2 * math.cos(knee)  # ankle in the thigh frame (x, z)
+    hip_pitch = math.atan2(float(u[0]), float(u[2])) - math.atan2(w0, w1)
+    hip_pitch = (hip_pitch + math.pi) % (2 * math.pi) - math.pi
     # remaining rotation for the ankle joints: Ry(ankle pitch)·Rx(ankle roll) ≈ rem; match the sole normal
     rem = (yaw_rot @ rot_x(r_rel) @ rot_y(hip_pitch + knee)).T @ rot
-    n = rem[:, 2]
-    ankle_roll = np.arcsin(np.clip(-n[1], -1.0, 1.0))
-    ankle_pitch = np.arctan2(n[0], n[2])
+    n0, n1, n2 = float(rem[0, 2]), float(rem[1, 2]), float(rem[2, 2])
+    ankle_roll = math.asin(clamp(-n1, -1.0, 1.0))
+    ankle_pitch = math.atan2(n0, n2)
     return np.array([q_hyp, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll])
 
 
@@ -176,5 +185,14 @@ def inverse_legs(left_foot_in_torso: np.ndarray, right_foot_in_torso: np.ndarray
 
 def leg_targets_in_torso(torso_in_world: np.ndarray, left_in_world: np.ndarray,
                          right_in_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    inv = np.linalg.inv(torso_in_world)
+    inv = rigid_inverse(torso_in_world)
     return inv @ left_in_world, inv @ right_in_world
+
+
+def rigid_inverse(t: np.ndarray) -> np.ndarray:
+    """Inverse of a rotation-and-translation transform (cheaper and exacter than a general inverse)."""
+    out = np.eye(4)
+    rt = t[:3, :3].T
+    out[:3, :3] = rt
+    out[:3, 3] = -(rt @ t[:3, 3])
+    return out

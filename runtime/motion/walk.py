@@ -19,6 +19,7 @@ import numpy as np
 
 from runtime.config import ConfigError
 from runtime.motion import kinematics as K
+from runtime.motion.kinematics import clamp as clip
 from runtime.motion.walk_params import WalkParams, apply_changes, load_walk_params
 from runtime.nao import JOINT_INDEX, NUM_JOINTS
 from runtime.ports import Body
@@ -156,9 +157,9 @@ class Walk:
     def set_velocity(self, vx_m_s: float, vy_m_s: float, va_rad_s: float) -> None:
         """Clamp to the limits; a combined command is scaled into the limits' ellipsoid."""
         lim = self.p.limits
-        v = np.array([float(np.clip(vx_m_s, lim.velLimitXBack, lim.velLimitXFwd)),
-                      float(np.clip(vy_m_s, -lim.velLimitY, lim.velLimitY)),
-                      float(np.clip(va_rad_s, -lim.velLimitA, lim.velLimitA))])
+        v = np.array([clip(vx_m_s, lim.velLimitXBack, lim.velLimitXFwd),
+                      clip(vy_m_s, -lim.velLimitY, lim.velLimitY),
+                      clip(va_rad_s, -lim.velLimitA, lim.velLimitA)])
         scale = np.array([lim.velLimitXFwd if v[0] >= 0 else -lim.velLimitXBack, lim.velLimitY, lim.velLimitA])
         norm = math.sqrt(sum((v[i] / scale[i]) ** 2 for i in range(3) if scale[i] > 0))
         self.vel_command = v / norm if norm > 1.0 else v
@@ -298,7 +299,7 @@ class Walk:
         tm = self.p.timing
         # liftLeadVel1 <= liftLeadVel0 makes it a switch at liftLeadVel0
         span = max(tm.liftLeadVel1 - tm.liftLeadVel0, 1e-6)
-        w = float(np.clip((vx_m_s - tm.liftLeadVel0) / span, 0.0, 1.0))
+        w = clip((vx_m_s - tm.liftLeadVel0) / span, 0.0, 1.0)
         return tm.tSwingLead + w * (tm.tLiftLead - tm.tSwingLead)
 
     def _lean_adjust(self) -> None:
@@ -315,8 +316,8 @@ class Walk:
         roll, pitch = lean - self.lean_bias
         h = COM_HEIGHT_M
         lim = imu.stepAdjustMax
-        self.step_adjust[:] = (float(np.clip(imu.stepAdjustGainX * h * pitch, -lim, lim)),
-                               float(np.clip(-imu.stepAdjustGainY * h * roll, -lim, lim)))
+        self.step_adjust[:] = (clip(imu.stepAdjustGainX * h * pitch, -lim, lim),
+                               clip(-imu.stepAdjustGainY * h * roll, -lim, lim))
 
     def _update_velocity(self) -> None:
         lim = self.p.limits
@@ -349,12 +350,12 @@ class Walk:
     def _clamp_stance(self, target, support, sign: float) -> np.ndarray:
         g, lim = self.p.geometry, self.p.limits
         rel = pose_relative(target, support)
-        rel[0] = float(np.clip(rel[0], lim.stanceLimitXBack, lim.stanceLimitXFwd))
+        rel[0] = clip(rel[0], lim.stanceLimitXBack, lim.stanceLimitXFwd)
         a_max = lim.stanceLimitA * DEG
-        rel[2] = float(np.clip(sign * rel[2], 0.0, a_max)) * sign  # toes out, never in
+        rel[2] = clip(sign * rel[2], 0.0, a_max) * sign  # toes out, never in
         # wider stance when the feet are yawed apart, so the heels do not touch (UPenn rule)
         y_min = max(lim.stanceLimitYMin, 2 * g.footY - lim.stanceLimitMarginY + lim.footSizeX * abs(math.sin(rel[2])))
-        rel[1] = sign * float(np.clip(sign * rel[1], y_min, max(y_min, lim.stanceLimitYMax)))
+        rel[1] = sign * clip(sign * rel[1], y_min, max(y_min, lim.stanceLimitYMax))
         return pose_global(rel, support)
 
     def _kick_step(self, left_support: bool) -> None:
@@ -542,8 +543,8 @@ class Walk:
         self.lean_step += angle
         self.lean_ticks += 1
         lim = imu.angleFeedbackMax * DEG
-        self.shift["hipPitchAngle"] = float(np.clip(imu.hipPitchAngleGain * (angle[1] - self.p.geometry.bodyTilt * DEG), -lim, lim))
-        self.shift["hipRollAngle"] = float(np.clip(imu.hipRollAngleGain * angle[0], -lim, lim))
+        self.shift["hipPitchAngle"] = clip(imu.hipPitchAngleGain * (angle[1] - self.p.geometry.bodyTilt * DEG), -lim, lim)
+        self.shift["hipRollAngle"] = clip(imu.hipRollAngleGain * angle[0], -lim, lim)
 
     def _command(self, swing_left: bool, ph_comp: float) -> None:
         support = "R" if swing_left else "L"
