@@ -127,9 +127,8 @@ class GoalieControl:
     def stop(self) -> None:
         """Stand still, feet together, the walk ready to go on (UPenn walk.stop)."""
         self.motion.set_velocity(0.0, 0.0, 0.0)
-        walk = getattr(self.motion, "walk", None)
-        if walk is not None and not self.stopped:
-            walk.stop()
+        if not self.stopped:
+            self.motion.stop_walking()
         self.stopped = True
 
     def walk_to_robot(self, rx: float, ry: float, va: float, gain: float, max_speed: float) -> float:
@@ -226,9 +225,7 @@ class BodyStop(BodyState):
         self.g.motion.set_velocity(0.0, 0.0, 0.0)
 
     def exit(self, fsm):
-        walk = getattr(self.g.motion, "walk", None)
-        if walk is not None and self.v.motion_state == "walk":
-            walk.start()
+        self.g.motion.start_walking()
         self.g.stopped = False
 
 

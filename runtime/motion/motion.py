@@ -186,6 +186,18 @@ class Motion:
         if self.walk is not None:
             self.walk.set_velocity(vx_m_s, vy_m_s, va_rad_s)
 
+    def stop_walking(self) -> None:
+        """UPenn's walk.stop(): the walk finishes with the feet together and stands, still owning the
+        joints (no stand keyframe, unlike request("stance")); the next walk request or
+        `start_walking()` steps on at once."""
+        if self.walk is not None and self.state == "walk":
+            self.walk.stop()
+
+    def start_walking(self) -> None:
+        """UPenn's walk.start(): a walk that was stopped steps again (a no-op outside the walk state)."""
+        if self.walk is not None and self.state == "walk":
+            self.walk.start()
+
     def walk_kick(self, kind: str) -> bool:
         """Kick without stopping (UPenn's walk-kick: the walk plans the kicking steps). Accepted only
         while the walk is walking (not stopping, not kicking already); `request("kick")` is the
