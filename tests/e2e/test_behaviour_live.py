@@ -37,17 +37,21 @@ def test_the_graph_lights_the_state_the_playing_robot_is_in(browser, striker_url
         deadline = time.time() + 60
         while True:  # the robot plays on: compare while paused, so both sides see one moment
             _api(url, "/api/sim/pause", {})
-            time.sleep(1.0)  # the stream catches up while paused
             truth = _api(url, "/api/robots/blue2/fsm")["machines"]
             body = truth["body"]["status"]["state"]
-            lit = page.eval_on_selector_all("[data-testid=fsm-node][data-current=true]",
-                                            "ns => ns.map(n => n.dataset.state)")
             if truth["game"]["status"]["state"] == "gamePlaying" and body not in ("bodyIdle", "bodyStart"):
                 break
             assert time.time() < deadline, (truth["game"]["status"]["state"], body)
             _api(url, "/api/sim/play", {})
             time.sleep(2.0)
-        assert lit == [body]  # the Body tab is shown first
+        # paused: the stream catches up, and the Body tab (shown first) must light that state alone
+        lit = "ns => ns.map(n => n.dataset.state).join(',')"
+        try:
+            page.wait_for_function(f"s => ({lit})([...document.querySelectorAll("
+                                   f"'[data-testid=fsm-node][data-current=true]')]) === s", arg=body, timeout=20_000)
+        finally:
+            shown = page.eval_on_selector_all("[data-testid=fsm-node][data-current=true]", lit)
+        assert shown == body
         shm = _api(url, "/api/shm/blue2/gcm.fsm")
         values = shm.get("values", shm)
         assert values["body_state"] == body
