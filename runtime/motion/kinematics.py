@@ -75,6 +75,10 @@ def hip_position(side: str) -> np.ndarray:
     return np.array([0.0, _side_sign(side) * HIP_OFFSET_Y_M, -HIP_OFFSET_Z_M])
 
 
+_HIP = {"L": hip_position("L"), "R": hip_position("R")}  # constants of the 100 Hz IK (never mutated)
+_TILT_INV = {"L": rot_x(-_HYP_TILT_RAD["L"]), "R": rot_x(-_HYP_TILT_RAD["R"])}
+
+
 def sole_corners(side: str) -> np.ndarray:
     """(4, 3) corners of one sole in its foot frame: front-outer, front-inner, back-inner, back-outer."""
     s = _side_sign(side)
@@ -109,10 +113,10 @@ def forward_leg(side: str, q) -> np.ndarray:
 
 def _in_hip_frame(side: str, foot_in_torso: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ankle position and foot rotation in the tilted hip frame (HipYawPitch axis = ∓z)."""
-    tilt_inv = rot_x(-_HYP_TILT_RAD[side])
+    tilt_inv = _TILT_INV[side]
     rot = tilt_inv @ foot_in_torso[:3, :3]
-    ankle = foot_in_torso[:3, 3] + foot_in_torso[:3, :3] @ np.array([0.0, 0.0, FOOT_HEIGHT_M])
-    return tilt_inv @ (ankle - hip_position(side)), rot
+    ankle = foot_in_torso[:3, 3] + FOOT_HEIGHT_M * foot_in_torso[:3, 2]  # R @ (0, 0, h)
+    return tilt_inv @ (ankle - _HIP[side]), rot
 
 
 def clamp(x: float, lo: float, hi: float) -> float:

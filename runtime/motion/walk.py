@@ -79,6 +79,7 @@ class Walk:
         self.body = body
         self.table = blackboard["mcm.walk"] if blackboard is not None and "mcm.walk" in blackboard else None
         self.p = params if params is not None else load_walk_params()
+        self._imu_gains: tuple = (None, ())
         self._pending: WalkParams | None = None
         self.params_version = 0
         self.params_rejected = 0
@@ -525,21 +526,26 @@ class Walk:
 
     def _gyro_feedback(self, support_yaw: float) -> None:
         imu = self.p.imu
-        gyro = self.body.imu().gyro_rad_s
+        sensed = self.body.imu()
+        gyro = sensed.gyro_rad_s
         # roll/pitch rates about the support foot's axes
         ya = wrap(support_yaw - self.u_torso[2])
         c, s = math.cos(ya), math.sin(ya)
         roll, pitch = c * gyro[0] + s * gyro[1], -s * gyro[0] + c * gyro[1]
         self.gyro_foot = np.array([roll, pitch])
-        for key, name, rate in (("ankleX", "ankleImuParamX", pitch), ("kneeX", "kneeImuParamX", pitch),
-                                ("ankleY", "ankleImuParamY", roll), ("hipY", "hipImuParamY", roll),
-                                ("armX", "armImuParamX", pitch), ("armY", "armImuParamY", roll)):
-            alpha = getattr(imu, f"{name}_alpha")
-            target = dead_zone(rate * getattr(imu, f"{name}_gain"), getattr(imu, f"{name}_deadband") * DEG,
-                               getattr(imu, f"{name}_max") * DEG)
-            self.shift[key] += alpha * (target - self.shift[key])
+        if self._imu_gains[0] is not imu:  # the gains as numbers, looked up once per parameter set
+            self._imu_gains = (imu, tuple(
+                (key, pitch_axis, getattr(imu, f"{name}_alpha"), getattr(imu, f"{name}_gain"),
+                 getattr(imu, f"{name}_deadband") * DEG, getattr(imu, f"{name}_max") * DEG)
+                for key, name, pitch_axis in (("ankleX", "ankleImuParamX", True), ("kneeX", "kneeImuParamX", True),
+                                              ("ankleY", "ankleImuParamY", False), ("hipY", "hipImuParamY", False),
+                                              ("armX", "armImuParamX", True), ("armY", "armImuParamY", False))))
+        shift = self.shift
+        for key, pitch_axis, alpha, gain, deadband, limit in self._imu_gains[1]:
+            target = dead_zone((pitch if pitch_axis else roll) * gain, deadband, limit)
+            shift[key] += alpha * (target - shift[key])
         # torso attitude (fused angle) on the support hip: keeps the torso upright against servo sag
-        angle = self.body.imu().angle_rad
+        angle = sensed.angle_rad
         self.lean_step += angle
         self.lean_ticks += 1
         lim = imu.angleFeedbackMax * DEG
