@@ -339,12 +339,18 @@ class Start(S):
 
 
 class Stop(S):
+    """gameSet: stand still, velocity 0 and walk.stop (UPenn); the walk steps on when set ends."""
+
     def entry(self, fsm):
         self.pl.motion.set_velocity(0.0, 0.0, 0.0)
-        self.pl.motion.request("stance")  # stops the walk with the feet together
+        self.pl.motion.stop_walking()  # feet together, no stand keyframe (the head keeps tracking)
+
+    def update(self, fsm):
+        self.pl.motion.set_velocity(0.0, 0.0, 0.0)
 
     def exit(self, fsm):
         self.pl.motion.request("walk")
+        self.pl.motion.start_walking()
 
 
 class Ready(S):
