@@ -125,12 +125,17 @@ class Fsm:
         return {"name": self.name, "initial": self.initial, "states": list(self.states),
                 "transitions": [{"from": s, "event": e, "to": d} for s, e, d in self.transitions]}
 
-    def status(self) -> dict[str, Any]:
+    def time_in_states(self) -> dict[str, float]:
+        """Seconds spent in each state so far, the current one up to now."""
         now = self.clock()
         time_in = dict(self.time_in)
-        time_in[self.state] += now - (self._t_last if self._t_last is not None else now)
+        time_in[self.state] += max(0.0, now - (self._t_last if self._t_last is not None else now))
+        return time_in
+
+    def status(self) -> dict[str, Any]:
+        now = self.clock()
         return {"name": self.name, "state": self.state, "since": self.t_entry, "time_in_state": now - self.t_entry,
-                "count": self.count, "dropped_events": self.dropped_events, "time_in": time_in,
+                "count": self.count, "dropped_events": self.dropped_events, "time_in": self.time_in_states(),
                 "history": [t.to_dict() for t in self.history]}
 
     # ------------------------------------------------------------------ driving it

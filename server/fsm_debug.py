@@ -151,8 +151,7 @@ class FsmDebug:
                 recent: int | None = None) -> dict[str, Any]:
         now = fsm.clock()
         # time in each state: what it had, plus the current stay (Fsm.status() does this, with its history)
-        time_in = dict(fsm.time_in)
-        time_in[fsm.state] = time_in.get(fsm.state, 0.0) + max(0.0, now - _last_account(fsm, now))
+        time_in = fsm.time_in_states()
         out = {"state": fsm.state, "since": fsm.t_entry, "time_in_state": now - fsm.t_entry, "count": fsm.count,
                "dropped_events": fsm.dropped_events, "time_in": time_in, "pending": self._pending_state(robot, name, fsm)}
         if history_since is not None:
@@ -371,9 +370,3 @@ class _Listener:
 
     def __call__(self, fsm: "Fsm", t: "Transition") -> None:
         self.debug._on_transition(self.robot, self.machine, fsm, t)
-
-
-def _last_account(fsm: "Fsm", now: float) -> float:
-    """When the Fsm last added to its time_in (its last update); `Fsm.status()` uses the same instant."""
-    t = getattr(fsm, "_t_last", None)
-    return now if t is None else t
