@@ -21,7 +21,8 @@ This is sim code, not robot software: it reads and writes no blackboard table.
 from __future__ import annotations
 
 import dataclasses
-import socket
+import hashlib
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -56,13 +57,52 @@ class SceneMismatch(ValueError):
     """A snapshot of another scene (or another set of robots) cannot be restored into this game."""
 
 
+@dataclasses.dataclass(frozen=True)
+class GameSnapshot:
+    """A game at one tick (Game.snapshot): the pickled state and what it must be restored into."""
+    tick: int
+    time_s: float
+    fingerprint: dict[str, Any]
+    blob: bytes
+
+    @property
+    def size_bytes(self) -> int:
+        return len(self.blob)
+
+
+_WHAT = {"scene": "the scene", "config": "the scene's configuration", "robots": "the robots",
+         "software": "the robots running software", "network": "the network (its UDP ports)",
+         "parts": "the game's parts (GameController, referee, statistics)"}
+
+
+def _fingerprint_difference(theirs: dict[str, Any], mine: dict[str, Any]) -> str:
+    """'' when a snapshot with fingerprint `theirs` may be restored into a game with `mine`."""
+    out = []
+    for key, what in _WHAT.items():
+        a, b = theirs.get(key), mine.get(key)
+        if a != b:
+            if key in ("robots", "software"):
+                out.append(f"{what} differ (snapshot: {', '.join(a or ()) or 'none'}; "
+                           f"here: {', '.join(b or ()) or 'none'})")
+            elif key == "config" and theirs.get("scene") == mine.get("scene"):
+                out.append(f"{what} changed since the snapshot")
+            elif key != "config":
+                out.append(f"{what} differ (snapshot: {a}; here: {b})")
+    return "; ".join(out)
+
+
 class Game:
     def __init__(self, scene: str | Path | SceneConfig = "game", namespace: str | None = None, *,
                  protocol: int = 18, hub: UdpHub | None = None, gamecontroller: bool = True,
-                 gc_params=None, on_event: Callable[[GameEvent], None] | None = None):
+                 gc_params=None, on_event: Callable[[GameEvent], None] | None = None, network: bool = True):
         """`hub`: an existing UdpHub to use (the dashboard keeps one for its whole session: the ports
         stay the same across scene loads); without one the game opens its own on free ports
-        (so many headless games can run side by side) and closes it at the end."""
+        (so many headless games can run side by side) and closes it at the end. `network=False`:
+        no hub at all (the robots' GameController receivers play on their buttons, UPenn's Webots
+        mode; the dashboard's `--gamecontroller none`), so no built-in GameController either."""
+        if not network and (hub is not None or gamecontroller):
+            raise ValueError("Game(network=False) has no UDP hub: pass no hub and gamecontroller=False "
+                             "(a built-in GameController needs the network)")
         from sim.gamecontroller import BuiltinGameController
 
         config = scene if isinstance(scene, SceneConfig) else load_scene(scene)
@@ -74,16 +114,15 @@ class Game:
         self.world: World | None = None
         self.software: InstalledSoftware | None = None
         self.gc: BuiltinGameController | None = None
-        self._tx: socket.socket | None = None
         try:
-            self.hub = hub if hub is not None else UdpHub(
-                gc_port=0, return_port=0 if protocol == 18 else None)
+            if network:
+                self.hub = hub if hub is not None else UdpHub(
+                    gc_port=0, return_port=0 if protocol == 18 else None)
             self.world = World(config)
             teams = {"blue": self.world.scene.teams.blue, "red": self.world.scene.teams.red}
             self.teams = teams
             self.software = install_software(self.world, namespace, network=self.hub, teams=teams)
             if gamecontroller:
-                self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 self.gc = BuiltinGameController(
                     teams=teams, protocol=protocol, send=self._gc_send, world=self.world, params=gc_params,
                     on_event=self._gc_event,
@@ -97,9 +136,11 @@ class Game:
 
     # ---- the GameController on the wire -----------------------------------------------------------
     def _gc_send(self, data: bytes) -> None:
+        # from the hub's own send socket: the hub waits for it in this tick's poll (a seeded game is
+        # the same every run), and its source port, which the robots note in gcm.control, is the
+        # hub's, the same for every game on this hub (a snapshot restores into a fresh game exactly)
         host = "127.0.0.1" if self.hub.bind_host in ("0.0.0.0", "") else self.hub.bind_host
-        self._tx.sendto(data, (host, self.hub.gc_port))
-        self.hub.expect(1)  # the hub waits for it in this tick's poll: a seeded game is the same every run
+        self.hub.send(data, (host, self.hub.gc_port), expect=True)
 
     def _gc_return(self, data: bytes, address) -> None:
         if self.gc is not None:
@@ -134,14 +175,149 @@ class Game:
         self.world.step(max(0, round(seconds / TICK_S)))
 
     # ---- snapshots (the timeline) -----------------------------------------------------------------
-    def snapshot(self) -> dict[str, Any]:
-        """Everything needed to continue exactly from now (world, every robot's software, the
-        GameController, the network's queued datagrams, the events so far)."""
-        raise NotImplementedError("Game.snapshot: the timeline (issue #16 item 6) fills this in")
+    # Game attributes carried by a snapshot besides the world, the software, the network and the
+    # events: one with snapshot()/restore() methods is asked for its state, any other object is an
+    # anchor (its attributes are pickled and written back into it: sim/snapshot.py). None is skipped.
+    snapshot_parts: tuple[str, ...] = ("gc",)
 
-    def restore(self, snap: dict[str, Any]) -> None:
-        """Back (or forward) to a snapshot of this game; refuses one of another scene (SceneMismatch)."""
-        raise NotImplementedError("Game.restore: the timeline (issue #16 item 6) fills this in")
+    def fingerprint(self) -> dict[str, Any]:
+        """What a snapshot must agree on to be restored here: the scene (its whole configuration),
+        the robots running software, the network's ports and whether a GameController runs."""
+        scene = self.world.scene
+        hub = self.hub
+        return {"scene": scene.scene.name,
+                "config": hashlib.sha1(scene.model_dump_json().encode()).hexdigest()[:16],
+                "robots": tuple(self.world.robot_ids), "software": tuple(self.software),
+                "network": None if hub is None else (hub.gc_port, hub.return_port, hub.send_port, hub.ports),
+                "parts": tuple(n for n in self.snapshot_parts if getattr(self, n, None) is not None)}
+
+    def _shared(self) -> dict[tuple, Any]:
+        """Name -> object for everything a snapshot refers to instead of copying (sim/snapshot.py)."""
+        w = self.world
+        out: dict[tuple, Any] = {("game",): self, ("world",): w, ("model",): w.model, ("data",): w.data,
+                                 ("servo",): w.servo, ("renderers",): w.renderers, ("scene",): w.scene,
+                                 ("field",): w.field, ("robot_config",): w.robot_config,
+                                 ("software",): self.software, ("field_map",): self.software.field_map}
+        for rid, robot in w.robots.items():
+            out[("robot", rid)] = robot
+        for key, cam in w.camera_models.items():
+            out[("camera_model", *key)] = cam
+        if self.hub is not None:
+            out[("hub",)] = self.hub
+        for rid, sw in self.software.items():
+            if sw.blackboard is not None:
+                out[("board", rid)] = sw.blackboard
+                for key in sw.blackboard.tables:
+                    writer = sw.blackboard.writer(key)
+                    out[("writer", rid, key)] = writer
+                    # the numpy views of its fields in shared memory that modules keep (writer.view)
+                    for field, view in writer._views.items():
+                        out[("view", rid, key, field)] = view
+        for name in self.snapshot_parts:
+            part = getattr(self, name, None)
+            if part is not None:
+                out[("part", name)] = part
+        return out
+
+    def _anchors(self) -> dict[tuple, Any]:
+        """Name -> object for the software objects that keep their identity across a restore (the
+        world's controllers, the dashboard and the trials hold them)."""
+        out: dict[tuple, Any] = {}
+        seen: set[int] = set()
+
+        def add(name: tuple, obj: Any) -> None:
+            if obj is not None and hasattr(obj, "__dict__") and id(obj) not in seen:
+                seen.add(id(obj))
+                out[name] = obj
+
+        for rid, sw in self.software.items():
+            add(("sw", rid), sw)
+            for attr in ("runtime", "motion", "walk", "cognition", "behaviour", "gamecontrol"):
+                add(("sw", rid, attr), getattr(sw, attr))
+            if not inspect.ismethod(sw.controller):
+                add(("sw", rid, "controller"), sw.controller)
+            cog = sw.cognition
+            if cog is not None:
+                add(("sw", rid, "world_model"), getattr(cog, "world", None))
+                add(("sw", rid, "vision"), getattr(cog, "vision", None))
+                if inspect.ismethod(cog.percepts):
+                    add(("sw", rid, "percepts"), cog.percepts.__self__)
+            if sw.behaviour is not None:
+                for name, fsm in getattr(sw.behaviour, "fsms", {}).items():
+                    add(("sw", rid, "fsm", name), fsm)
+        for name in self.snapshot_parts:
+            part = getattr(self, name, None)
+            if part is not None and not hasattr(part, "snapshot"):
+                add(("part", name), part)
+        return out
+
+    def snapshot(self) -> "GameSnapshot":
+        """Everything needed to continue exactly from now (world, every robot's software and
+        blackboard, the GameController and the other parts, the network's queued datagrams, the
+        events and faults so far), as one immutable pickle: restore it as often as you like.
+        Call it between ticks (not from inside a tick hook)."""
+        from sim import snapshot as snap_mod
+
+        anchors = self._anchors()
+        shared = {**self._shared(), **anchors}
+        sw = self.software
+        controllers = {rid: ("running" if sw.running(rid) else "taken" if rid in sw._taken else "stopped")
+                       for rid in sw}
+        state = {
+            "world": self.world.snapshot(),
+            "faults": list(self.world.faults),
+            "boards": {rid: s.blackboard.snapshot() for rid, s in sw.items() if s.blackboard is not None},
+            "anchors": {name: snap_mod.anchor_state(obj) for name, obj in anchors.items()},
+            "parts": {name: getattr(self, name).snapshot() for name in self.snapshot_parts
+                      if hasattr(getattr(self, name, None), "snapshot")},
+            "controllers": controllers,
+            "hub": self.hub.snapshot() if self.hub is not None else None,
+            "events": list(self.events),
+        }
+        blob = snap_mod.dumps(state, shared)
+        return GameSnapshot(self.world.tick, self.world.time_s, self.fingerprint(), blob)
+
+    def restore(self, snap: "GameSnapshot") -> None:
+        """Back (or forward) to a snapshot of this game or of another Game of the same scene with the
+        same network; refuses any other (SceneMismatch, saying what differs). Call it between ticks."""
+        from sim import snapshot as snap_mod
+
+        if not isinstance(snap, GameSnapshot):
+            raise TypeError(f"Game.restore needs a GameSnapshot (from Game.snapshot()), got {type(snap).__name__}")
+        mine = self.fingerprint()
+        diff = _fingerprint_difference(snap.fingerprint, mine)
+        if diff:
+            raise SceneMismatch(f"cannot restore a snapshot of scene {snap.fingerprint['scene']!r} "
+                                f"(t = {snap.time_s:.2f} s) into this game of scene {mine['scene']!r}: {diff}")
+        anchors = self._anchors()
+        state = snap_mod.loads(snap.blob, {**self._shared(), **anchors})
+        missing = set(state["anchors"]) ^ set(anchors)
+        if missing:
+            raise SceneMismatch(f"cannot restore the snapshot (t = {snap.time_s:.2f} s): its software objects "
+                                f"differ from this game's ({', '.join(map(str, sorted(missing)))})")
+        w = self.world
+        w.restore(state["world"])
+        w.faults[:] = state["faults"]
+        for name, obj in anchors.items():
+            snap_mod.restore_anchor(obj, state["anchors"][name])
+        sw = self.software
+        for rid, blocks in state["boards"].items():
+            sw[rid].blackboard.restore(blocks)
+        for rid, how in state["controllers"].items():
+            if how == "running":
+                sw._taken.discard(rid)
+                w.controllers[rid] = sw[rid].controller
+            else:  # a fault stopped it, or a trial had it (the trial is not part of the game): the servos hold
+                w.controllers.pop(rid, None)
+                if how == "taken":
+                    sw._taken.add(rid)
+                else:
+                    sw._taken.discard(rid)
+        for name, part_state in state["parts"].items():
+            getattr(self, name).restore(part_state)
+        if self.hub is not None:
+            self.hub.restore(state["hub"])
+        self.events[:] = state["events"]
 
     # ---- the end ----------------------------------------------------------------------------------
     def close(self) -> None:
@@ -150,9 +326,6 @@ class Game:
             self.gc = None
         if self.hub is not None and self._gc_return in self.hub.on_return:
             self.hub.on_return.remove(self._gc_return)
-        if self._tx is not None:
-            self._tx.close()
-            self._tx = None
         if self.software is not None:
             self.software.close()
             self.software = None

@@ -711,7 +711,7 @@ class BuiltinGameController:
     _STATE_FIELDS = ("state", "first_half", "clock_s", "kicking", "half_kick_off", "kicked_off", "score", "ready_left",
                      "set_left", "break_left", "timeout_run", "timeouts_used", "penalties", "drop_in_team",
                      "drop_in_at", "packet_number", "packets_sent", "next_packet_s", "last_s", "heard",
-                     "returns_heard", "returns_ignored", "last_return_error")
+                     "returns_heard", "returns_ignored", "last_return_error", "last_packet")
 
     def snapshot(self) -> dict[str, Any]:
         """The game state as plain picklable data (no sockets, no callables)."""

@@ -78,6 +78,10 @@ class RobotNetwork(Network):
     def __repr__(self) -> str:
         return f"RobotNetwork({self.robot_id!r}, gc_port={self.hub.gc_port})"
 
+    def __reduce__(self):
+        # in a game snapshot the hub is a shared object: the copy is the same robot's port on it
+        return (self.hub.port, (self.robot_id,))
+
 
 def _is_local(host: str) -> bool:
     return host in ("localhost", "<broadcast>", "255.255.255.255") or host.startswith("127.")
@@ -104,6 +108,9 @@ class UdpHub:
         self._stats = {"received": 0, "delivered": 0, "returns": 0, "ignored_on_return_port": 0,
                        "sent": 0, "send_errors": 0, "receive_errors": 0, "late": 0, "callback_errors": 0}
         self._dropped: dict[str, int] = {}
+        # datagrams read off the sockets by `snapshot` (port -> [(data, addr)]): the next poll
+        # dispatches them first, where they were in their socket's queue
+        self._stash: dict[int, list[tuple[bytes, tuple[str, int]]]] = {}
         self.last_error = ""
         self._tx: socket.socket | None = None
         try:
@@ -246,6 +253,10 @@ class UdpHub:
     def _drain(self) -> int:
         n = 0
         for port, s in self._sockets.items():
+            if self._stash:
+                for data, addr in self._stash.pop(port, ()):
+                    n += 1
+                    self._dispatch(port, data, addr)
             for _ in range(self.max_per_poll):
                 try:
                     data, addr = s.recvfrom(MAX_DATAGRAM)
@@ -287,6 +298,61 @@ class UdpHub:
                 self._dropped[rid] += 1
             box.append(item)
             self._stats["delivered"] += 1
+
+    # ---- snapshots (the timeline) ---------------------------------------------------------------------
+
+    def snapshot(self) -> dict:
+        """The hub's state between two ticks, as plain data: every robot's inbox, the datagrams sent
+        in the last tick that the next poll will read (taken off the sockets now and kept in the
+        hub, so nothing is left in flight), the counters. Raises RuntimeError if a datagram the hub
+        expects has not arrived within `expect_timeout_s` (a snapshot would lose it)."""
+        if self.closed:
+            raise RuntimeError("the UDP hub is closed")
+        deadline = None
+        while True:
+            for port, s in self._sockets.items():
+                while True:
+                    try:
+                        data, addr = s.recvfrom(MAX_DATAGRAM)
+                    except BlockingIOError:
+                        break
+                    except OSError as err:
+                        self._stats["receive_errors"] += 1
+                        self.last_error = f"receive on {port}: {err}"
+                        break
+                    self._arrived(addr)
+                    self._stash.setdefault(port, []).append((data, (addr[0], addr[1])))
+            if self._own_pending == 0 and self._any_pending == 0:
+                break
+            now = time.monotonic()
+            deadline = now + self.expect_timeout_s if deadline is None else deadline
+            if now >= deadline:
+                raise RuntimeError(f"UDP hub snapshot: {self._own_pending + self._any_pending} datagram(s) "
+                                   f"sent in the last tick have not arrived after {self.expect_timeout_s} s")
+            select.select(list(self._sockets.values()), [], [], deadline - now)
+        return {"inboxes": {rid: {port: list(box) for port, box in boxes.items()}
+                            for rid, boxes in self._inboxes.items()},
+                "stash": {port: list(items) for port, items in self._stash.items()},
+                "stats": dict(self._stats), "dropped": dict(self._dropped), "last_error": self.last_error}
+
+    def restore(self, snap: dict) -> None:
+        """Back to a snapshot's queues. Whatever is on the sockets now was sent in a future that is
+        being left: it is read and dropped. Robots that are not in the snapshot keep their inboxes."""
+        for s in self._sockets.values():
+            while True:
+                try:
+                    s.recvfrom(MAX_DATAGRAM)
+                except (BlockingIOError, OSError):
+                    break
+        self._own_pending = self._any_pending = 0
+        for rid, boxes in snap["inboxes"].items():
+            mine = self._inboxes.setdefault(rid, {})
+            for port, items in boxes.items():
+                mine[port] = deque(items, maxlen=self.inbox_size)
+        self._stash = {port: list(items) for port, items in snap["stash"].items()}
+        self._stats.update(snap["stats"])
+        self._dropped.update(snap["dropped"])
+        self.last_error = snap["last_error"]
 
     # ---- status and teardown --------------------------------------------------------------------------
 

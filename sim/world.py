@@ -68,6 +68,10 @@ class World:
                               for k, p in enumerate(self.placements) for c, cam in enumerate(("top", "bottom"))}
         self.robots: dict[str, SimRobot] = {p.robot_id: self._make_robot(k, p) for k, p in enumerate(self.placements)}
         self._push_until_tick = -1
+        # the integration state before the last physics substep, valid while `_stepped` (the data
+        # was last changed by World.step, not by a placement or mj_forward): see `restore`
+        self._last_substep = np.empty(mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+        self._stepped = False
         self.tick_listeners: list[Callable[[World], None]] = []  # after each tick (observers)
         # after each tick, reset and restore: whoever mirrors the world's state (shm publishing)
         self.state_listeners: list[Callable[[World], None]] = []
@@ -240,6 +244,7 @@ class World:
     def reset(self) -> None:
         """Back to the scene's start: every robot standing at its place, the ball at its spot."""
         mujoco.mj_resetData(self.model, self.data)
+        self._stepped = False
         self.tick = 0
         self.data.xfrc_applied[:] = 0.0
         self._push_until_tick = -1
@@ -282,6 +287,7 @@ class World:
         mujoco.mj_kinematics(self.model, d)
         d.qpos[a + 2] += -self._lowest_point(k) + 0.0005
         mujoco.mj_forward(self.model, d)
+        self._stepped = False
         if stiffness is None:
             stiffness = 1.0 if posture == "stand" else 0.0
         self.servo.reset(k, q, stiffness)
@@ -311,6 +317,7 @@ class World:
         self.data.qpos[a:a + 7] = (x, y, r, 1.0, 0.0, 0.0, 0.0)
         self.data.qvel[b:b + 6] = (vx, vy, 0.0, -vy / r, vx / r, 0.0)
         mujoco.mj_forward(self.model, self.data)
+        self._stepped = False
 
     def ball_position(self) -> np.ndarray:
         return self.data.qpos[self.ball_qadr:self.ball_qadr + 3].copy()
@@ -339,8 +346,13 @@ class World:
         state = np.empty(mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION))
         mujoco.mj_getState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         servo = self.servo
+        m, act = self.model, self.actuator_ids
+        replay = None
+        if self._stepped:  # the last substep's start and the actuator settings it ran with
+            replay = {"state": self._last_substep.copy(), "gain": m.actuator_gainprm[act, 0].copy(),
+                      "bias": m.actuator_biasprm[act, 1:3].copy(), "forcerange": m.actuator_forcerange[act].copy()}
         return {
-            "tick": self.tick, "physics": state, "push_until_tick": self._push_until_tick,
+            "tick": self.tick, "physics": state, "push_until_tick": self._push_until_tick, "replay": replay,
             "servo": servo.state(),
             "sensors": self.sensors.copy(),
             "rngs": [rng.bit_generator.state for rng in self.rngs],
@@ -348,9 +360,32 @@ class World:
         }
 
     def restore(self, snap: dict) -> None:
-        """Go back (or forward) to a snapshot of this world; the run continues bit for bit."""
-        mujoco.mj_setState(self.model, self.data, snap["physics"], mujoco.mjtState.mjSTATE_INTEGRATION)
-        mujoco.mj_forward(self.model, self.data)
+        """Go back (or forward) to a snapshot of this world; the run continues bit for bit.
+
+        Setting the state alone is not enough for that: after mj_step, MjData's computed fields
+        (body positions, contacts, sensor data) belong to the start of the last substep, and the
+        robots' software and the oracle read them in the next tick. So a snapshot taken after a
+        step replays that substep from its kept start; one taken after a placement runs mj_forward,
+        as the placement did."""
+        m, d, state = self.model, self.data, mujoco.mjtState.mjSTATE_INTEGRATION
+        replay = snap.get("replay")
+        if replay is not None:
+            act = self.actuator_ids
+            m.actuator_gainprm[act, 0] = replay["gain"]
+            m.actuator_biasprm[act, 1:3] = replay["bias"]
+            m.actuator_forcerange[act] = replay["forcerange"]
+            mujoco.mj_setState(m, d, replay["state"], state)
+            mujoco.mj_step(m, d)
+            self._last_substep[:] = replay["state"]
+            self._stepped = True
+            now = np.empty_like(snap["physics"])
+            mujoco.mj_getState(m, d, now, state)
+            if not np.array_equal(now, snap["physics"]):  # cannot happen with a deterministic mj_step
+                raise RuntimeError("World.restore: replaying the last substep did not reach the snapshot's state")
+        else:
+            mujoco.mj_setState(m, d, snap["physics"], state)
+            mujoco.mj_forward(m, d)
+            self._stepped = False
         self.tick = snap["tick"]
         self._push_until_tick = snap["push_until_tick"]
         self.servo.restore(snap["servo"])
@@ -377,13 +412,24 @@ class World:
             self._run_controllers()
             self.servo.advance()
             self._update_torque_limits()
-            for nsub, q, s, dq in self.servo.phases():
+            phases = self.servo.phases()
+            for k, (nsub, q, s, dq) in enumerate(phases):
                 ctrl, kp, kv = self.servo.actuator_arrays(q, s, dq)
                 d.ctrl[act] = ctrl
                 m.actuator_gainprm[act, 0] = kp
                 m.actuator_biasprm[act, 1] = -kp
                 m.actuator_biasprm[act, 2] = -kv
-                mujoco.mj_step(m, d, nstep=nsub)
+                if k < len(phases) - 1:
+                    mujoco.mj_step(m, d, nstep=nsub)
+                    continue
+                # the tick's last substep on its own, its starting state kept: a restore replays it,
+                # so everything mj_step leaves in MjData (positions of the step's start, contacts,
+                # forces) is as it was, not what an mj_forward of the end state would compute
+                if nsub > 1:
+                    mujoco.mj_step(m, d, nstep=nsub - 1)
+                mujoco.mj_getState(m, d, self._last_substep, mujoco.mjtState.mjSTATE_INTEGRATION)
+                self._stepped = True
+                mujoco.mj_step(m, d)
             self.tick += 1
             if self.tick >= self._push_until_tick >= 0:
                 d.xfrc_applied[:] = 0.0
