@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import inspect
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -64,10 +65,22 @@ class GameSnapshot:
     time_s: float
     fingerprint: dict[str, Any]
     blob: bytes
+    # big blackboard tables, outside the pickle: (robot, table) -> zlib-compressed chunks; a chunk
+    # that did not change since the game's previous snapshot is the same bytes object (shared)
+    big_tables: dict[tuple[str, str], tuple[bytes, ...]] = dataclasses.field(default_factory=dict)
+
+    def pieces(self) -> list[bytes]:
+        """The bytes objects this snapshot holds (some shared with its neighbours: count by id)."""
+        return [self.blob, *(c for chunks in self.big_tables.values() for c in chunks)]
 
     @property
     def size_bytes(self) -> int:
-        return len(self.blob)
+        """Its size, shared chunks counted in full."""
+        return sum(len(p) for p in self.pieces())
+
+
+BIG_TABLE = 4096      # bytes: a table this big goes in chunks outside the pickle (vcm.image: 696 KB)
+CHUNK = 65536         # bytes per chunk
 
 
 _WHAT = {"scene": "the scene", "config": "the scene's configuration", "robots": "the robots",
@@ -109,6 +122,7 @@ class Game:
         self.events: list[GameEvent] = []
         self.event_listeners: list[Callable[[GameEvent], None]] = [on_event] if on_event else []
         self.protocol = protocol
+        self._chunk_cache: dict[tuple[str, str], tuple] = {}  # for snapshots (_chunks)
         self._own_hub = hub is None
         self.hub: UdpHub | None = None
         self.world: World | None = None
@@ -261,12 +275,23 @@ class Game:
         anchors = self._anchors()
         shared = {**self._shared(), **anchors}
         sw = self.software
+        boards: dict[str, dict[str, bytes]] = {}
+        big: dict[tuple[str, str], tuple[bytes, ...]] = {}
+        for rid, s in sw.items():
+            if s.blackboard is None:
+                continue
+            boards[rid] = {}
+            for key, block in s.blackboard.snapshot().items():
+                if len(block) < BIG_TABLE:
+                    boards[rid][key] = block
+                else:
+                    big[(rid, key)] = self._chunks(rid, key, block)
         controllers = {rid: ("running" if sw.running(rid) else "taken" if rid in sw._taken else "stopped")
                        for rid in sw}
         state = {
             "world": self.world.snapshot(),
             "faults": list(self.world.faults),
-            "boards": {rid: s.blackboard.snapshot() for rid, s in sw.items() if s.blackboard is not None},
+            "boards": boards,
             "anchors": {name: snap_mod.anchor_state(obj) for name, obj in anchors.items()},
             "parts": {name: getattr(self, name).snapshot() for name in self.snapshot_parts
                       if hasattr(getattr(self, name, None), "snapshot")},
@@ -275,7 +300,26 @@ class Game:
             "events": list(self.events),
         }
         blob = snap_mod.dumps(state, shared)
-        return GameSnapshot(self.world.tick, self.world.time_s, self.fingerprint(), blob)
+        return GameSnapshot(self.world.tick, self.world.time_s, self.fingerprint(), blob, big)
+
+    def _chunks(self, rid: str, key: str, block: bytes) -> tuple[bytes, ...]:
+        """A big table as compressed chunks, reusing the previous snapshot's where nothing changed
+        (under oracle percepts vcm.image is 10 x 696 KB that hardly change: compressing it every
+        time was half the cost of a snapshot)."""
+        old = self._chunk_cache.get((rid, key))
+        if old is not None and old[0] == block:
+            return old[2]
+        raws, packed = [], []
+        for n, i in enumerate(range(0, len(block), CHUNK)):
+            raw = block[i:i + CHUNK]
+            if old is not None and n < len(old[1]) and old[1][n] == raw:
+                packed.append(old[2][n])
+            else:
+                packed.append(zlib.compress(raw, 1))
+            raws.append(raw)
+        out = tuple(packed)
+        self._chunk_cache[(rid, key)] = (block, raws, out)
+        return out
 
     def restore(self, snap: "GameSnapshot") -> None:
         """Back (or forward) to a snapshot of this game or of another Game of the same scene with the
@@ -303,6 +347,8 @@ class Game:
         sw = self.software
         for rid, blocks in state["boards"].items():
             sw[rid].blackboard.restore(blocks)
+        for (rid, key), chunks in snap.big_tables.items():
+            sw[rid].blackboard.restore({key: b"".join(zlib.decompress(c) for c in chunks)})
         for rid, how in state["controllers"].items():
             if how == "running":
                 sw._taken.discard(rid)
