@@ -1,4 +1,6 @@
-"""A Session owns one World and runs it on its own simulation thread.
+"""A Session owns one Game (sim/game.py: the World, every robot's software, the built-in
+GameController) and runs it on its own simulation thread; `session.world`, `session.software` and
+`session.gc` are the game's. The UDP hub is the session's (its ports stay across scene loads).
 
 Everything that touches MuJoCo (stepping, placing, rendering cameras with EGL, loading a scene)
 happens on that thread: REST handlers send it a command (`session.call(fn)`) that runs between
@@ -28,8 +30,9 @@ import mujoco
 import numpy as np
 
 from server.limits import DashboardConfig, load_dashboard_config, put_back_point
+from sim.game import Game, GameEvent
 from sim.publish import ShmPublisher
-from sim.software import InstalledSoftware, install_software
+from sim.software import InstalledSoftware
 from sim.world import TICK_S, World
 
 MAX_SPEED = 100.0
@@ -172,15 +175,13 @@ class Session:
         self._commands: queue.Queue = queue.Queue()
         self._stop = threading.Event()
         self._ready = concurrent.futures.Future()
-        self.world: World | None = None
-        self.software: InstalledSoftware | None = None
+        self.game: Game | None = None
         self.publisher: ShmPublisher | None = None
-        # the simulated network and the GameController (builtin: ours, per world; external: none here)
+        # the simulated network and the GameController (builtin: ours, per game; external: none here)
         self.gc_options = gamecontroller or GameControllerOptions()
         self.gc_params = load_gamecontroller_params()  # raises ConfigError before any thread starts
         self.hub = None          # sim.network.UdpHub, for the whole session (the port stays the same)
-        self.gc = None           # sim.gamecontroller.BuiltinGameController of the current world
-        self._gc_tx: socket.socket | None = None
+        self.scene_listeners: list[Callable[[], None]] = []  # after a scene load or reset (sim thread)
         self._gc_notes: list[tuple[str, str]] = []  # (level, message) said once the world is loaded
         self._render_busy = threading.Event()  # set while the render thread works on a job
         self._render_job = None
@@ -194,6 +195,20 @@ class Session:
         self._render_thread = threading.Thread(target=self._render_main, name="touchline-render", daemon=True)
         self._render_thread.start()
         self._ready.result(timeout=120)  # raises the scene's ConfigError, if any
+
+    # the game's parts, as the routers and the streams have always read them
+    @property
+    def world(self) -> World | None:
+        return self.game.world if self.game is not None else None
+
+    @property
+    def software(self) -> InstalledSoftware | None:
+        return self.game.software if self.game is not None else None
+
+    @property
+    def gc(self):
+        """The built-in GameController (sim.gamecontroller.BuiltinGameController), or None."""
+        return self.game.gc if self.game is not None else None
 
     # ------------------------------------------------------------ thread-side
     def _main(self, scene: str) -> None:
@@ -276,66 +291,19 @@ class Session:
             self._gc_notes.append(("warning", f"GameController return port {RETURN_PORT[18]} on {o.bind} is busy "
                                               f"(another GameController or touchline serve?): the robots' return "
                                               f"packets go to UDP {h.return_port} instead"))
-        if o.mode == "builtin":
-            self._gc_tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            h.on_return.append(self._gc_return)
-        else:
+        if o.mode != "builtin":
             self._gc_notes.append(("info", f"GameController: external; the robots listen on UDP {o.bind}:"
                                            f"{h.gc_port} (start the GameController on this machine)"))
 
     def _close_network(self) -> None:
-        if self.gc is not None:
-            self.gc.close()
-            self.gc = None
-        if self._gc_tx is not None:
-            self._gc_tx.close()
-            self._gc_tx = None
         if self.hub is not None:
             self.hub.close()
             self.hub = None
 
-    def _gc_send(self, data: bytes) -> None:
-        """A control packet of the built-in GameController: real UDP to the robots' hub, which then
-        waits for it in this tick's poll (so a seeded game is the same on every run)."""
-        host = "127.0.0.1" if self.gc_options.bind in ("0.0.0.0", "") else self.gc_options.bind
-        self._gc_tx.sendto(data, (host, self.hub.gc_port))
-        self.hub.expect(1)
-
-    def _gc_return(self, data: bytes, address) -> None:  # the hub: RGrt on the GameController port (v1) or 3939 (v4)
-        if self.gc is not None:
-            self.gc.on_return(data, address)
-
-    def _hook_network(self, world: World) -> None:
-        """At the start of every world tick (also ticks a trial runs): the built-in GameController sends
-        first, then install_software's hook has the hub hand this tick's datagrams to the robots,
-        then the robots run."""
-        if self.hub is not None:
-            world.before_tick.insert(0, self._before_tick)
-
-    def _before_tick(self, world: World) -> None:
-        if self.gc is not None:
-            self.gc.tick()
-
-    def _gc_event(self, level: str, message: str, robot: str | None = None) -> None:
-        self.emit(level, message, robot=robot)
-
-    def _new_gamecontroller(self, world: World) -> None:
-        if self.gc is not None:
-            self.gc.close()
-            self.gc = None
-        if self.gc_options.mode != "builtin":
-            return
-        from sim.gamecontroller import BuiltinGameController
-
-        o = self.gc_options
-        self.gc = BuiltinGameController(
-            teams={"blue": world.scene.teams.blue, "red": world.scene.teams.red}, protocol=o.protocol,
-            send=self._gc_send, world=world, params=self.gc_params, on_event=self._gc_event,
-            return_port=self.hub.return_port if o.protocol == 18 else self.hub.gc_port, listen_returns=False)
-        self._gc_notes.append(("info", f"GameController: built-in, protocol {o.protocol}, teams "
-                                       f"{world.scene.teams.blue} (blue) and {world.scene.teams.red} (red), packets "
-                                       f"at 2 Hz to UDP {self.hub.gc_port}, return packets on UDP "
-                                       f"{self.gc.return_port}"))
+    def _game_event(self, ev: GameEvent) -> None:
+        """The game's GameController messages go into the session's event log, as they always did."""
+        if ev.kind == "gamecontroller":
+            self.emit(ev.data.get("level", "info"), ev.message, robot=ev.robot)
 
     def gc_status(self) -> dict[str, Any]:
         """The GameController as the dashboard shows it (safe from any thread)."""
@@ -381,26 +349,27 @@ class Session:
             fut.set_exception(err)
 
     def _load(self, scene: str) -> None:
-        world = World(scene) if self.world is None else None
-        if world is None:
-            # build the new world before dropping the old one, so a bad scene changes nothing;
-            # the shm namespace is per world, so the old one must close first
-            from sim.scene import load_scene
+        # check the new scene before dropping the old game, so a bad scene changes nothing; the shm
+        # namespace is per game, so the old one must close first
+        from sim.scene import load_scene
 
-            config = load_scene(scene)  # raises ConfigError before we touch the running world
-            self._close_world()
-            world = World(config)
-        self.world = world
+        config = load_scene(scene)  # raises ConfigError before we touch the running game
+        self._close_world()
+        o = self.gc_options
+        self.game = Game(config, self.shm_namespace, hub=self.hub, protocol=o.protocol,
+                         gamecontroller=o.mode == "builtin", gc_params=self.gc_params,
+                         on_event=self._game_event, network=self.hub is not None)
+        world = self.game.world
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
-            # every robot runs its software (motion state machine + walk) as its controller
-            self.software = install_software(world, self.shm_namespace, network=self.hub,
-                                             teams={"blue": world.scene.teams.blue, "red": world.scene.teams.red})
-            self._new_gamecontroller(world)
-            self._hook_network(world)
         except BaseException:
             self._close_world()
             raise
+        if self.gc is not None:
+            self._gc_notes.append(("info", f"GameController: built-in, protocol {o.protocol}, teams "
+                                           f"{world.scene.teams.blue} (blue) and {world.scene.teams.red} (red), "
+                                           f"packets at 2 Hz to UDP {self.hub.gc_port}, return packets on UDP "
+                                           f"{self.gc.return_port}"))
         self.scene_name = world.scene.scene.name
         self.bodies = self._moving_bodies(world.model)
         self._faults_seen = 0
@@ -411,24 +380,20 @@ class Session:
         notes, self._gc_notes = self._gc_notes, []
         for level, message in notes:
             self.emit(level, message)
+        for listener in list(self.scene_listeners):
+            listener()
 
     def _close_world(self) -> None:
-        if self.gc is not None:
-            self.gc.close()
-            self.gc = None
-        if self.software is not None:
-            self.software.close()
-            self.software = None
         if self.publisher is not None:
             self.publisher.close()
             self.publisher = None
-        if self.world is not None:
-            self.world.close()
-            self.world = None
+        if self.game is not None:
+            self.game.close()  # GameController, software, world; the session's hub stays open
+            self.game = None
 
     def _tick(self) -> bool:
         """One tick; True when something in it (an FSM breakpoint) paused the simulation at its end."""
-        self.world.step(1)  # its first hook: `_before_tick` (GameController, then the robots' network)
+        self.game.step(1)  # GameController, the robots' network, the robots, physics
         self._ticks_run += 1
         self._put_ball_back()
         self._publish_frame()
@@ -599,6 +564,8 @@ class Session:
             self._faults_seen = 0
             self._publish_frame()
             self.emit("info", "scene reset")
+            for listener in list(self.scene_listeners):
+                listener()
         self.call(go)
 
     def load_scene(self, name: str) -> None:
