@@ -1,6 +1,6 @@
 """The dashboard's hand of god, bounded: push limits and the ball put back on the field.
 
-`configs/server/dashboard.toml` (schema `DashboardConfig`) sets the largest impulse a push may
+`configs/server/dashboard.toml` (schema `DashboardConfig`; also the timeline's [timeline]) sets the largest impulse a push may
 give the ball and a robot (POST /api/ball/push, /api/robots/{id}/push, Shift+drag in the 3D view)
 and what happens to a bigger one (scaled down to the limit, or refused), and whether a ball that
 leaves the carpet is put back on the field. `TOUCHLINE_DASHBOARD_CONFIG` points at another file.
@@ -38,9 +38,19 @@ class BallOut(Strict):
                            description="how far inside the field lines the ball is put back (clear of the goal posts)")
 
 
+class TimelineConfig(Strict):
+    enabled: bool = Field(True, description="keep snapshots of the game to jump back to (server/timeline.py)")
+    interval_s: float = Field(1.0, ge=0.01, le=60.0, json_schema_extra={"unit": "s"},
+                              description="simulation time between two snapshots (a seek replays at most this much)")
+    max_snapshots: int = Field(600, ge=1, le=100000, description="most snapshots held (600 at 1 s: 10 minutes of game)")
+    max_memory_mb: float = Field(512.0, ge=1.0, le=65536.0, json_schema_extra={"unit": "MiB"},
+                                 description="most memory the snapshots may hold (a 10-robot game: ~0.4 MiB each)")
+
+
 class DashboardConfig(Strict):
     push: PushLimits
     ball_out: BallOut
+    timeline: TimelineConfig = Field(default_factory=TimelineConfig, description="the timeline's snapshots")
 
 
 def load_dashboard_config(path: str | os.PathLike[str] | None = None) -> DashboardConfig:

@@ -190,6 +190,10 @@ class Session:
         from server.fsm_debug import FsmDebug
 
         self.fsm_debug = FsmDebug(self)  # behaviour machines: read, forced, breakpoints (a frame listener)
+        from server.timeline import Timeline
+
+        self.timeline = Timeline(self, self.settings.timeline)  # snapshots to jump back to (server/timeline.py)
+        self.scene_listeners.append(self.timeline.clear)
         self._thread = threading.Thread(target=self._main, args=(scene,), name="touchline-sim", daemon=True)
         self._thread.start()
         self._render_thread = threading.Thread(target=self._render_main, name="touchline-render", daemon=True)
@@ -324,25 +328,26 @@ class Session:
     def _wait(self, seconds: float) -> None:
         """Sleep until a command arrives or `seconds` pass."""
         try:
-            fn, fut = self._commands.get(timeout=max(seconds, 0.0))
+            fn, fut, touches = self._commands.get(timeout=max(seconds, 0.0))
         except queue.Empty:
             return
-        self._run_one(fn, fut)
+        self._run_one(fn, fut, touches)
 
     def _run_commands(self) -> bool:
         ran = False
         while True:
             try:
-                fn, fut = self._commands.get_nowait()
+                fn, fut, touches = self._commands.get_nowait()
             except queue.Empty:
                 return ran
-            self._run_one(fn, fut)
+            self._run_one(fn, fut, touches)
             ran = True
 
-    @staticmethod
-    def _run_one(fn: Callable[[], Any], fut: concurrent.futures.Future) -> None:
+    def _run_one(self, fn: Callable[[], Any], fut: concurrent.futures.Future, touches: bool = True) -> None:
         if not fut.set_running_or_notify_cancel():
             return
+        if touches:  # it may change the game: a timeline replay from the past is no longer the held future
+            self.timeline.touched()
         try:
             fut.set_result(fn())
         except BaseException as err:  # noqa: BLE001 - handed to the caller
@@ -393,9 +398,11 @@ class Session:
 
     def _tick(self) -> bool:
         """One tick; True when something in it (an FSM breakpoint) paused the simulation at its end."""
+        self.timeline.before_tick()  # from the past after a change: the old future is cut
         self.game.step(1)  # GameController, the robots' network, the robots, physics
         self._ticks_run += 1
         self._put_ball_back()
+        self.timeline.after_tick()  # a snapshot every interval
         self._publish_frame()
         if len(self.world.faults) > self._faults_seen:
             for t, rid, err, tb in self.world.faults[self._faults_seen:]:
@@ -408,6 +415,11 @@ class Session:
         self.running = False
         self.emit("warning", message, robot=robot)
         return True
+
+    def after_restore(self) -> None:
+        """The game went back or forward in time (the timeline): show where it is now."""
+        self._faults_seen = len(self.world.faults)
+        self._publish_frame()
 
     def request_pause(self, message: str, robot: str | None = None) -> None:
         """Pause at the end of the current tick and say why (simulation thread, inside a tick: the FSM
@@ -508,12 +520,14 @@ class Session:
             renderers.close()
 
     # ------------------------------------------------------------ caller-side
-    def call(self, fn: Callable[[World], Any], timeout_s: float = 60.0) -> Any:
-        """Run `fn(world)` on the simulation thread between two ticks and return its result."""
+    def call(self, fn: Callable[[World], Any], timeout_s: float = 60.0, touches: bool = True) -> Any:
+        """Run `fn(world)` on the simulation thread between two ticks and return its result.
+        `touches=False` says it changes nothing in the game (a read; play, pause, speed, the
+        timeline's own moves): the timeline then keeps its held future (server/timeline.py)."""
         if self._stop.is_set() or not self._thread.is_alive():
             raise RuntimeError("the simulation thread has stopped")
         fut: concurrent.futures.Future = concurrent.futures.Future()
-        self._commands.put((lambda: fn(self.world), fut))
+        self._commands.put((lambda: fn(self.world), fut, touches))
         return fut.result(timeout=timeout_s)
 
     def emit(self, level: str, message: str, robot: str | None = None, detail: str | None = None,
@@ -532,13 +546,13 @@ class Session:
     def play(self) -> None:
         def go(world):
             self.running = True
-        self.call(go)
+        self.call(go, touches=False)
 
     def pause(self) -> int:
         def stop(world):
             self.running = False
             return world.tick
-        return self.call(stop)
+        return self.call(stop, touches=False)
 
     def step(self, ticks: int = 1) -> int:
         """Pause and advance exactly `ticks` 10 ms ticks; returns the tick reached."""
@@ -548,12 +562,12 @@ class Session:
                 if self._tick():  # a breakpoint stops a step of many ticks too
                     break
             return world.tick
-        return self.call(run, timeout_s=600)
+        return self.call(run, timeout_s=600, touches=False)
 
     def set_speed(self, factor: float | None) -> None:
         def go(world):
             self.speed = factor
-        self.call(go)
+        self.call(go, touches=False)
 
     def reset(self) -> None:
         def go(world):

@@ -16,7 +16,8 @@ GET /api/gamecontroller), `shm/<robot>/<module.table>`, `camera/<robot>/<top|bot
 `field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
 percepts; with a robot, also its particles and filter status; message format in server/field_view.py),
 `fsm/<robot>` (its behaviour machines: current states, time in state and in each state, the last
-transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py).
+transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py),
+`timeline` (the scrub bar: held range, position, branches, as GET /api/timeline).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 
@@ -47,6 +48,7 @@ if TYPE_CHECKING:
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "gamecontroller": (5.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0),
             "fsm": (10.0, 1.0, 30.0)}  # default, min, max
+RATES_HZ["timeline"] = (5.0, 1.0, 30.0)
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
 MAX_QUEUED_REPLIES = 32
@@ -181,6 +183,8 @@ class Subscription:
         session = client.hub.session
         if self.kind in ("status", "events", "scene3d", "gamecontroller") and len(parts) == 1:
             pass
+        elif self.kind == "timeline" and len(parts) == 1:  # the scrub bar's status, as GET /api/timeline
+            pass
         elif self.kind == "shm" and len(parts) == 3:
             self.key = (parts[1], parts[2])
             client.hub.shm.reader(*self.key)  # NotFound -> error reply
@@ -201,7 +205,7 @@ class Subscription:
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, gamecontroller, "
                            f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>, "
-                           f"fsm/<robot>")
+                           f"fsm/<robot>, timeline")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -246,6 +250,9 @@ class Subscription:
                 elif self.kind == "gamecontroller":
                     client.offer(self.channel, {"channel": "gamecontroller", "type": "gamecontroller",
                                                 "wall_s": frame.wall_s, **session.gc_status()})
+                elif self.kind == "timeline":
+                    client.offer(self.channel, {"channel": "timeline", "type": "timeline", "wall_s": frame.wall_s,
+                                                **session.timeline.status()})
                 elif self.kind == "shm":
                     if frame.tick != last_tick or frame.generation != last_gen:
                         client.offer(self.channel, hub.shm_message(self.key, frame))
@@ -263,7 +270,7 @@ class Subscription:
                         # built at the stream's rate by the ticks; the simulation stands still (paused) and the
                         # last one is older than its frame (a new viewer, the last ticks before the pause): now
                         snap = await hub.loop.run_in_executor(
-                            None, lambda: session.call(lambda w: session.fsm_debug.refresh(self.key)))
+                            None, lambda: session.call(lambda w: session.fsm_debug.refresh(self.key), touches=False))
                     last_frame = frame
                     if snap is not None and snap is not last_snap:
                         last_snap = snap

@@ -18,7 +18,7 @@ def _info(w) -> dict:
 
 @router.get("", response_model=BallInfo, summary="Ball position and velocity")
 def ball(s: Session = Depends(session)):
-    return s.call(_info)
+    return s.call(_info, touches=False)
 
 
 @router.post("/place", response_model=BallInfo, summary="Put the ball somewhere, optionally rolling")

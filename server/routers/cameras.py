@@ -18,5 +18,5 @@ def camera(robot_id: str, camera: str, s: Session = Depends(session)):
     robot_or_404(s, robot_id)
     if camera not in ("top", "bottom"):
         raise not_found(f"unknown camera {camera!r}; cameras: top, bottom")
-    tick, yuyv = s.call(lambda w: (w.tick, w.camera_yuyv(robot_id, camera)))
+    tick, yuyv = s.call(lambda w: (w.tick, w.camera_yuyv(robot_id, camera)), touches=False)
     return Response(encode_jpeg(yuyv_to_rgb(yuyv)), media_type="image/jpeg", headers={"X-Sim-Tick": str(tick)})

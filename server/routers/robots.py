@@ -22,13 +22,13 @@ def _info(world, rid: str) -> dict:
 
 @router.get("", response_model=list[RobotInfo], summary="Every robot with its ground-truth pose")
 def robots(s: Session = Depends(session)):
-    return s.call(lambda w: [_info(w, rid) for rid in w.robot_ids])
+    return s.call(lambda w: [_info(w, rid) for rid in w.robot_ids], touches=False)
 
 
 @router.get("/{robot_id}", response_model=RobotInfo, summary="One robot")
 def robot(robot_id: str, s: Session = Depends(session)):
     robot_or_404(s, robot_id)
-    return s.call(lambda w: _info(w, robot_id))
+    return s.call(lambda w: _info(w, robot_id), touches=False)
 
 
 @router.post("/{robot_id}/place", response_model=RobotInfo, summary="Put a robot somewhere, standing or lying")
