@@ -45,6 +45,8 @@ class TimelineConfig(Strict):
     max_snapshots: int = Field(600, ge=1, le=100000, description="most snapshots held (600 at 1 s: 10 minutes of game)")
     max_memory_mb: float = Field(512.0, ge=1.0, le=65536.0, json_schema_extra={"unit": "MiB"},
                                  description="most memory the snapshots may hold (a 10-robot game: ~0.4 MiB each)")
+    keep_future: bool = Field(False, description="a change in the past (then play) keeps the old future as a "
+                                                 "branch to switch back to; false: it is discarded")
 
 
 class DashboardConfig(Strict):

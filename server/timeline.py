@@ -13,6 +13,8 @@ blackboard, GameController, network queues, events). The ring holds at most `max
   command ran on the simulation thread: no push, no GameController button, no FSM force), the run is
   the held future bit for bit, so the timeline stays as it is. If something was done, the future
   no longer follows: it is cut at the current tick (discarded) and the run is recorded from there.
+- `keep_future` (dashboard.toml, POST /api/timeline/settings): such a cut keeps the old future
+  as a branch under the current name instead, the run going on as "branch N".
 - branch(name, keep): cut now; with keep the old future stays as a branch under the current name
   and the run goes on as branch `name` (or "branch N"); switch(name) goes to the end of a kept
   branch (the current one is kept in its place). Snapshots are immutable and shared between
@@ -118,6 +120,7 @@ class Timeline:
         self.end_tick = 0                          # the last tick simulated on the current branch
         self.branches: dict[str, Branch] = {}      # kept branches (not the current one)
         self.memory = _Memory()
+        self.keep_future = config.keep_future  # a change in the past keeps the old future as a branch
         self.clean = False        # nothing was done to the game since the last seek (see module doc)
         self.replaying = False
         self._touched = False     # something may have changed the game since the last snapshot
@@ -151,7 +154,8 @@ class Timeline:
             return
         tick = self.session.game.world.tick
         if tick < self.end_tick and not self.clean:
-            self._cut(tick, keep=False, name=None)  # something was done in the past: the old future goes
+            # something was done in the past: the old future goes, or stays as a branch (keep_future)
+            self._cut(tick, keep=self.keep_future and len(self.branches) < MAX_BRANCHES, name=None)
         if self._touched and self.snapshots and self.snapshots[-1].tick == tick:
             # something was done at a snapshot's tick (the GameController's buttons while paused at the
             # start): the snapshot must hold it, or a seek back would replay without it
@@ -306,6 +310,11 @@ class Timeline:
             n += 1
         return f"branch {n}"
 
+    def set_keep_future(self, keep: bool) -> dict[str, Any]:
+        self.keep_future = bool(keep)
+        self._publish()
+        return self.status()
+
     def switch(self, name: str) -> dict[str, Any]:
         """Go to the end of the kept branch `name`; the current branch is kept in its place."""
         self._need()
@@ -334,7 +343,7 @@ class Timeline:
         self._status = {
             "enabled": self.config.enabled, "interval_s": self.interval_ticks * TICK_S,
             "max_snapshots": self.config.max_snapshots, "max_memory_mb": self.config.max_memory_mb,
-            "branch": self.branch,
+            "branch": self.branch, "keep_future": self.keep_future,
             "start_tick": snaps[0].tick if snaps else 0, "start_s": round(snaps[0].time_s, 6) if snaps else 0.0,
             "end_tick": self.end_tick, "end_s": round(self.end_tick * TICK_S, 6),
             "snapshots": len(snaps), "snapshot_ticks": [sn.tick for sn in snaps],

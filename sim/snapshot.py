@@ -138,20 +138,25 @@ def loads(data: bytes, shared: dict[tuple, Any]) -> Any:
     return GameUnpickler(io.BytesIO(raw), shared).load()
 
 
-def anchor_state(obj: Any) -> dict[str, Any]:
-    """What of an anchor goes into the snapshot: its attributes but the wiring ones."""
+def _kept(obj: Any) -> tuple[str, ...]:
     if not KEEP:
         KEEP.update(_keep())
-    keep = KEEP.get(type(obj), ())
+    for tp, names in KEEP.items():
+        if isinstance(obj, tp):  # subclasses too (the behaviour's machines are Fsm subclasses)
+            return names
+    return ()
+
+
+def anchor_state(obj: Any) -> dict[str, Any]:
+    """What of an anchor goes into the snapshot: its attributes but the wiring ones."""
+    keep = _kept(obj)
     state = vars(obj)
     return {k: v for k, v in state.items() if k not in keep} if keep else state
 
 
 def restore_anchor(obj: Any, state: dict[str, Any]) -> None:
     """Write a pickled state back into the live object (its wiring attributes stay as they are)."""
-    if not KEEP:
-        KEEP.update(_keep())
-    keep = KEEP.get(type(obj), ())
+    keep = _kept(obj)
     live = vars(obj)
     kept = {k: live[k] for k in keep if k in live}
     live.clear()

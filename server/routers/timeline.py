@@ -25,6 +25,7 @@ class TimelineStatus(BaseModel):
     max_snapshots: int
     max_memory_mb: float
     branch: str = Field(description="name of the current branch")
+    keep_future: bool = Field(description="a change in the past keeps the old future as a branch (else discarded)")
     start_tick: int = Field(description="the oldest tick held (its snapshot)")
     start_s: float
     end_tick: int = Field(description="the last tick simulated on the current branch")
@@ -66,6 +67,11 @@ class BranchRequest(_Body):
                              description="name of the branch that starts here (default \"branch N\")")
     keep: bool = Field(False, description="keep the old future as a branch under the current branch's name "
                                           "(false: discard it)")
+
+
+class SettingsRequest(_Body):
+    keep_future: bool = Field(..., description="a change in the past (then play or step) keeps the old future as a "
+                                               "branch under the current name; false: discards it")
 
 
 class SwitchRequest(_Body):
@@ -112,3 +118,9 @@ def branch(req: BranchRequest | None = None, s: Session = Depends(session)):
              summary="Go to the end of a kept branch (the current one is kept in its place)")
 def switch(req: SwitchRequest, s: Session = Depends(session)):
     return _run(s, lambda t: t.switch(req.name))
+
+
+@router.post("/settings", response_model=TimelineStatus,
+             summary="Whether a change in the past keeps the old future as a branch or discards it")
+def settings(req: SettingsRequest, s: Session = Depends(session)):
+    return _run(s, lambda t: t.set_keep_future(req.keep_future))

@@ -19,12 +19,16 @@ from __future__ import annotations
 import statistics
 import time
 
+from harness import LOG, watch
 from sim.game import Game
+
+QUICK = {"snapshots": 1, "every_s": 0.5}  # options of a quick run (tests/server/test_bench_faults.py)
 
 
 def run(snapshots: int = 5, every_s: float = 1.0, scene: str = "game") -> str:
     """Snapshot and restore cost of a playing game."""
     with Game(scene) as game:
+        watch(game.world)  # a robot whose software raises fails the benchmark
         if game.gc is not None:
             game.gc.set_state("ready")
             game.step(30)
@@ -46,6 +50,7 @@ def run(snapshots: int = 5, every_s: float = 1.0, scene: str = "game") -> str:
             game.restore(snap)
             restore_ms.append((time.perf_counter() - t0) * 1e3)
         robots = len(game.world.robot_ids)
+        LOG.collect(game.world)
     s, r, kb = statistics.median(snap_ms), statistics.median(restore_ms), statistics.median(sizes)
     overhead = 100 * s / statistics.median(play_ms)
     print(f"snapshot: {robots} robots, every {every_s:g} s of play: snapshot {s:.1f} ms "

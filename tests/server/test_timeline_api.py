@@ -112,6 +112,20 @@ def test_a_change_in_the_past_discards_the_old_future(served, recorded):
     assert tl["branch"] == "main"
 
 
+def test_keep_future_keeps_the_old_future_on_a_change(served, recorded):
+    tl = ok(served, "POST", "/api/timeline/settings", {"keep_future": True})
+    assert tl["keep_future"] is True
+    before = tl["branch"]
+    ok(served, "POST", "/api/timeline/seek", {"tick": 100})
+    ok(served, "POST", "/api/ball/place", {"x_m": 0.5, "y_m": -0.5})
+    ok(served, "POST", "/api/sim/step", {"ticks": 5})
+    tl = ok(served, "GET", "/api/timeline")
+    assert tl["branch"] != before and tl["branch"].startswith("branch ")
+    kept = {b["name"]: b for b in tl["branches"]}
+    assert kept[before]["end_tick"] == 151 and tl["end_tick"] == 105
+    ok(served, "POST", "/api/timeline/settings", {"keep_future": False})
+
+
 def test_bad_requests_say_what_is_wrong(served, recorded):
     code, out = call(served, "POST", "/api/timeline/seek", {"tick": 10 ** 6})
     assert code == 422 and "outside the held range" in out["detail"]

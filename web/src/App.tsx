@@ -2,6 +2,7 @@
 import { Actions, DockLocation, Layout, Model, TabNode, type IJsonModel } from "flexlayout-react";
 import { useMemo, useRef, useState } from "react";
 import ControlsBar from "./panels/controls/ControlsBar";
+import TimelineBar from "./panels/timeline/TimelineBar";
 import { PANELS, PANEL_BY_ID } from "./panels";
 
 const LAYOUT_KEY = "touchline.layout.v1";
@@ -119,6 +120,7 @@ export default function App() {
           onModelChange={(m) => localStorage.setItem(LAYOUT_KEY, JSON.stringify(m.toJson()))}
         />
       </div>
+      <TimelineBar />
     </div>
   );
 }

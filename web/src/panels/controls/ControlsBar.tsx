@@ -27,10 +27,7 @@ export default function ControlsBar() {
         e.preventDefault();
         if ((e.target as HTMLElement).tagName === "BUTTON") (e.target as HTMLElement).blur(); // or key-up clicks it too
         call(status?.running ? "/api/sim/pause" : "/api/sim/play");
-      } else if (e.key === "ArrowRight") {
-        e.preventDefault();
-        call("/api/sim/step", { ticks: e.shiftKey ? 10 : 1 });
-      }
+      } // the arrows, Home and End are the timeline bar's (panels/timeline/TimelineBar.tsx)
     };
     window.addEventListener("keydown", key);
     return () => window.removeEventListener("keydown", key);
