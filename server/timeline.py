@@ -124,6 +124,7 @@ class Timeline:
         self.clean = False        # nothing was done to the game since the last seek (see module doc)
         self.replaying = False
         self._touched = False     # something may have changed the game since the last snapshot
+        self.error: str | None = None  # why this game cannot be snapshotted (the timeline stops until a scene load)
         self._count = 0           # branches made (for their names)
         self._costs: list[float] = []  # the last snapshots' wall times (ms)
         self._status: dict[str, Any] = {}
@@ -132,7 +133,7 @@ class Timeline:
     # ------------------------------------------------------------ recording (simulation thread)
     @property
     def enabled(self) -> bool:
-        return self.config.enabled and self.session.game is not None
+        return self.config.enabled and self.session.game is not None and self.error is None
 
     def clear(self) -> None:
         """A new history (scene load, reset): the current state is its first snapshot."""
@@ -142,6 +143,7 @@ class Timeline:
         self.branch = MAIN
         self._count = 0
         self.clean = False
+        self.error = None
         game = self.session.game
         self.end_tick = game.world.tick if game is not None else 0
         if self.enabled:
@@ -177,8 +179,16 @@ class Timeline:
         self._touched = True
 
     def _take(self) -> None:
+        from sim.snapshot import SnapshotError
+
         t0 = time.perf_counter()
-        snap = self.session.game.snapshot()
+        try:
+            snap = self.session.game.snapshot()
+        except SnapshotError as err:  # the game goes on; the timeline stops for this scene and says why
+            self.error = str(err)
+            self.session.emit("warning", f"timeline stopped: {err} (it starts again with the next scene load)")
+            self._publish()
+            return
         self._touched = False
         self._costs = (self._costs + [(time.perf_counter() - t0) * 1e3])[-20:]
         self.snapshots.append(snap)
@@ -202,6 +212,8 @@ class Timeline:
     def _need(self) -> None:
         if not self.config.enabled:
             raise TimelineRefused("the timeline is off (enabled = false in [timeline] of configs/server/dashboard.toml)")
+        if self.error is not None:
+            raise TimelineRefused(f"the timeline stopped: {self.error}")
         if self.session.game is None:
             raise TimelineRefused("no game is loaded")
         if not self.snapshots:
@@ -341,7 +353,7 @@ class Timeline:
         snaps = self.snapshots
         costs = self._costs
         self._status = {
-            "enabled": self.config.enabled, "interval_s": self.interval_ticks * TICK_S,
+            "enabled": self.config.enabled, "error": self.error, "interval_s": self.interval_ticks * TICK_S,
             "max_snapshots": self.config.max_snapshots, "max_memory_mb": self.config.max_memory_mb,
             "branch": self.branch, "keep_future": self.keep_future,
             "start_tick": snaps[0].tick if snaps else 0, "start_s": round(snaps[0].time_s, 6) if snaps else 0.0,

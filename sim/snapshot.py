@@ -128,7 +128,13 @@ def dumps(obj: Any, shared: dict[tuple, Any], level: int = 1) -> bytes:
     """The pickle of `obj` with `shared` (name -> object) as references, zlib-compressed at `level`
     (1: ~3x smaller for ~25% more time; 0: none)."""
     buf = io.BytesIO()
-    GamePickler(buf, {id(o): name for name, o in shared.items()}).dump(obj)
+    try:
+        GamePickler(buf, {id(o): name for name, o in shared.items()}).dump(obj)
+    except SnapshotError:
+        raise
+    except (pickle.PicklingError, TypeError, AttributeError, RecursionError) as err:
+        # e.g. a closure someone put into a robot's software: one error type, saying what it was
+        raise SnapshotError(f"cannot snapshot the game: {type(err).__name__}: {err}") from err
     raw = buf.getvalue()
     return zlib.compress(raw, level) if level else b"raw:" + raw
 

@@ -9,6 +9,7 @@ from server.routers.deps import session
 from server.session import Session
 
 router = APIRouter(prefix="/api/timeline", tags=["timeline"])
+NAME = r"^[A-Za-z0-9][A-Za-z0-9 _-]{0,39}$"  # a branch name: plain words, never a path
 
 
 class BranchInfo(BaseModel):
@@ -21,6 +22,7 @@ class BranchInfo(BaseModel):
 
 class TimelineStatus(BaseModel):
     enabled: bool
+    error: str | None = Field(description="why the timeline stopped for this scene (the game cannot be snapshotted)")
     interval_s: float = Field(description="simulation time between two snapshots (s)")
     max_snapshots: int
     max_memory_mb: float
@@ -63,8 +65,8 @@ class TimelineStepRequest(_Body):
 
 
 class BranchRequest(_Body):
-    name: str | None = Field(None, min_length=1, max_length=40,
-                             description="name of the branch that starts here (default \"branch N\")")
+    name: str | None = Field(None, pattern=NAME, description="name of the branch that starts here (default "
+                                                             "\"branch N\"): letters, digits, space, _ and -, 1-40")
     keep: bool = Field(False, description="keep the old future as a branch under the current branch's name "
                                           "(false: discard it)")
 
@@ -75,7 +77,7 @@ class SettingsRequest(_Body):
 
 
 class SwitchRequest(_Body):
-    name: str = Field(..., min_length=1, max_length=40, description="a kept branch (GET /api/timeline: branches)")
+    name: str = Field(..., pattern=NAME, description="a kept branch (GET /api/timeline: branches)")
 
 
 def _run(s: Session, fn) -> dict:

@@ -62,6 +62,13 @@ export default function TimelineBar() {
       </div>
     );
 
+  if (st.error)
+    return (
+      <div className="timeline muted" data-testid="timeline" title={st.error}>
+        timeline stopped for this scene: {st.error.slice(0, 200)}
+      </div>
+    );
+
   const [lo, hi] = span(st);
   const tick = drag ?? st.tick;
   const end = Math.max(st.end_tick, st.tick);
@@ -100,19 +107,19 @@ export default function TimelineBar() {
     <div className="timeline" data-testid="timeline" data-tick={st.tick} data-end={end}>
       <div className="tl-buttons">
         <button data-testid="tl-home" title="Home: the oldest snapshot" onClick={() => seek(st.start_tick)}>
-          ⏮
+          |‹
         </button>
         <button data-testid="tl-prev" title="Shift+←: previous snapshot" onClick={() => seek(prevSnapshot(st.snapshot_ticks, st.tick, st.start_tick))}>
-          ⏪
+          «
         </button>
         <button data-testid="tl-back" title="←: one tick back" disabled={st.tick <= st.start_tick} onClick={() => seek(st.tick - 1)}>
-          ◀
+          ‹
         </button>
         <button data-testid="tl-play" className="tl-play" title="Space: play / pause" onClick={playPause}>
           {st.running ? "❚❚" : "▶"}
         </button>
         <button data-testid="tl-fwd" title="→: one tick forward" onClick={() => stepTicks(1)}>
-          ▶|
+          ›
         </button>
         <button
           data-testid="tl-next"
@@ -123,10 +130,10 @@ export default function TimelineBar() {
             else stepTicks(Math.round(st.interval_s / TICK_S));
           }}
         >
-          ⏩
+          »
         </button>
         <button data-testid="tl-end" title="End: where the branch ends" disabled={st.tick >= end} onClick={() => seek(end)}>
-          ⏭
+          ›|
         </button>
       </div>
       <div
@@ -147,23 +154,21 @@ export default function TimelineBar() {
           (m) =>
             m.at !== null && (
               <div key={m.name} className="tl-branch-mark" style={{ left: `${(m.at * 100).toFixed(3)}%` }} title={`branch ${m.name} forks here (ends at ${formatTime(m.end * TICK_S)})`}>
-                ⑂
+                ▼
               </div>
             ),
         )}
         <div className="tl-head" data-testid="tl-head" style={{ left: at(tick) }} />
       </div>
-      <div className="tl-readout">
+      <div className="tl-readout" title={`${st.snapshots} snapshots, one every ${st.interval_s} s, ${formatBytes(st.memory_bytes)}${st.snapshot_ms ? `, ${st.snapshot_ms.toFixed(0)} ms each` : ""}`}>
         <span data-testid="tl-time">{formatTime(tick * TICK_S)}</span>
         <span className="muted"> / {formatTime(end * TICK_S)}</span>
         {st.in_past && <span className="tl-past" data-testid="tl-past"> {behind.toFixed(2)} s back</span>}
-        <span className="muted">
-          {" "}· {st.snapshots} snapshots every {st.interval_s} s · {formatBytes(st.memory_bytes)}
-        </span>
+        <span className="muted" data-testid="tl-snapshots"> · {st.snapshots} snap · {formatBytes(st.memory_bytes)}</span>
       </div>
       <div className="tl-branches">
         <span title="the branch the game is on">
-          ⑂ <b data-testid="tl-branch">{st.branch}</b>
+          branch <b data-testid="tl-branch">{st.branch}</b>
         </span>
         <label title="when you change something in the past and play on, keep the old future as a branch (else it is discarded)">
           <input type="checkbox" data-testid="tl-keep" checked={st.keep_future} onChange={(e) => call("/api/timeline/settings", { keep_future: e.target.checked })} />

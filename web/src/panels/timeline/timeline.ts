@@ -6,6 +6,7 @@ export const TICK_S = 0.01;
 export type BranchInfo = { name: string; start_tick: number; end_tick: number; snapshots: number; fork_tick: number | null };
 export type TimelineStatus = {
   enabled: boolean;
+  error?: string | null;
   interval_s: number;
   branch: string;
   keep_future: boolean;
