@@ -264,6 +264,7 @@ class Timeline:
                 s._put_ball_back()
         finally:
             self.replaying = False
+            s._pause_request = None  # an FSM breakpoint hit while replaying the known past does not pause later
 
     def step(self, ticks: int) -> dict[str, Any]:
         """Forward `ticks` ticks from wherever the game is (as the session's step: paused after)."""

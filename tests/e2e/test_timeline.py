@@ -49,7 +49,7 @@ def test_scrub_back_and_resume(start_server, open_dashboard):
         page.click("[data-testid=tl-play]")  # the game plays on for a few seconds
         wait_tick(page, "t >= 300")
         page.click("[data-testid=tl-play]")
-        wait_tick(page, "document.querySelector('[data-testid=tl-play]').textContent.includes('▶')", 30_000)
+        wait_tick(page, "document.querySelector('[data-testid=tl-play]').textContent.includes('▶')")  # a starved tab: slow
         end = api(url, "/api/timeline")
         assert not end["running"] and end["end_tick"] >= 300 and 200 in end["snapshot_ticks"]
         late = truth(url)
@@ -94,6 +94,10 @@ def test_scrub_back_and_resume(start_server, open_dashboard):
         assert after["tick"] >= 160 and after["branch"] == "main" and after["end_tick"] >= end["end_tick"]
         # the bar's readout changes with every status (10 Hz): a clip of the page, not an element shot
         page.screenshot(path=str(SHOTS / "timeline-bar.png"), clip=page.locator("[data-testid=timeline]").bounding_box())
+    except Exception:
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SHOTS / "timeline-failed.png"))  # what the page showed when it failed
+        raise
     finally:
         page.close()
     assert errors == []

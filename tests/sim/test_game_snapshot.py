@@ -151,3 +151,29 @@ def test_restore_puts_back_a_robot_that_stopped_after_the_snapshot(played):
     assert sw.running("blue2") and sw.running("red4")
     assert game.world.faults == []
     assert game.world.controllers["blue2"] is sw["blue2"].controller
+
+
+def test_a_game_without_network_snapshots_and_restores():
+    """`Game(network=False)` (the dashboard's --gamecontroller none): no hub, no GameController."""
+    with Game("single", network=False, gamecontroller=False) as g:
+        assert g.hub is None and g.gc is None
+        g.software["blue1"].motion.request("walk")
+        g.software["blue1"].motion.set_velocity(0.1, 0.0, 0.0)
+        g.step(20)
+        snap = g.snapshot()
+        g.step(40)
+        first = g.world.data.qpos.copy()
+        g.restore(snap)
+        g.step(40)
+        assert np.array_equal(g.world.data.qpos, first)
+
+
+def test_what_cannot_be_snapshotted_is_named():
+    from sim.snapshot import SnapshotError
+
+    with Game("single", network=False, gamecontroller=False) as g:
+        g.software["blue1"].motion.callback = lambda: None  # e.g. a closure hooked into the software
+        with pytest.raises(SnapshotError, match="cannot snapshot the game.*local object"):
+            g.snapshot()
+    with pytest.raises(ValueError, match="network=False.*no UDP hub"):
+        Game("single", network=False)
