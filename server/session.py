@@ -189,6 +189,9 @@ class Session:
         from server.fsm_debug import FsmDebug
 
         self.fsm_debug = FsmDebug(self)  # behaviour machines: read, forced, breakpoints (a frame listener)
+        from server.vision_debug import VisionDebug
+
+        self.vision_debug = VisionDebug(self)  # watched robots' vision frames (a frame listener)
         self._thread = threading.Thread(target=self._main, args=(scene,), name="touchline-sim", daemon=True)
         self._thread.start()
         self._render_thread = threading.Thread(target=self._render_main, name="touchline-render", daemon=True)

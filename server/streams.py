@@ -16,7 +16,9 @@ GET /api/gamecontroller), `shm/<robot>/<module.table>`, `camera/<robot>/<top|bot
 `field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
 percepts; with a robot, also its particles and filter status; message format in server/field_view.py),
 `fsm/<robot>` (its behaviour machines: current states, time in state and in each state, the last
-transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py).
+transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py),
+`vision/<robot>/<top|bottom|any>` (binary: each new frame its vision processed on that camera, with
+its labels, percepts and rejected candidates; server/vision_debug.py; frames are kept only while watched).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 
@@ -46,7 +48,7 @@ if TYPE_CHECKING:
 
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "gamecontroller": (5.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0),
-            "fsm": (10.0, 1.0, 30.0)}  # default, min, max
+            "fsm": (10.0, 1.0, 30.0), "vision": (5.0, 0.5, 30.0)}  # default, min, max
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
 MAX_QUEUED_REPLIES = 32
@@ -192,6 +194,9 @@ class Subscription:
             if parts[1] not in session.world.robots:
                 raise NotFound(f"unknown robot {parts[1]!r}; robots: {', '.join(session.world.robot_ids)}")
             self.key = parts[1]
+        elif self.kind == "vision" and len(parts) == 3:
+            session.vision_debug.check(parts[1], parts[2])  # VisionNotFound (a LookupError) -> error reply
+            self.key = (parts[1], parts[2])
         elif self.kind == "camera" and len(parts) == 3:
             if parts[1] not in session.world.robots:
                 raise NotFound(f"unknown robot {parts[1]!r}; robots: {', '.join(session.world.robot_ids)}")
@@ -201,7 +206,7 @@ class Subscription:
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, gamecontroller, "
                            f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>, "
-                           f"fsm/<robot>")
+                           f"fsm/<robot>, vision/<robot>/<top|bottom|any>")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -213,6 +218,8 @@ class Subscription:
     def start(self) -> None:
         if self.kind == "fsm":
             self.client.hub.session.fsm_debug.watch(self.key, +1)
+        if self.kind == "vision":
+            self.client.hub.session.vision_debug.watch(self.key[0], +1)
         if self.kind != "events":
             self.task = asyncio.ensure_future(self._run())
         else:
@@ -224,6 +231,8 @@ class Subscription:
             self.task.cancel()
             if self.kind == "fsm":
                 self.client.hub.session.fsm_debug.watch(self.key, -1)
+            if self.kind == "vision":
+                self.client.hub.session.vision_debug.watch(self.key[0], -1)
 
     async def _run(self) -> None:
         hub, client = self.client.hub, self.client
@@ -279,6 +288,11 @@ class Subscription:
                             {"channel": self.channel, "type": "jpeg", "tick": image.tick,
                              "sim_time_s": image.time_s, "wall_s": image.wall_s, "tick_wall_s": image.tick_wall_s,
                              "width": int(image.rgb.shape[1]), "height": int(image.rgb.shape[0])}, jpeg))
+                elif self.kind == "vision":
+                    rec = session.vision_debug.latest(*self.key)
+                    if rec is not None and (rec.seq, frame.generation) != (last_tick, last_gen):
+                        last_tick, last_gen = rec.seq, frame.generation
+                        client.offer(self.channel, await hub.loop.run_in_executor(None, rec.message, self.channel))
                 elif self.kind == "scene3d":
                     if frame.generation != last_gen:
                         gen, geometry = await hub.geometry()
@@ -401,7 +415,7 @@ class Client:
                 self.reply({"type": "pong", "id": msg.get("id"), "wall_s": time.time()})
             else:
                 raise ProtocolError(f"unknown op {op!r}; ops: subscribe, unsubscribe, ping")
-        except (ProtocolError, NotFound) as err:
+        except (ProtocolError, NotFound, LookupError) as err:
             self.reply({"type": "error", "op": op, "channel": msg.get("channel"), "message": str(err)})
 
     def close(self) -> None:

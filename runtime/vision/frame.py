@@ -30,6 +30,8 @@ from runtime.vision.labels import Label
 SCALE_A = 2  # image pixels per label A pixel (and rows: every other row)
 SCALE_B = 4  # label A pixels per label B pixel
 
+MAX_REJECTIONS = 32  # per detector and frame: a noisy frame cannot make a detector's list (and the stream) grow
+
 _OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq,
         "in": None}
 
@@ -61,7 +63,8 @@ class Rejection:
 
 def check(rejected: list[Rejection], detector: str, name: str, value: float, need: str,
           limit: float | tuple[float, float], box) -> bool:
-    """Apply one check; on failure record it in `rejected` and return False.
+    """Apply one check; on failure record it in `rejected` (the first MAX_REJECTIONS of a list)
+    and return False.
 
         if not check(out, "ball", "fill rate", fill, ">=", p.min_fill, box): continue
     """
@@ -72,7 +75,8 @@ def check(rejected: list[Rejection], detector: str, name: str, value: float, nee
     else:
         ok = _OPS[need](value, limit)
     if not ok or math.isnan(value):
-        rejected.append(Rejection(detector, name, value, need, limit, tuple(float(b) for b in box)))
+        if len(rejected) < MAX_REJECTIONS:
+            rejected.append(Rejection(detector, name, value, need, limit, tuple(float(b) for b in box)))
         return False
     return True
 

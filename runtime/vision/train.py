@@ -158,6 +158,9 @@ class TrainResult:
     colortable: Colortable
     stats: dict[str, ClassStats] = field(default_factory=dict)  # label name (or "background") -> stats
     gmms: dict[str, Gmm] = field(default_factory=dict)
+    # (262144,) bool: the bins some class (background too) won, by (a) or (b); the rest are unknown
+    # (0 in the table). An editor that trains on top of another table keeps that table's unknown bins.
+    assigned: np.ndarray | None = None
 
 
 def samples_from_yuyv(yuyv: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -257,4 +260,4 @@ def train(y: Any, u: Any, v: Any, classes: Any, class_bits: Mapping[int, int], *
     table.meta = ColortableMeta(classes=trained, source=source,
                                 date=dt.datetime.now(dt.timezone.utc).replace(microsecond=0),
                                 entries={n: entries.get(n, 0) for n in trained})
-    return TrainResult(table, stats, gmms)
+    return TrainResult(table, stats, gmms, final >= 0)

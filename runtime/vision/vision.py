@@ -26,6 +26,11 @@ Bad input never stops the loop:
 
 Percept tables are rewritten whole each frame (fields a percept does not give are 0), so a
 reader never mixes two frames' detections.
+
+Debug output only when someone looks: `on_result` (None unless a viewer attached one, e.g. the
+dashboard's ring buffer, server/vision_debug.py) is called at the end of `publish` with the
+frame's `VisionResult` (labels, percepts and their rejected candidates) and the image fields.
+Rejected candidates cost the detectors one bounded list append each (frame.MAX_REJECTIONS).
 """
 from __future__ import annotations
 
@@ -161,6 +166,7 @@ class Vision:
         self.message = ""
         self.colortable_name = "none (all-zero table)"
         self.lut = np.zeros(LUT_SIZE, np.uint8)
+        self.on_result: Callable[[VisionResult, Mapping[str, Any]], None] | None = None  # a viewer's hook
         if colortable is not None:
             self.lut = colortable.lut if isinstance(colortable, Colortable) else self._checked_lut(colortable)
             self.colortable_name = str(getattr(colortable, "path", None) or "given table")
@@ -303,3 +309,6 @@ class Vision:
                 blackboard[t].write_many(values)
         blackboard["vcm.status"].write_many(dict(self.status(), oracle=0, source="vision",
                                                  **({"time": result.frame.time_s} if result else {})))
+        hook = self.on_result
+        if hook is not None and result is not None:
+            hook(result, image_fields)

@@ -5,3 +5,7 @@ from server.routers import (ball, cameras, events, field, fsm, gamecontroller, h
 ROUTERS = [sim.router, scenes.router, robots.router, ball.router, cameras.router, shm.router, events.router,
            stream.router, keyframes.router, walk.router, limits.router, health.router, field.router,
            gamecontroller.router, fsm.router]
+
+from server.routers import colortables, vision  # noqa: E402 - issue 13: vision frames and the colortable tool
+
+ROUTERS += [vision.router, colortables.router]
