@@ -2,6 +2,7 @@
 // "Add panel" menu; the default layout is in App.tsx.
 import type { ComponentType } from "react";
 import Cameras from "./cameras/Cameras";
+import Colortable from "./colortable/Colortable";
 import Events from "./events/Events";
 import FieldView from "./field/FieldView";
 import GameController from "./gamecontroller/GameController";
@@ -27,6 +28,7 @@ export const PANELS: PanelDef[] = [
   { id: "walk", title: "Walk tuner", component: WalkPanel },
   { id: "gamecontroller", title: "GameController", component: GameController },
   { id: "fsm", title: "FSM graph", component: FsmPanel },
+  { id: "colortable", title: "Colortable", component: Colortable },
 ];
 
 export const PANEL_BY_ID = Object.fromEntries(PANELS.map((p) => [p.id, p]));
