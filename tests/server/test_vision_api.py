@@ -175,8 +175,9 @@ def test_undo_redo_and_bad_input_change_nothing(client, tables_dir):
     client.post("/api/colortables/editor/undo")
     client.post("/api/colortables/editor/region", json={"robot": "blue1", "seq": seq, "x": 5, "y": 5, "label": "white"})
     assert client.post("/api/colortables/editor/save", json={"name": "twice"}).status_code == 200
-    assert (tables_dir / "twice.raw.bak").exists() or (tables_dir / "twice.bak").exists() or \
-        any(p.name.startswith("twice") and "bak" in p.name for p in tables_dir.iterdir())
+    bak = tables_dir / "twice.raw.bak"
+    assert bak.exists() and bak.read_bytes() != (tables_dir / "twice.raw").read_bytes()
+    assert (tables_dir / "twice.toml.bak").exists()
 
 
 def test_a_robot_without_vision_is_told_so(client):

@@ -178,10 +178,12 @@ function VisionView({ robot, generation }: { robot: string; generation: number }
           WAITING
         )}
       </div>
-      {frame ? <FrameView frame={frame} layers={layers} onHover={setPixel} testid="vision-frame" /> : <div className="frameview empty" />}
+      <div className="stage">
+        {frame ? <FrameView frame={frame} layers={layers} onHover={setPixel} testid="vision-frame" fit /> : null}
+      </div>
       <div className="bar mono" data-testid="pixel-readout">{pixelText(pixel)}</div>
       <div className="bar muted small" data-testid="vision-notes">
-        {whole.length ? whole.join(" · ") : ""} {h?.errors?.length ? ` · errors: ${h.errors.join("; ")}` : ""} {msg}
+        {whole.length ? whole.join(" · ") : ""} {h?.errors?.length ? ` · errors: ${h.errors.join("; ")}` : ""} {msg ? ` · ${msg}` : ""}
       </div>
     </div>
   );

@@ -15,6 +15,7 @@ type Props = {
   onPick?: (x: number, y: number) => void;
   onRect?: (box: [number, number, number, number]) => void;
   testid?: string;
+  fit?: boolean; // as large as the parent allows (the parent sets a size container), else the parent's width
 };
 
 function ShapeView({ s, onTitle }: { s: Shape; onTitle: (t: string | null) => void }) {
@@ -49,7 +50,7 @@ function ShapeView({ s, onTitle }: { s: Shape; onTitle: (t: string | null) => vo
   );
 }
 
-export default function FrameView({ frame, layers, onHover, onPick, onRect, testid }: Props) {
+export default function FrameView({ frame, layers, onHover, onPick, onRect, testid, fit }: Props) {
   const canvas = useRef<HTMLCanvasElement>(null);
   const [title, setTitle] = useState<string | null>(null);
   const [drag, setDrag] = useState<{ x0: number; y0: number; x1: number; y1: number } | null>(null);
@@ -86,9 +87,9 @@ export default function FrameView({ frame, layers, onHover, onPick, onRect, test
   };
   return (
     <div className="frameview" data-testid={testid} data-seq={frame.header.seq} data-camera={frame.header.camera}
-      style={{ aspectRatio: `${w} / ${h}` }}>
+      style={{ aspectRatio: `${w} / ${h}`, width: fit ? `min(100cqw, calc(100cqh * ${w / h}))` : undefined }}>
       <canvas ref={canvas} />
-      <svg viewBox={`0 0 ${w} ${h}`} preserveAspectRatio="none"
+      <svg viewBox={`0 0 ${w} ${h}`} preserveAspectRatio="none" style={{ fontSize: w / 40 }}
         onMouseMove={(e) => {
           const [x, y] = at(e);
           onHover?.(pixelAt(frame, x, y));

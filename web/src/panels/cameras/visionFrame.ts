@@ -115,7 +115,7 @@ export function overlayShapes(h: Json, rejected = true): Shape[] {
     for (let i = 0; i < (lines.nLines ?? 0); i++)
       out.push({
         kind: "line", x1: lines.endpoint11[i] * sa, y1: lines.endpoint12[i] * sa, x2: lines.endpoint21[i] * sa,
-        y2: lines.endpoint22[i] * sa, label: `line ${i + 1}`, cls: "fieldline",
+        y2: lines.endpoint22[i] * sa, label: "", cls: "fieldline",
       });
   }
   const c = p.corner;
@@ -148,7 +148,7 @@ export function overlayShapes(h: Json, rejected = true): Shape[] {
     const r = Math.max(3, (b.axisMajor * sa) / 2);
     out.push({
       kind: "circle", cx: b.centroid[0] * sa, cy: b.centroid[1] * sa, r,
-      label: `ball ${b.r.toFixed(2)} m ${deg(Math.atan2(b.v[1], b.v[0])).toFixed(0)}°`, cls: "ball",
+      label: `ball ${b.r.toFixed(2)} m ${(Math.round(deg(Math.atan2(b.v[1], b.v[0]))) + 0).toFixed(0)}°`, cls: "ball",
     });
   }
   if (rejected) {

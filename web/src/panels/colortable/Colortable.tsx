@@ -196,39 +196,39 @@ export default function Colortable() {
             ))}
           </div>
         </div>
-      </div>
-      <div className="bar stats">
-        <table data-testid="ct-counts">
-          <thead>
-            <tr><th>class</th><th>samples</th><th>entries</th></tr>
-          </thead>
-          <tbody>
-            {classes.filter((c) => c !== "clear").map((c) => (
-              <tr key={c} data-class={c}><td><i style={{ background: CLASS_COLORS[c] }} /> {c}</td>
-                <td>{editor?.samples[c] ?? 0}</td><td data-testid={`ct-entries-${c}`}>{editor?.entries[c] ?? 0}</td></tr>
-            ))}
-            <tr><td>clear</td><td>{editor?.samples.clear ?? 0}</td><td>{editor?.empty_entries ?? 0} empty</td></tr>
-          </tbody>
-        </table>
-        <div className="scores" data-testid="ct-scores">
-          {scores.length ? (
-            <table>
-              <thead>
-                <tr><th>score</th><th>ball P</th><th>ball R</th><th>post P</th><th>post R</th></tr>
-              </thead>
-              <tbody>
-                {scores.map((s, i) => (
-                  <tr key={i} className={i ? "old" : ""}><td>{i ? `−${i}` : "now"}</td><td>{pct(s.ball_precision)}</td>
-                    <td>{pct(s.ball_recall)}</td><td>{pct(s.post_precision)}</td><td>{pct(s.post_recall)}</td></tr>
-                ))}
-              </tbody>
-            </table>
-          ) : <span className="muted small">quick score: ball and post precision/recall on seeded scenes</span>}
-          <div className="small muted">robots: {Object.entries(robotTables).filter(([, t]) => t).map(([r, t]) => `${r} ${t}`).join(", ")}</div>
-          <div className="small muted">{editor?.last ? `last: ${editor.last}` : ""}</div>
+        <div className="stats">
+          <table data-testid="ct-counts">
+            <thead>
+              <tr><th>class</th><th>samples</th><th>entries</th></tr>
+            </thead>
+            <tbody>
+              {classes.filter((c) => c !== "clear").map((c) => (
+                <tr key={c} data-class={c}><td><i style={{ background: CLASS_COLORS[c] }} /> {c}</td>
+                  <td>{editor?.samples[c] ?? 0}</td><td data-testid={`ct-entries-${c}`}>{editor?.entries[c] ?? 0}</td></tr>
+              ))}
+              <tr><td>clear</td><td>{editor?.samples.clear ?? 0}</td><td>{editor?.empty_entries ?? 0} empty</td></tr>
+            </tbody>
+          </table>
+          <div className="scores" data-testid="ct-scores">
+            {scores.length ? (
+              <table>
+                <thead>
+                  <tr><th>score</th><th>ball P</th><th>ball R</th><th>post P</th><th>post R</th></tr>
+                </thead>
+                <tbody>
+                  {scores.map((s, i) => (
+                    <tr key={i} className={i ? "old" : ""}><td>{i ? `−${i}` : "now"}</td><td>{pct(s.ball_precision)}</td>
+                      <td>{pct(s.ball_recall)}</td><td>{pct(s.post_precision)}</td><td>{pct(s.post_recall)}</td></tr>
+                  ))}
+                </tbody>
+              </table>
+            ) : <span className="muted small">quick score: ball and post precision/recall on seeded scenes</span>}
+            <div className="small muted">robots: {Object.entries(robotTables).filter(([, t]) => t).map(([r, t]) => `${r} ${t}`).join(", ")}</div>
+            <div className="small muted">{editor?.last ? `last: ${editor.last}` : ""}</div>
+          </div>
         </div>
       </div>
-      <div className={msg ? "msg" : "msg empty"} data-testid="ct-message">{busy && busy !== "score" ? "…" : msg}</div>
+      <div className="msg" data-testid="ct-message">{busy && busy !== "score" ? "…" : msg}</div>
     </div>
   );
 }
