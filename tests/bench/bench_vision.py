@@ -593,11 +593,12 @@ def _percentile(v, q) -> float:
     return float(np.percentile(v, q)) if len(v) else float("nan")
 
 
-def run(scenes: int = 200, seed: int = 0, shots: str = "") -> str:
+def run(scenes: int = 200, seed: int = 0, shots: str = "", rejections: bool = False) -> str:
     """Vision on `scenes` seeded random scenes (seeds `seed` .. `seed + scenes - 1`, all < 10000):
     time per frame of labelling and detection on both cameras, ball/post/line/corner/spot quality
     against ground truth, and the oracle noise model fitted from it. `shots`: a directory for
-    annotated pictures of the first failures."""
+    annotated pictures of the first failures. `rejections`: also time the detectors with the
+    recording of rejected candidates switched off (`frame.check` recording nothing), CPU time."""
     if scenes < 1:
         raise ValueError(f"--scenes must be at least 1, got {scenes}")
     if seed < 0 or seed + scenes > MAX_SEED:
@@ -611,6 +612,7 @@ def run(scenes: int = 200, seed: int = 0, shots: str = "") -> str:
     shot_dir = Path(shots) if shots else None
     shot_counts: dict[str, int] = {}
     frames: list[Frame] = []
+    frames_kept: list[VisionFrame] = []  # labelled frames for `rejections`
     oracle_params = load_oracle_params()
     base = load_scene("default")
     for g0 in range(seed, seed + scenes, SCENES_PER_WORLD):
@@ -647,14 +649,56 @@ def run(scenes: int = 200, seed: int = 0, shots: str = "") -> str:
                     fr.detector_ms = each_ms
                     fr.what = _what_is_there(fr, geoms, truth_maker)
                     frames.append(fr)
+                    if rejections:
+                        frames_kept.append(vf)
                     if shot_dir is not None:
                         _maybe_shot(shot_dir, shot_counts, vf, fr, scene.lighting)
         print(f"vision scenes {g0}..{min(g0 + SCENES_PER_WORLD, seed + scenes) - 1}: lighting "
               f"{scene.lighting.intensity:.2f} tint {tuple(round(c, 2) for c in scene.lighting.tint_rgb)}  "
               f"[{time.monotonic() - t_start:.0f} s wall so far]")
+    if rejections:
+        rejection_cost(frames_kept, detectors)
     summary = report(frames, oracle_params)
     print(f"vision bench: {len(frames)} frames of {scenes} scenes, {time.monotonic() - t_start:.0f} s wall")
     return summary
+
+
+def rejection_cost(frames: list[VisionFrame], detectors, repeats: int = 7) -> None:
+    """Print the detectors' CPU time per frame (time.process_time, median of `repeats` passes over
+    `frames`) with rejected candidates recorded as shipped and with `check` recording nothing."""
+    import runtime.vision.frame as frame_mod
+
+    shipped = frame_mod.check
+
+    def silent(rejected, detector, name, value, need, limit, box):  # the same test, nothing kept
+        value = float(value)
+        ok = limit[0] <= value <= limit[1] if need == "in" else frame_mod._OPS[need](value, limit)
+        return bool(ok) and not math.isnan(value)
+
+    modules = [importlib.import_module(f"runtime.vision.detect_{n}") for n, _ in detectors]
+    per = {"recorded": [], "off": []}
+    kept = 0
+    try:
+        for _ in range(repeats):
+            for mode, fn in (("recorded", shipped), ("off", silent)):
+                for m in modules:
+                    m.check = fn
+                t0 = time.process_time()
+                n = 0
+                for vf in frames:
+                    for _name, (det, params) in detectors:
+                        out = det(vf, params)
+                        n += len(getattr(out, "rejected", ()))
+                per[mode].append((time.process_time() - t0) / max(1, len(frames)))
+                if mode == "recorded":
+                    kept = n
+    finally:
+        for m in modules:
+            m.check = shipped
+    on, off = (1000 * float(np.median(per[k])) for k in ("recorded", "off"))
+    print(f"vision rejection recording: detection {on:.3f} ms/frame recorded, {off:.3f} ms/frame off "
+          f"(CPU, median of {repeats} passes over {len(frames)} frames; {kept / max(1, len(frames)):.1f} "
+          f"rejections recorded per frame): {on - off:+.3f} ms ({100 * (on - off) / off:+.1f} %)")
 
 
 def _lines_ok(fr: Frame, tm: TruthMaker) -> list[bool]:
