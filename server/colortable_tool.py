@@ -42,12 +42,12 @@ DIR_ENV = "TOUCHLINE_COLORTABLE_DIR"
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
 CLEAR = "clear"
 CLASSES = tuple(NAMES.values()) + (CLEAR,)
-MAX_STROKE_SAMPLES = 20_000
+MAX_STROKE_SAMPLES = 8_000
 MAX_THRESHOLD = 64
 HISTORY = 200  # strokes kept for undo
 # runtime.vision.train.train keywords for interactive training (see the module doc)
 TRAIN_OPTIONS = {"prior": "uniform", "components": 2, "grow_threshold": 8.0, "min_seed_count": 1,
-                 "min_likelihood_ratio": 0.05, "max_samples": 8000}
+                 "min_likelihood_ratio": 0.05, "max_samples": 2500}
 
 
 class ToolError(ValueError):

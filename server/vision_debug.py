@@ -39,7 +39,6 @@ from runtime.vision.labels import names_of
 
 if TYPE_CHECKING:
     from runtime.vision.vision import Vision, VisionResult
-    from server.session import Session
 
 FRAMES_KEPT = 45
 CAMERA_CHOICES = ("top", "bottom", "any")  # any: whichever the robot used last
@@ -155,7 +154,7 @@ class VisionDebug:
     """Ring buffers of the watched robots' vision frames (module doc). Thread use: hooks and `_on_frame`
     run on the simulation thread; the rest on any thread (the deques and dicts are swapped whole)."""
 
-    def __init__(self, session: "Session", frames_kept: int = FRAMES_KEPT):
+    def __init__(self, session, frames_kept: int = FRAMES_KEPT):  # a server.session.Session (which imports us)
         self.session = session
         self.frames_kept = frames_kept
         self.watchers: dict[str, int] = {}

@@ -85,6 +85,9 @@ def _debug(s: Session, robot_id: str):
 
 @router.get("/{robot_id}/vision", response_model=VisionStatus, summary="A robot's vision: camera, colortable, kept frames")
 def vision_status(robot_id: str, s: Session = Depends(session)):
+    """Live frames: subscribe on the websocket `/ws` to `vision/<robot>/<top|bottom|any>` (`rate_hz` 0.5-30,
+    default 5; latest wins: a slow tab gets fewer frames, never old ones). Each message is binary, as GET
+    .../frames/{seq}. Frames are kept (the last 45) only while someone subscribes. 409: the robot runs no vision."""
     d = _debug(s, robot_id)
     vision = d.vision_of(robot_id)
     from pathlib import Path
@@ -97,6 +100,12 @@ def vision_status(robot_id: str, s: Session = Depends(session)):
 @router.get("/{robot_id}/vision/frames/{seq}", summary="One kept vision frame (binary: header JSON + YUYV, label A, label B)",
             response_class=Response, responses={200: {"content": {"application/octet-stream": {}}}})
 def vision_frame(robot_id: str, seq: int, s: Session = Depends(session)):
+    """`[u32 LE header length][header JSON][payload]`. The header: seq, tick, sim_time_s, camera, command
+    (-1 alternate, 0 top, 1 bottom), switch_freq, width, height, colortable (name), horizon (label A: left
+    column, row, right column, row), percepts (vcm.ball, goal, line, corner, spot fields; label A pixels unless
+    a name says B), rejected (detector, check, value, need, limit, box in label A (x0, y0, x1, y1), text such
+    as "fill rate 0.21 < 0.35"), errors, parts (name, offset, length, width, height of yuyv, labelA, labelB
+    in the payload)."""
     d = _debug(s, robot_id)
     try:
         rec = d.get(robot_id, seq)

@@ -55,7 +55,7 @@ describe("vision frames", () => {
       percepts: {
         ball: { detect: 1, centroid: [100, 50], axisMajor: 20, r: 0.5, v: [0.5, 0, 0.03, 1] },
         goal: { detect: 1, type: 1, postBoundingBox1: [10, 14, 20, 80], v1: [3, 4, 0, 1] },
-        spot: { detect: 0 },
+        spot: { detect: 1, bboxB: [0, 0, 0, 0], centroid: [160, 180], v: [2.7, 0, 0, 1] },
       },
       rejected: [
         { detector: "ball", text: "fill rate 0.21 < 0.35", box: [5, 6, 9, 10] },
@@ -67,6 +67,7 @@ describe("vision frames", () => {
     expect(ball).toMatchObject({ kind: "circle", cx: 200, cy: 100, r: 20 });
     expect(ball.label).toBe("ball 0.50 m 0°");
     expect(s.find((x) => x.cls === "post")).toMatchObject({ x: 20, y: 40, w: 10, h: 122, label: "post L 5.00 m" });
+    expect(s.find((x) => x.cls === "spot")).toMatchObject({ kind: "circle", cx: 320, cy: 360, label: "spot 2.70 m" });
     const rej = s.filter((x) => x.cls === "rejected");
     expect(rej).toHaveLength(1);
     expect(rej[0]).toMatchObject({ x: 10, y: 12, w: 10, h: 10, title: "ball: fill rate 0.21 < 0.35" });

@@ -127,8 +127,12 @@ export function overlayShapes(h: Json, rejected = true): Shape[] {
   }
   const s = p.spot;
   if (s?.detect) {
-    const [x0, x1, y0, y1] = s.bboxB;
-    out.push({ kind: "rect", x: x0 * sb, y: y0 * sb, w: (x1 - x0 + 1) * sb, h: (y1 - y0 + 1) * sb, label: "spot", cls: "spot" });
+    // the spot detector gives its centre in label A (its label B box may be empty)
+    const [x0, x1, y0, y1] = s.bboxB ?? [0, 0, 0, 0];
+    const label = `spot ${Math.hypot(s.v[0], s.v[1]).toFixed(2)} m`;
+    if (x1 > x0 || y1 > y0)
+      out.push({ kind: "rect", x: x0 * sb, y: y0 * sb, w: (x1 - x0 + 1) * sb, h: (y1 - y0 + 1) * sb, label, cls: "spot" });
+    else out.push({ kind: "circle", cx: s.centroid[0] * sa, cy: s.centroid[1] * sa, r: 8, label, cls: "spot" });
   }
   const g = p.goal;
   if (g?.detect) {
