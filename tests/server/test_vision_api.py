@@ -85,6 +85,11 @@ def test_a_watched_robot_streams_its_frames_with_percepts_and_rejections(client)
         (h["camera"], [r["text"] for r in h["rejected"] if r["detector"] == "ball"]) for h, _ in got]
     status = client.get("/api/robots/blue1/vision").json()
     assert status["colortable"] == "colortable" and len(status["frames"]) >= 8
+    # nobody watches any more: after a tick the robot's vision has no hook (nothing is recorded)
+    s = client.app.state.session
+    vision = s.software["blue1"].cognition.vision
+    client.post("/api/sim/step", json={"ticks": 3})
+    assert vision.on_result is None and "blue1" not in s.vision_debug.watchers
 
 
 def test_a_pixel_reads_as_the_frame_bytes_say_and_outside_is_refused(client):
@@ -180,6 +185,14 @@ def test_undo_redo_and_bad_input_change_nothing(client, tables_dir):
     assert (tables_dir / "twice.toml.bak").exists()
 
 
-def test_a_robot_without_vision_is_told_so(client):
+def test_unknown_robots_tables_and_channels_are_told_so(client):
     r = client.get("/api/robots/nobody/vision")
     assert r.status_code == 404 and "unknown robot" in r.json()["detail"]
+    r = client.post("/api/colortables/score", json={"table": "no_such_table"})
+    assert r.status_code == 404 and "no colortable named" in r.json()["detail"]
+    r = client.post("/api/colortables/empty/apply", json={"robots": ["nobody"]})
+    assert r.status_code == 404 and "unknown robot" in r.json()["detail"]
+    with client.websocket_connect("/ws") as ws:
+        ws.send_text(json.dumps({"op": "subscribe", "channel": "vision/blue1/left"}))
+        reply = ws.receive_json()
+        assert reply["type"] == "error" and "unknown camera 'left'" in reply["message"]
