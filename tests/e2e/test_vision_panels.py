@@ -92,9 +92,17 @@ def url(start_server, tmp_path_factory):
     api(u, "/api/sim/pause", {})
 
 
-def test_mark_ball_and_field_save_apply_and_the_robot_sees_the_ball(url, open_dashboard):
+@pytest.fixture(scope="module")
+def dashboard(url, open_dashboard):
+    """One page for both tests (a page load with the 3D view costs seconds on SwiftShader)."""
     page, errors = open_dashboard(url)
     page.set_viewport_size({"width": 1400, "height": 900})
+    yield page, errors
+    page.close()
+
+
+def test_mark_ball_and_field_save_apply_and_the_robot_sees_the_ball(url, dashboard):
+    page, errors = dashboard
     page.select_option(".panel-menu select", "colortable")
     page.dblclick(".flexlayout__tab_button--selected:has-text('Colortable')")  # maximise
     page.click("[data-testid=ct-new]")
@@ -139,9 +147,8 @@ def test_mark_ball_and_field_save_apply_and_the_robot_sees_the_ball(url, open_da
     assert not errors, errors
 
 
-def test_cameras_panel_draws_the_ball_where_it_is_and_hover_reads_the_pixel(url, open_dashboard):
-    page, errors = open_dashboard(url)
-    page.set_viewport_size({"width": 1400, "height": 900})
+def test_cameras_panel_draws_the_ball_where_it_is_and_hover_reads_the_pixel(url, dashboard):
+    page, errors = dashboard
     page.click(".panel-menu button:has-text('reset layout')")  # the other test maximised its panel
     page.dblclick(".flexlayout__tab_button:has-text('Cameras')")
     page.wait_for_selector("[data-testid=vision-frame] [data-testid=ov-ball]", timeout=60_000)

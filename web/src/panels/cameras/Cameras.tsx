@@ -193,9 +193,13 @@ export default function Cameras() {
   const robot = useStore((s) => s.selected);
   const generation = useStore((s) => s.status?.generation ?? 0);
   const [hasVision, setHasVision] = useState<boolean | null>(null);
+  // kept until the answer for the new robot or scene comes: the views stay mounted and clear themselves
   useEffect(() => {
-    setHasVision(null);
-    api("GET", `/api/robots/${robot}/vision`).then(() => setHasVision(true), () => setHasVision(false));
+    let live = true;
+    api("GET", `/api/robots/${robot}/vision`).then(() => live && setHasVision(true), () => live && setHasVision(false));
+    return () => {
+      live = false;
+    };
   }, [robot, generation]);
   if (hasVision === null) return <div className="cameras muted">…</div>;
   return (
