@@ -6,7 +6,8 @@ A panel is a folder in web/src/panels/<id>/ that registers a component under the
 """
 PANELS = [
     {"id": "scene3d", "title": "3D view", "description": "meshcat view of the field, ball and robots"},
-    {"id": "cameras", "title": "Cameras", "description": "top and bottom camera of the selected robot"},
+    {"id": "cameras", "title": "Cameras", "description": "what the selected robot's vision saw: image, label A/B, "
+                                                         "detections and rejected candidates, freeze, step, pixel inspector"},
     {"id": "shm", "title": "Shared memory", "description": "every table of the selected robot, live"},
     {"id": "robots", "title": "Robots", "description": "teams, numbers, selection"},
     {"id": "events", "title": "Events", "description": "log lines, warnings and errors"},
@@ -22,3 +23,5 @@ PANELS = [
     {"id": "fsm", "title": "FSM graph", "description": "the selected robot's Game, Body and Head state machines live: "
                                                       "graph, history, time in states, force, events, breakpoints"},
 ]
+PANELS.append({"id": "colortable", "title": "Colortable", "description": "train a colortable on frozen frames: classes, "
+               "region grow and rectangles, live label preview, undo, save, apply to robots, A/B, quick score"})

@@ -58,6 +58,7 @@ export default function Colortable() {
     setLive(null);
     setCurrent(null);
     setFrames([]);
+    api("GET", `/api/robots/${robot}/vision`).catch((e) => setMsg(e.message)); // e.g. "blue1 runs no vision ..."
     return stream.subscribe(`vision/${robot}/any`, (h, payload) => payload && setLive(fromStream(h, payload)), 2);
   }, [robot, generation]);
 
