@@ -16,7 +16,9 @@ GET /api/gamecontroller), `shm/<robot>/<module.table>`, `camera/<robot>/<top|bot
 `field` and `field/<robot>` (the 2D field view: every robot's true pose, estimate, ball estimate and
 percepts; with a robot, also its particles and filter status; message format in server/field_view.py),
 `fsm/<robot>` (its behaviour machines: current states, time in state and in each state, the last
-transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py).
+transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py),
+`game` (the game viewer: scoreboard, roles, team-mate views, events, as GET /api/game; sent only
+when it changed; server/game_view.py).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 
@@ -37,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 from server import scene3d
 from server.field_view import FieldFeed
+from server.game_view import GameView
 from server.shm_view import NotFound, ShmView
 
 if TYPE_CHECKING:
@@ -47,6 +50,7 @@ if TYPE_CHECKING:
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "gamecontroller": (5.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0),
             "fsm": (10.0, 1.0, 30.0)}  # default, min, max
+RATES_HZ["game"] = (5.0, 1.0, 30.0)
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
 MAX_QUEUED_REPLIES = 32
@@ -78,6 +82,7 @@ class Hub:
         self.loop = loop
         self.shm = ShmView(session.shm_namespace)
         self.field = FieldFeed(session, self.shm)
+        self.game = GameView(session, self.shm)
         self.clients: set[Client] = set()
         self._jpeg_cache: dict[tuple[str, str], tuple[int, bytes]] = {}
         self._geometry: tuple[int, bytes] | None = None
@@ -179,7 +184,7 @@ class Subscription:
         self.kind = parts[0]
         self.key: Any = None
         session = client.hub.session
-        if self.kind in ("status", "events", "scene3d", "gamecontroller") and len(parts) == 1:
+        if self.kind in ("status", "events", "scene3d", "gamecontroller", "game") and len(parts) == 1:
             pass
         elif self.kind == "shm" and len(parts) == 3:
             self.key = (parts[1], parts[2])
@@ -201,7 +206,7 @@ class Subscription:
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, gamecontroller, "
                            f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>, "
-                           f"fsm/<robot>")
+                           f"fsm/<robot>, game")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -246,6 +251,12 @@ class Subscription:
                 elif self.kind == "gamecontroller":
                     client.offer(self.channel, {"channel": "gamecontroller", "type": "gamecontroller",
                                                 "wall_s": frame.wall_s, **session.gc_status()})
+                elif self.kind == "game":
+                    state = hub.game.state()
+                    text = json.dumps(state, separators=(",", ":"), allow_nan=False) if state is not None else None
+                    if text is not None and text != last_snap:  # only when something changed
+                        last_snap = text
+                        client.offer(self.channel, '{"channel":"game","type":"game",' + text[1:])
                 elif self.kind == "shm":
                     if frame.tick != last_tick or frame.generation != last_gen:
                         client.offer(self.channel, hub.shm_message(self.key, frame))

@@ -1,7 +1,9 @@
 """One router per resource. `ROUTERS` is what the app mounts: add a module here for a new resource."""
 from server.routers import (ball, cameras, events, field, fsm, gamecontroller, health, keyframes, limits, robots,
                             scenes, shm, sim, stream, walk)
+from server.routers import game
 
 ROUTERS = [sim.router, scenes.router, robots.router, ball.router, cameras.router, shm.router, events.router,
            stream.router, keyframes.router, walk.router, limits.router, health.router, field.router,
            gamecontroller.router, fsm.router]
+ROUTERS.append(game.router)  # the game viewer (server/game_view.py)
