@@ -10,11 +10,13 @@ from where the robot is to where the thing it saw really lies relative to it) or
 estimate (where the robot believes the thing is). Robots without a table (perception "off", or the
 world model not running) simply lack that part. `field/<robot>` adds that one robot's particles
 (`wcm.particle`, the first n) and its filter status (`wcm.status`), so messages stay small.
+Each robot with gcm.team also has its role letter (G, A, D, S, D2: as server/game_view.py reads
+gcm.team.role; without team play the player number's fixed role).
 
 Message (JSON text; floats rounded to mm and mrad):
     {"channel": "field[/<robot>]", "type": "field", "tick", "sim_time_s", "wall_s", "generation",
      "ball": [x, y] | null,
-     "robots": [{"id", "team", "number", "pose": [x, y, heading], "upright",
+     "robots": [{"id", "team", "number", "pose": [x, y, heading], "upright", "role"?: "G"|"A"|"D"|"S"|"D2",
                  "est"?: {"pose": [x, y, heading], "std": [sx, sy, sa], "cov": [xx, yy, xy], "time"},
                  "ball"?: {"field": [x, y], "rel": [x, y], "p", "age"},
                  "sees"?: {"ball"?: [x, y], "posts"?: [[x, y], ...], "postType"?: 0..3,
@@ -35,12 +37,13 @@ import numpy as np
 
 from runtime.shm import ShmError, TableReader
 from runtime.field import FieldConfig, field_landmarks, post_centre_x, post_centre_y
+from server.game_view import ROLES, role_of
 from server.shm_view import NotFound, ShmView
 
 if TYPE_CHECKING:
     from server.session import Frame, Session
 
-ROBOT_TABLES = ("wcm.robot", "wcm.ball", "vcm.ball", "vcm.goal", "vcm.corner", "vcm.line", "vcm.spot")
+ROBOT_TABLES = ("wcm.robot", "wcm.ball", "vcm.ball", "vcm.goal", "vcm.corner", "vcm.line", "vcm.spot", "gcm.team")
 SELECTED_TABLES = ("wcm.particle", "wcm.status")
 PRESENCE_REFRESH_S = 1.0  # how often the list of each robot's tables is looked at again
 
@@ -229,7 +232,11 @@ class FieldFeed:
             m = frame.xmat[i]
             tables = {t: v for t in ROBOT_TABLES if (v := self._read(rid, t)) is not None}
             pose = (frame.xpos[i, 0], frame.xpos[i, 1], math.atan2(m[3], m[0]))
-            out_robots.append(robot_entry(rid, team, number, pose, m[8], tables))
+            entry = robot_entry(rid, team, number, pose, m[8], tables)
+            if "gcm.team" in tables:  # the role; with team play (wcm.team) gcm.team.role 0 is a goalie
+                role, _ = role_of(float(tables["gcm.team"]["role"]), number, "wcm.team" in self._tables().get(rid, ()))
+                entry["role"] = ROLES[role][0]
+            out_robots.append(entry)
         msg: dict[str, Any] = {
             "channel": "field" if selected is None else f"field/{selected}", "type": "field",
             "tick": frame.tick, "sim_time_s": frame.time_s, "wall_s": frame.wall_s, "generation": frame.generation,

@@ -3,6 +3,7 @@ the built-in GameController, roles from the robots' blackboards, penalties, cras
 event feed, each robot's team-mate view from wcm.team (or "no team play" without it)."""
 from __future__ import annotations
 
+import json
 import types
 import uuid
 
@@ -10,6 +11,7 @@ import pytest
 
 from runtime.shm.schema import TableSchema, array, scalar
 from runtime.shm.tables import TABLES, register
+from server.field_view import FieldFeed
 from server.game_view import GameView, classify, role_of, team_view
 from server.routers.game import GameState
 from server.session import GameControllerOptions, Session
@@ -68,6 +70,10 @@ def test_a_role_written_on_the_blackboard_shows(session, view):
     session.step(1)
     r = robot(view.state(), "blue2")
     assert (r["role"], r["role_letter"], r["role_name"], r["role_source"]) == (3, "S", "supporter", "gcm")
+    # the 2D field view draws the same letters on the robots
+    feed = FieldFeed(session, view.shm)
+    roles = {e["id"]: e.get("role") for e in json.loads(feed.message(session.frame))["robots"]}
+    assert (roles["blue1"], roles["blue2"], roles["blue3"], roles["red4"]) == ("G", "S", "D", "S")
     session.call(lambda w: session.software["blue2"].blackboard["gcm.team"].write(role=0))
 
 
