@@ -6,6 +6,7 @@ import Events from "./events/Events";
 import FieldView from "./field/FieldView";
 import GameController from "./gamecontroller/GameController";
 import FsmPanel from "./fsm/FsmPanel";
+import GamePanel from "./game/GamePanel";
 import Keyframes from "./keyframes/Keyframes";
 import Robots from "./robots/Robots";
 import Scene3D from "./scene3d/Scene3D";
@@ -27,6 +28,7 @@ export const PANELS: PanelDef[] = [
   { id: "walk", title: "Walk tuner", component: WalkPanel },
   { id: "gamecontroller", title: "GameController", component: GameController },
   { id: "fsm", title: "FSM graph", component: FsmPanel },
+  { id: "game", title: "Game", component: GamePanel },
 ];
 
 export const PANEL_BY_ID = Object.fromEntries(PANELS.map((p) => [p.id, p]));
