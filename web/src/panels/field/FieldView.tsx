@@ -13,6 +13,7 @@ import {
   DEFAULT_OPTIONS, NO_ZOOM, fitView, frameShapes, hitBall, hitRobot, paintField, paintShapes, readout, robotRadiusPx, toField,
   emptyTrail, extendTrail, wrapAngle, zoomAbout, zoomedView, type Drag, type FieldMsg, type Geometry, type Options, type View, type Zoom,
 } from "./draw";
+import { ROLE_LETTERS, roleColor } from "../game/game";
 import "./field.css";
 
 const OPTS_KEY = "touchline.field.options";
@@ -34,6 +35,7 @@ const TOGGLES: [keyof Options, string, string][] = [
   ["allRays", "all rays", "rays of every robot with perception, not only the selected one"],
   ["trail", "trail", "the selected robot's true path (solid) and estimated path (dashed) over the last 10 s"],
   ["labels", "numbers", "player numbers on the robots"],
+  ["roles", "roles", "each robot's role: G goalie, A attacker, D defender, S supporter, D2 defender two"],
   ["flip", "flip", "look from the other side (+x to the left)"],
 ];
 
@@ -295,6 +297,11 @@ export default function FieldView() {
               <div><span className="sw trail" /> trail (10 s)</div>
               <div><span className="sw ball" /> ball (true)</div>
               <div><span className="sw ballest" /> ball estimate</div>
+              <div className="fv-roles" title="each robot's role (gcm.team.role; without team play fixed by the player number)">
+                roles: {ROLE_LETTERS.map((l) => (
+                  <span key={l} className="fv-role" style={{ background: roleColor(l) }}>{l}</span>
+                ))}
+              </div>
               <div className="fv-rays">
                 rays: <span className="c-ball">ball</span> <span className="c-post">post</span> <span className="c-corner">corner</span>{" "}
                 <span className="c-line">line</span> <span className="c-spot">spot</span>

@@ -212,3 +212,18 @@ describe("the paper's filter's Gaussians", () => {
     expect(pf.ell).toBeUndefined();
   });
 });
+
+describe("role badges", () => {
+  it("tag each robot with a role, in the role's colour, on top of everything, and only when asked", () => {
+    const m = msg();
+    m.robots[0].role = "G";
+    m.robots[1].role = "S";
+    const shapes = frameShapes(m, "blue2", DEFAULT_OPTIONS);
+    const badges = of(shapes, "roleBadge");
+    expect(badges.map((b) => (b.k === "badge" ? [b.id, b.text] : null))).toEqual([["blue1", "G"], ["blue2", "S"]]); // red3: none sent
+    expect(badges[0]).toMatchObject({ k: "badge", x: -4.3, y: 0 });
+    expect("color" in badges[0] && "color" in badges[1] && badges[0].color !== badges[1].color).toBe(true);
+    expect(shapes.slice(-2)).toEqual(badges);
+    expect(of(frameShapes(m, "blue2", { ...DEFAULT_OPTIONS, roles: false }), "roleBadge")).toHaveLength(0);
+  });
+});

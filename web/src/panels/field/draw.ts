@@ -1,6 +1,7 @@
 // The 2D field view's pure logic: the view transform (field metres <-> canvas pixels), robot-frame
 // percepts on the field, pose errors, hit tests, and the frame as a list of shapes in field
 // coordinates (`frameShapes`), which `paint` draws on a canvas. Message format: server/field_view.py.
+import { roleColor } from "../game/game";
 
 export type Vec2 = [number, number];
 export type Pose = [number, number, number]; // x, y (m), heading (rad)
@@ -37,6 +38,7 @@ export type FieldRobot = {
   number: number;
   pose: Pose;
   upright: number;
+  role?: string; // G, A, D, S, D2 (gcm.team.role; server/field_view.py)
   est?: { pose: Pose; std: [number, number, number]; cov: [number, number, number]; time: number };
   ball?: { field: Vec2; rel: Vec2; p: number; age: number };
   sees?: Sees;
@@ -63,6 +65,7 @@ export type Options = {
   spread: boolean; // the estimate's 2-sigma position ellipse
   balls: boolean; // each robot's ball estimate
   labels: boolean;
+  roles: boolean; // each robot's role as a badge beside it
   allRays: boolean; // rays of every robot, not only the selected one
   flip: boolean; // look from the other side: +x to the left
   trail: boolean; // the selected robot's true and estimated path over the last TRAIL_S seconds
@@ -111,7 +114,7 @@ export function extendTrail(trail: Trail, msg: FieldMsg, robot: string): Trail {
 
 export const DEFAULT_OPTIONS: Options = {
   particles: true, rays: true, raysFrom: "truth", estimates: true, spread: true, balls: true, labels: true,
-  allRays: false, flip: false, trail: true,
+  roles: true, allRays: false, flip: false, trail: true,
 };
 
 export const TEAM_COLORS: Record<string, string> = { blue: "#3ba7f0", red: "#f05aa8" };
@@ -237,7 +240,7 @@ export const robotRadiusPx = (v: View) => Math.max(7, 0.15 * v.scale);
 
 // ------------------------------------------------------------------------------------------ shapes
 
-export type Role = "trail" | "truth" | "estimate" | "error" | "spread" | "ball" | "ballEstimate" | "particles" | "ray" | "percept" | "label" | "drag";
+export type Role = "trail" | "truth" | "estimate" | "error" | "spread" | "ball" | "ballEstimate" | "particles" | "ray" | "percept" | "label" | "drag" | "roleBadge";
 
 export type Shape =
   | { k: "arrow"; role: Role; x: number; y: number; a: number; color: string; hollow: boolean; selected?: boolean; fallen?: boolean; id?: string }
@@ -246,6 +249,7 @@ export type Shape =
   | { k: "ellipse"; role: Role; x: number; y: number; a: number; b: number; angle: number; color: string; id?: string }
   | { k: "particles"; role: Role; x: number[]; y: number[]; a: number[]; alpha: number[]; color: string; ell?: Gaussians }
   | { k: "text"; role: Role; x: number; y: number; text: string; color: string }
+  | { k: "badge"; role: Role; x: number; y: number; text: string; color: string; id?: string }
   | { k: "path"; role: Role; xy: number[]; color: string; widthPx: number; dash?: number[]; alpha?: number };
 
 export type Drag = { kind: "robot"; id: string; x: number; y: number; a: number } | { kind: "ball"; x: number; y: number };
@@ -329,6 +333,12 @@ export function frameShapes(msg: FieldMsg, selected: string, o: Options, drag: D
     out.push({ k: "arrow", role: "truth", x: r.pose[0], y: r.pose[1], a: r.pose[2], color: c, hollow: false,
                selected: r.id === selected, fallen: r.upright < 0.5, id: r.id });
     if (o.labels) out.push({ k: "text", role: "label", x: r.pose[0], y: r.pose[1], text: String(r.number), color: "#000000" });
+  }
+  // role badges last: on top of every robot, readable where robots crowd
+  if (o.roles) {
+    for (const r of robots) {
+      if (r.role) out.push({ k: "badge", role: "roleBadge", x: r.pose[0], y: r.pose[1], text: r.role, color: roleColor(r.role), id: r.id });
+    }
   }
   if (drag?.kind === "robot") {
     const orig = msg.robots.find((r) => r.id === drag.id);
@@ -583,6 +593,28 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
         }
         ctx.stroke();
         ctx.setLineDash([]);
+        break;
+      }
+      case "badge": {
+        // a rounded tag up and to the right of the robot (screen space: the same place whatever the heading)
+        const [x, y] = toCanvas(v, s.x, s.y);
+        const r = robotRadiusPx(v);
+        const h = Math.max(11, Math.round(r * 1.05));
+        ctx.font = `bold ${Math.round(h * 0.78)}px system-ui, sans-serif`;
+        const w = Math.max(h, ctx.measureText(s.text).width + 6);
+        const bx = x + r * 0.75;
+        const by = y - r * 0.75 - h;
+        ctx.fillStyle = s.color;
+        ctx.strokeStyle = "#0b0d10";
+        ctx.lineWidth = 1;
+        ctx.beginPath();
+        ctx.roundRect(bx, by, w, h, 3);
+        ctx.fill();
+        ctx.stroke();
+        ctx.fillStyle = "#111111";
+        ctx.textAlign = "center";
+        ctx.textBaseline = "middle";
+        ctx.fillText(s.text, bx + w / 2, by + h / 2 + 0.5);
         break;
       }
       case "text": {
