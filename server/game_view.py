@@ -266,11 +266,12 @@ class GameView:
             evs = list(self.session.events)  # a bounded deque: its positions shift, so seq is the wall time in µs
             total, source = len(evs), "session"
             raw = [(round(e.wall_s * 1e6), e.time_s, "log", e.message, None, e.robot, e.level) for e in evs[-limit:]]
+        team_of = {p.robot_id: p.team for p in self.session.world.placements} if self.session.world else {}
         out: list[dict[str, Any]] = []
         native = {(r[2], r[4], r[5], round(r[1], 2)) for r in raw if not r[3].startswith("GameController: ")}
         for seq, t, kind, message, team, robot, level in raw:
             shown, named = classify(kind, message, level)
-            team = team or named
+            team = team or named or team_of.get(robot)  # a robot's event is its team's
             if message.startswith("GameController: ") and (shown, team, robot, round(t, 2)) in native:
                 continue  # the referee (or whoever) already reported it
             out.append({"seq": seq, "time_s": _r(t), "kind": shown, "message": message, "team": team,

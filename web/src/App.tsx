@@ -27,6 +27,7 @@ const DEFAULT_LAYOUT: IJsonModel = {
               // the widest slot: driving, metrics and plots beside the parameters without scrolling
               { type: "tab", name: "Walk tuner", component: "walk" },
               { type: "tab", name: "Field view", component: "field" },
+              { type: "tab", name: "Game", component: "game" },
             ],
           },
         ],

@@ -603,7 +603,8 @@ export function paintShapes(ctx: CanvasRenderingContext2D, v: View, shapes: Shap
         ctx.font = `bold ${Math.round(h * 0.78)}px system-ui, sans-serif`;
         const w = Math.max(h, ctx.measureText(s.text).width + 6);
         const bx = x + r * 0.75;
-        const by = y - r * 0.75 - h;
+        let by = y - r * 0.75 - h;
+        if (by < 1) by = y + r * 0.75; // at the top edge (a robot out on the border strip): below it
         ctx.fillStyle = s.color;
         ctx.strokeStyle = "#0b0d10";
         ctx.lineWidth = 1;

@@ -1,13 +1,15 @@
 // The 3D view: meshcat's viewer fed with meshcat commands from our websocket (channel scene3d).
 // Click a robot to select it; Shift+drag from a robot (or the ball) to push it: an arrow and the
 // impulse (N·s, clamped to the server's limits, GET /api/limits) show while dragging. "focus" looks
-// at the selected robot, "follow" keeps looking at it as it moves (camera helpers: ./camera.ts).
+// at the selected robot, "follow" keeps looking at it as it moves (camera helpers: ./camera.ts). A tag
+// above each robot shows its role (./roles.ts, from the "game" channel).
 import { useEffect, useRef, useState } from "react";
 import { api } from "../../api";
 import { selectRobot, useStore } from "../../store";
 import { stream } from "../../stream";
 import { cameraTestHook, focusRobot, followRobot } from "./camera";
 import { planPush, type Limits, type PushPlan } from "./push";
+import { RoleTags, type RoleOf } from "./roles";
 import "./scene3d.css";
 
 declare const MeshCat: any;
@@ -78,6 +80,10 @@ export default function Scene3D() {
       viewer.set_dirty();
     };
     placeRingRef.current = placeRing;
+    // role tags above the robots (the game channel; a tag is redrawn only when its role changes)
+    const tags = new RoleTags(viewer, T);
+    (window as any).touchlineRoleTags = tags;
+    const offRoles = stream.subscribe("game", (m) => tags.update((m.robots ?? []) as RoleOf[]));
     let frames = 0;
     const off = stream.subscribe("scene3d", (_h, payload) => {
       if (!payload) return;
@@ -95,6 +101,7 @@ export default function Scene3D() {
       frames++;
       el.dataset.frames = String(frames);
       placeRing();
+      tags.place();
       if (followRef.current) followRobot(viewer, selectedRef.current);
     });
 
@@ -215,6 +222,7 @@ export default function Scene3D() {
     el.addEventListener("pointerup", onUp, true);
     return () => {
       off();
+      offRoles();
       ro.disconnect();
       window.clearTimeout(noteTimer.current);
       el.removeEventListener("pointerdown", onDown, true);
