@@ -76,13 +76,7 @@ def test_scoreboard_feed_and_roles_follow_the_game(start_server, open_dashboard)
         page.wait_for_selector("[data-testid=game-mates-none]", timeout=10_000)
         # clicking an event moves the timeline where the server has one; here it has none: a tooltip says so
         goal.click()
-        timeline = urllib.request.Request(url + "/api/timeline/status")
-        try:
-            urllib.request.urlopen(timeline, timeout=10)
-            has_timeline = True
-        except urllib.error.HTTPError as err:
-            has_timeline = err.code != 404
-        if not has_timeline:
+        if "/api/timeline/seek" not in api(url, "/openapi.json")["paths"]:
             page.wait_for_function("() => document.querySelector('[data-testid=game-event]').title.includes('not on this server')",
                                    timeout=10_000)
         page.locator("[data-testid=game-panel]").screenshot(path=str(SHOTS / "game-panel.png"))

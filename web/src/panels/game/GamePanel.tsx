@@ -8,8 +8,8 @@ import { api } from "../../api";
 import { selectRobot, useStore } from "../../store";
 import { stream } from "../../stream";
 import {
-  DEFAULT_GROUPS, EVENT_GROUPS, ROLE_SOURCE_TEXT, SEEK_MISSING_TIP, ageText, clockText, etaText, feed, formatTime,
-  freshness, halfText, kindLook, mateRows, robotFlags, roleColor, roleLetter, secondaryText, teamOf,
+  DEFAULT_GROUPS, EVENT_GROUPS, ROLE_SOURCE_TEXT, SEEK_MISSING_TIP, SEEK_PATH, ageText, clockText, etaText, feed, formatTime,
+  freshness, halfText, kindLook, mateRows, robotFlags, roleColor, roleLetter, secondaryText, seekBody, seekFields, teamOf,
   type EventGroup, type GameEvent, type GameRobot, type GameState, type SeekState, type Team,
 } from "./game";
 import "./game.css";
@@ -31,13 +31,20 @@ export default function GamePanel() {
   const [groups, setGroups] = useState<EventGroup[]>(loadGroups);
   const [onlySelected, setOnlySelected] = useState(false);
   const [seek, setSeek] = useState<SeekState>("unknown");
+  const [seekWith, setSeekWith] = useState<string[]>(["time_s"]);
   const [note, setNote] = useState<{ text: string; error: boolean } | null>(null);
 
   useEffect(() => stream.subscribe("game", (m) => setState(m as unknown as GameState), 5), []);
   useEffect(() => {
     api<GameState>("GET", "/api/game").then(setState).catch(() => {});
-    // is there a timeline to move? (helper C's /api/timeline; a 404 means not on this server)
-    api("GET", "/api/timeline/status").then(() => setSeek("available")).catch((e) => setSeek(e.status === 404 ? "missing" : "unknown"));
+    // is there a timeline to move, and does its seek take a time or a tick? (the server's OpenAPI says)
+    api("GET", "/openapi.json")
+      .then((spec) => {
+        const fields = seekFields(spec);
+        setSeek(fields ? "available" : "missing");
+        if (fields) setSeekWith(fields);
+      })
+      .catch(() => setSeek("unknown"));
   }, []);
   useEffect(() => localStorage.setItem(GROUPS_KEY, JSON.stringify(groups)), [groups]);
 
@@ -48,9 +55,10 @@ export default function GamePanel() {
   );
 
   const jump = async (e: GameEvent) => {
+    if (e.robot && state?.robots.some((r) => r.id === e.robot)) selectRobot(e.robot); // its robot, in every panel
     if (seek === "missing" || e.time_s === null) return;
     try {
-      await api("POST", "/api/timeline/seek", { time_s: e.time_s });
+      await api("POST", SEEK_PATH, seekBody(seekWith, e.time_s));
       setSeek("available");
       setNote({ text: `timeline at ${formatTime(e.time_s)}: ${e.message}`, error: false });
     } catch (err: any) {
@@ -102,7 +110,8 @@ export default function GamePanel() {
                   className={`gv-event${seek === "missing" ? "" : " seekable"}${e.team ? ` t-${e.team}` : ""}`}
                   data-testid="game-event"
                   data-kind={e.kind}
-                  title={seek === "missing" ? SEEK_MISSING_TIP : `click: move the timeline to ${formatTime(e.time_s)}`}
+                  title={seek === "missing" ? `${SEEK_MISSING_TIP}${e.robot ? `; click selects ${e.robot}` : ""}`
+                                             : `click: move the timeline to ${formatTime(e.time_s)}${e.robot ? ` and select ${e.robot}` : ""}`}
                   onClick={() => jump(e)}
                 >
                   <span className="gv-time">{formatTime(e.time_s)}</span>

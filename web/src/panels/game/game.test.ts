@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
 import {
   DEFAULT_GROUPS, ageText, clockText, etaText, feed, formatTime, freshness, kindLook, mateRows, robotFlags, roleColor,
-  roleLetter, secondaryText, teamOf, type GameEvent, type GameRobot, type GameState, type Mate,
+  roleLetter, secondaryText, seekBody, seekFields, teamOf, type GameEvent, type GameRobot, type GameState, type Mate,
 } from "./game";
 
 const ev = (seq: number, time_s: number, kind: string, patch: Partial<GameEvent> = {}): GameEvent => ({
@@ -105,5 +105,20 @@ describe("roles and team-mates", () => {
     expect(robotFlags(robot("blue3"))).toEqual([]);
     expect(robotFlags(robot("blue3", { crashed: true, penalty: 2, penalty_left_s: 12.2, fallen: true }), true))
       .toEqual(["crashed", "penalised 13 s", "fallen", "confused"]);
+  });
+});
+
+describe("the timeline seek", () => {
+  it("is found in the server's OpenAPI, with the field it takes", () => {
+    expect(seekFields({ paths: { "/api/game": {} } })).toBeNull();
+    const spec = (props: Record<string, unknown>) => ({
+      paths: { "/api/timeline/seek": { post: { requestBody: { content: { "application/json": { schema: { $ref: "#/components/schemas/Seek" } } } } } } },
+      components: { schemas: { Seek: { properties: props } } },
+    });
+    expect(seekFields(spec({ tick: {}, branch: {} }))).toEqual(["tick"]);
+    expect(seekFields(spec({ time_s: {}, tick: {} }))).toEqual(["time_s", "tick"]);
+    expect(seekFields(spec({ when: {} }))).toEqual(["time_s"]); // cannot tell: a time
+    expect(seekBody(["tick"], 12.345)).toEqual({ tick: 1235 });
+    expect(seekBody(["time_s", "tick"], 12.345)).toEqual({ time_s: 12.345 });
   });
 });

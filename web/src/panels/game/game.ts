@@ -234,7 +234,29 @@ export function robotFlags(r: GameRobot, confused: boolean | null = r.team_view?
   return out;
 }
 
-/** Whether a click on an event can move the timeline: unknown until the server answered once. */
+/** Whether a click on an event can move the timeline: unknown until the server's OpenAPI was read. */
 export type SeekState = "unknown" | "available" | "missing";
+
+export const SEEK_PATH = "/api/timeline/seek";
+export const TICK_S = 0.01;
+
+/** How to ask the timeline for a time, from the server's OpenAPI: null when there is no seek; else the
+ * request body's field names (time_s or tick: whichever the seek takes; time_s when it cannot tell). */
+export function seekFields(spec: any): string[] | null {
+  const op = spec?.paths?.[SEEK_PATH]?.post;
+  if (!op) return null;
+  let schema = op.requestBody?.content?.["application/json"]?.schema;
+  const ref: string | undefined = schema?.$ref;
+  if (ref?.startsWith("#/components/schemas/")) schema = spec.components?.schemas?.[ref.split("/").pop()!];
+  const props = Object.keys(schema?.properties ?? {});
+  const known = props.filter((p) => ["time_s", "tick"].includes(p));
+  return known.length ? known : ["time_s"];
+}
+
+/** The seek request for an event's time: {time_s} or {tick} (10 ms ticks), as the server takes it. */
+export function seekBody(fields: string[], time_s: number): Record<string, number> {
+  if (fields.includes("time_s")) return { time_s };
+  return { tick: Math.round(time_s / TICK_S) };
+}
 
 export const SEEK_MISSING_TIP = "the timeline (POST /api/timeline/seek) is not on this server: events cannot jump to their time";
