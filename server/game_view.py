@@ -267,12 +267,18 @@ class GameView:
             total, source = len(evs), "session"
             raw = [(round(e.wall_s * 1e6), e.time_s, "log", e.message, None, e.robot, e.level) for e in evs[-limit:]]
         team_of = {p.robot_id: p.team for p in self.session.world.placements} if self.session.world else {}
-        out: list[dict[str, Any]] = []
-        native = {(r[2], r[4], r[5], round(r[1], 2)) for r in raw if not r[3].startswith("GameController: ")}
+        rows = []
         for seq, t, kind, message, team, robot, level in raw:
             shown, named = classify(kind, message, level)
-            team = team or named or team_of.get(robot)  # a robot's event is its team's
-            if message.startswith("GameController: ") and (shown, team, robot, round(t, 2)) in native:
+            rows.append((seq, t, shown, message, team or named or team_of.get(robot), robot, level))  # a robot's event is its team's
+
+        def same(kind: str, team: str | None, robot: str | None, t: float) -> tuple:
+            # a goal is the team's (the referee may name the scorer, the GameController does not); a penalty the robot's
+            return kind, robot if kind in ("penalty", "unpenalised") else team, round(t, 2)
+        native = {same(r[2], r[4], r[5], r[1]) for r in rows if not r[3].startswith("GameController: ")}
+        out: list[dict[str, Any]] = []
+        for seq, t, shown, message, team, robot, level in rows:
+            if message.startswith("GameController: ") and same(shown, team, robot, t) in native:
                 continue  # the referee (or whoever) already reported it
             out.append({"seq": seq, "time_s": _r(t), "kind": shown, "message": message, "team": team,
                         "robot": robot, "level": level})

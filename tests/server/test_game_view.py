@@ -152,7 +152,7 @@ def test_team_mate_view_from_wcm_team(session, view):
 def test_events_of_a_game_win_over_the_session_log(session, view):
     t = session.frame.time_s
     fake = types.SimpleNamespace(events=[
-        GameEvent(t, "goal", "goal for red: ball over the line", team="red"),
+        GameEvent(t, "goal", "goal for red: red2 shot it over the line", team="red", robot="red2"),
         GameEvent(t, "gamecontroller", "GameController: goal for red (blue 1 : 1 red); ready, kick-off blue"),
         GameEvent(t, "flip", "blue2 flipped back by the goalie's ball", team="blue", robot="blue2"),
         GameEvent(t, "gamecontroller", "GameController: red1 penalised: 4 inactive player", robot="red1")])
