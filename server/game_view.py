@@ -262,6 +262,12 @@ class GameView:
             start = total - len(tail)
             raw = [(start + k, e.time_s, e.kind, e.message, e.team, e.robot,
                     (e.data or {}).get("level", "info")) for k, e in enumerate(tail)]
+            # a robot whose software raised is a crash in the feed even where no one in the game reported it
+            reported = {e.robot for e in evs if e.kind == "crash"}
+            world = self.session.world
+            for k, (t, rid, err, _) in enumerate(list(world.faults) if world is not None else []):
+                if rid not in reported:
+                    raw.append((-1 - k, t, "crash", f"{rid} stopped: {err}", None, rid, "error"))
         else:
             evs = list(self.session.events)  # a bounded deque: its positions shift, so seq is the wall time in µs
             total, source = len(evs), "session"
@@ -282,6 +288,7 @@ class GameView:
                 continue  # the referee (or whoever) already reported it
             out.append({"seq": seq, "time_s": _r(t), "kind": shown, "message": message, "team": team,
                         "robot": robot, "level": level})
+        out.sort(key=lambda e: e["time_s"] if e["time_s"] is not None else 0.0)  # stable: oldest first
         return out, total, source
 
     # ---- the state ------------------------------------------------------------------------------

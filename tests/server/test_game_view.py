@@ -162,8 +162,11 @@ def test_events_of_a_game_win_over_the_session_log(session, view):
         st = view.state()
         assert st["event_source"] == "game" and st["events_total"] == 4
         # the GameController's line of the referee's goal is not shown twice
-        assert [(e["seq"], e["kind"]) for e in st["events"]] == [(0, "goal"), (2, "flip"), (3, "penalty")]
-        assert st["events"][2]["robot"] == "red1"
+        # blue5's crash (an earlier test) comes from the world's faults: no one in this game reported it
+        assert [(e["kind"], e["robot"]) for e in st["events"] if e["seq"] < 0] == [("crash", "blue5")]
+        assert [(e["seq"], e["kind"]) for e in st["events"] if e["seq"] >= 0] == [(0, "goal"), (2, "flip"), (3, "penalty")]
+        assert st["events"][0]["kind"] == "crash" and st["events"][-1]["robot"] == "red1"
+        assert st["events"][1]["team"] == "red"
     finally:
         del session.game
 
