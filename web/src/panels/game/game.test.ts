@@ -98,6 +98,8 @@ describe("roles and team-mates", () => {
     const rows = mateRows(state(robots), "blue2")!;
     expect(rows.map((r) => [r.number, r.id, r.self])).toEqual([[1, "blue1", false], [2, "blue2", true], [4, "blue4", false]]);
     expect(mateRows(state(robots), "blue1")).toBeNull(); // no wcm.team: no team play
+    tv.mates[3] = mate(4, { age: null, pose: [1, 2, 3], eta: 4 }); // never heard: nothing of it is shown
+    expect(mateRows(state(robots), "blue2")![2]).toMatchObject({ number: 4, age: null, pose: null, eta: null, role: null });
     expect(mateRows(state(robots), "nobody")).toBeNull();
   });
 

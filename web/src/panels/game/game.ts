@@ -220,7 +220,11 @@ export function mateRows(state: GameState, robotId: string): MateRow[] | null {
     .filter((m) => mates.some((r) => r.number === m.number))
     .map((m) => {
       const truth = mates.find((r) => r.number === m.number) ?? null;
-      return { ...m, id: truth?.id ?? null, self: m.number === me.number, truth };
+      const self = m.number === me.number;
+      // a mate never heard from has nothing to show (its slots hold whatever they were initialised with)
+      const heard = self || m.age !== null;
+      const blank = heard ? {} : { role: null, pose: null, ball: null, ball_age: null, eta: null, fallen: null, penalised: null };
+      return { ...m, ...blank, id: truth?.id ?? null, self, truth };
     });
 }
 
