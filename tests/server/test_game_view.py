@@ -186,3 +186,17 @@ def test_classify_and_role_rules():
     tv = team_view({"mate_age": [-1.0] * 5, "mate_eta": [1e6] * 5})
     assert all(m["age"] is None and m["eta"] is None and m["pose"] is None for m in tv["mates"])
     assert tv["confused"] is None and tv["dropped"] == {}
+
+
+def test_without_the_builtin_gamecontroller_the_robots_tell_the_score():
+    import numpy as np
+
+    from server.game_view import scoreboard_from_robots
+    blue = {"state": np.float64(3), "half": np.float64(2), "time_remaining": np.float64(212.3), "our_score": np.float64(2),
+            "opponent_score": np.float64(1), "penalty": np.array([0, 4, 0, 0, 0.0])}
+    board = scoreboard_from_robots({"blue": blue}, {"blue": 25, "red": 26})
+    assert (board["source"], board["state"], board["half"], board["secs_remaining"]) == ("robots", "playing", 2, 213)
+    # red's score from blue's opponent_score when no red robot reports
+    assert [(t["team"], t["number"], t["score"], t["penalised"]) for t in board["teams"]] == \
+        [("blue", 25, 2, 1), ("red", 26, 1, None)]
+    assert scoreboard_from_robots({}, {"blue": 25, "red": 26}) is None
