@@ -18,7 +18,9 @@ percepts; with a robot, also its particles and filter status; message format in 
 `fsm/<robot>` (its behaviour machines: current states, time in state and in each state, the last
 transitions with their sequence numbers, breakpoints and the last hit; server/fsm_debug.py),
 `vision/<robot>/<top|bottom|any>` (binary: each new frame its vision processed on that camera, with
-its labels, percepts and rejected candidates; server/vision_debug.py; frames are kept only while watched).
+its labels, percepts and rejected candidates; server/vision_debug.py; frames are kept only while watched),
+`game` (the game viewer: scoreboard, roles, team-mate views, events, as GET /api/game; sent only
+when it changed; server/game_view.py).
 Each client has one slot per channel: a new message replaces an unsent one, so a slow tab only
 sees fewer frames, and the simulation thread never waits for anyone.
 
@@ -39,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 from server import scene3d
 from server.field_view import FieldFeed
+from server.game_view import GameView
 from server.shm_view import NotFound, ShmView
 
 if TYPE_CHECKING:
@@ -48,7 +51,9 @@ if TYPE_CHECKING:
 
 RATES_HZ = {"status": (10.0, 1.0, 30.0), "gamecontroller": (5.0, 1.0, 30.0), "scene3d": (30.0, 1.0, 60.0),
             "shm": (10.0, 0.5, 100.0), "camera": (10.0, 0.5, 30.0), "field": (30.0, 1.0, 60.0),
-            "fsm": (10.0, 1.0, 30.0), "vision": (5.0, 0.5, 30.0)}  # default, min, max
+            "fsm": (10.0, 1.0, 30.0)}  # default, min, max
+RATES_HZ["game"] = (5.0, 1.0, 30.0)
+RATES_HZ["vision"] = (5.0, 0.5, 30.0)
 EVENT_BACKLOG = 50
 MAX_SUBSCRIPTIONS = 64
 MAX_QUEUED_REPLIES = 32
@@ -80,6 +85,7 @@ class Hub:
         self.loop = loop
         self.shm = ShmView(session.shm_namespace)
         self.field = FieldFeed(session, self.shm)
+        self.game = GameView(session, self.shm)
         self.clients: set[Client] = set()
         self._jpeg_cache: dict[tuple[str, str], tuple[int, bytes]] = {}
         self._geometry: tuple[int, bytes] | None = None
@@ -181,7 +187,7 @@ class Subscription:
         self.kind = parts[0]
         self.key: Any = None
         session = client.hub.session
-        if self.kind in ("status", "events", "scene3d", "gamecontroller") and len(parts) == 1:
+        if self.kind in ("status", "events", "scene3d", "gamecontroller", "game") and len(parts) == 1:
             pass
         elif self.kind == "shm" and len(parts) == 3:
             self.key = (parts[1], parts[2])
@@ -206,7 +212,7 @@ class Subscription:
         else:
             raise NotFound(f"unknown channel {channel!r}; channels: status, events, scene3d, gamecontroller, "
                            f"shm/<robot>/<module.table>, camera/<robot>/<top|bottom>, field, field/<robot>, "
-                           f"fsm/<robot>, vision/<robot>/<top|bottom|any>")
+                           f"fsm/<robot>, game, vision/<robot>/<top|bottom|any>")
         default, lo, hi = RATES_HZ.get(self.kind, (1.0, 1.0, 1.0))
         if rate_hz is None:
             rate_hz = default
@@ -255,6 +261,12 @@ class Subscription:
                 elif self.kind == "gamecontroller":
                     client.offer(self.channel, {"channel": "gamecontroller", "type": "gamecontroller",
                                                 "wall_s": frame.wall_s, **session.gc_status()})
+                elif self.kind == "game":
+                    state = hub.game.state()
+                    text = json.dumps(state, separators=(",", ":"), allow_nan=False) if state is not None else None
+                    if text is not None and text != last_snap:  # only when something changed
+                        last_snap = text
+                        client.offer(self.channel, '{"channel":"game","type":"game",' + text[1:])
                 elif self.kind == "shm":
                     if frame.tick != last_tick or frame.generation != last_gen:
                         client.offer(self.channel, hub.shm_message(self.key, frame))
