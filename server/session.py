@@ -194,6 +194,9 @@ class Session:
 
         self.timeline = Timeline(self, self.settings.timeline)  # snapshots to jump back to (server/timeline.py)
         self.scene_listeners.append(self.timeline.clear)
+        from server.vision_debug import VisionDebug
+
+        self.vision_debug = VisionDebug(self)  # watched robots' vision frames (a frame listener)
         self._thread = threading.Thread(target=self._main, args=(scene,), name="touchline-sim", daemon=True)
         self._thread.start()
         self._render_thread = threading.Thread(target=self._render_main, name="touchline-render", daemon=True)

@@ -44,8 +44,10 @@ class SnapshotError(RuntimeError):
 
 def _keep() -> dict[type, tuple[str, ...]]:
     from runtime.fsm import Fsm
+    from runtime.vision.vision import Vision
 
-    return {Fsm: ("listeners",)}
+    # hooks the dashboard puts in: the FSM debugger's listeners, the vision debugger's result hook
+    return {Fsm: ("listeners",), Vision: ("on_result",)}
 
 
 KEEP: dict[type, tuple[str, ...]] = {}
