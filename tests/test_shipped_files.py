@@ -14,6 +14,7 @@ from runtime.motion.walk_params import load_walk_params
 from runtime.vision.colortable import Colortable
 from runtime.world.ball_filter import load_ball_filter_params
 from runtime.world.params import load_localization_params
+from runtime.team.params import load_team_params
 from server.limits import load_dashboard_config
 from sim.field import load_field
 from sim.robot_config import load_robot_config
@@ -46,7 +47,7 @@ ROOT = Path(__file__).resolve().parent.parent
 LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_params, "configs/field": load_field,
            "configs/robot": load_robot_config, "configs/scenes": load_scene, "keyframes": load_motion,
            "configs/server": load_dashboard_config, "configs/vision": load_vision_file,
-           "configs/game": load_gamecontroller_params,
+           "configs/game": load_gamecontroller_params, "configs/team": load_team_params,
            # files of a folder with another schema than the folder's: by their own path
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
            "configs/world/localization.toml": load_localization_params,

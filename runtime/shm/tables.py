@@ -252,7 +252,10 @@ WCM_ROBOT = register(TableSchema("wcm", "robot", (
     scalar("penalty", "", "1 while penalised"),
     array("odomScale", 3, "", "odometry scale factors x, y, heading"),
     array("team_ball", 3, "m, m, s", "team-shared ball estimate x, y and its age"),
-    scalar("team_ball_score", "", "confidence of the team ball"),
+    scalar("team_ball_score", "0..1", "confidence of the team ball (runtime/team: 1 - prod(1 - w) over the "
+           "observations that agree, w from each one's age and distance; 0 none)"),
+    scalar("flipped", "", "1: team play asks the world model to mirror the pose filter (x, y -> -x, -y, a -> a + pi) "
+           "on its next update, which clears it (UPenn 2015 wcm.robot.flipped)"),
 ), "robot pose and status (ground truth, UPenn's gps fields, is in dcm.gps: simulation only)"))
 
 MAX_PARTICLES = 1000  # wcm.particle arrays hold up to this many; `n` says how many are in use
@@ -320,6 +323,7 @@ WCM_STATUS = register(TableSchema("wcm", "status", (
     scalar("agreement", "0..1", "how well recent observations fit the estimate (low: lost or kidnapped)"),
     scalar("injections", "", "times particles were injected because the observations stopped agreeing"),
     scalar("odomJumps", "", "odometry jumps ignored (the walk was restarted)"),
+    scalar("flips", "", "pose filter mirrored on team play's request (wcm.robot.flipped)"),
 ), "Touchline addition: the world model's health and what it is doing"))
 
 # ---- gcm: game state --------------------------------------------------------------------------------
@@ -494,3 +498,50 @@ GCM_CONTROL = register(TableSchema("gcm", "control", (
 ), "Touchline addition: the GameController receiver's mode, what it heard and ignored, and what it sent"))
 
 ROBOT_TABLES = ROBOT_TABLES + (GCM_CONTROL.key,)
+
+# ---- wcm.team: team play (runtime/team/team.py), UPenn's four fields plus the team-mate view ---------
+# index i of the [NUM_PLAYERS] arrays = player number i + 1; the robot's own entry holds its own data.
+
+PL = tuple(f"player{i + 1}" for i in range(NUM_PLAYERS))
+
+WCM_TEAM = register(TableSchema("wcm", "team", (
+    scalar("attacker_eta", "s", "ETA of the team's attacker as this robot computed it (1e6 = none)"),
+    scalar("defender_eta", "s", "ETA of the team's defender (1e6 = none)"),
+    scalar("supporter_eta", "s", "ETA of the team's supporter (1e6 = none)"),
+    scalar("goalie_alive", "", "1 while the goalie's messages are fresh and it is not penalised"),
+    array("attacker_pose", 3, "m, m, rad", "pose of the team's attacker (field frame)"),
+    array("defender_pose", 3, "m, m, rad", "pose of the team's defender"),
+    array("supporter_pose", 3, "m, m, rad", "pose of the team's supporter"),
+    array("goalie_pose", 3, "m, m, rad", "pose of the team's goalie"),
+    array("mate_age", NUM_PLAYERS, "s", "time since that mate's data was sent (-1 never heard; own entry 0)", labels=PL),
+    array("mate_role", NUM_PLAYERS, "", "role the mate announced: 0 goalie, 1 attacker, 2 defender, 3 supporter, "
+          "4 defender two (-1 unknown)", labels=PL),
+    array("mate_x", NUM_PLAYERS, "m", "the mate's pose estimate x (field frame)", labels=PL),
+    array("mate_y", NUM_PLAYERS, "m", "the mate's pose estimate y", labels=PL),
+    array("mate_a", NUM_PLAYERS, "rad", "the mate's pose estimate heading", labels=PL),
+    array("mate_ball_x", NUM_PLAYERS, "m", "the mate's ball x (field frame)", labels=PL),
+    array("mate_ball_y", NUM_PLAYERS, "m", "the mate's ball y (field frame)", labels=PL),
+    array("mate_ball_age", NUM_PLAYERS, "s", "age of the mate's ball now (-1 none)", labels=PL),
+    array("mate_eta", NUM_PLAYERS, "s", "the mate's ETA to the ball by `formula` (1e6 = infinite)", labels=PL),
+    array("mate_fallen", NUM_PLAYERS, "", "1 if the mate said it is fallen", labels=PL),
+    array("mate_penalised", NUM_PLAYERS, "", "1 if the mate said it is penalised", labels=PL),
+    array("mate_confused", NUM_PLAYERS, "", "1 if the mate said it is confused", labels=PL),
+    scalar("confused", "", "1 while this robot is confused (fell near the centre: its pose may be mirrored)"),
+    scalar("confused_since", "s", "when this robot became confused (0 never)"),
+    scalar("flips", "", "flip corrections requested (goalie's ball said the pose was mirrored)"),
+    scalar("role_changes", "", "times this robot's role changed"),
+    scalar("sent", "", "team messages sent"),
+    scalar("received", "", "team messages accepted from team-mates"),
+    scalar("dropped_size", "", "datagrams dropped: longer than 128 bytes"),
+    scalar("dropped_malformed", "", "datagrams dropped: wrong size, magic, version, checksum or values"),
+    scalar("dropped_team", "", "messages dropped: another team's number"),
+    scalar("dropped_own", "", "messages dropped: our own player number, not our own message (a number clash)"),
+    scalar("own_echoes", "", "our own messages heard back (broadcast): ignored, not counted as drops"),
+    scalar("dropped_stale", "", "messages dropped: older than the last one of that mate (reordered)"),
+    scalar("formula", "", "ETA formula in use: 2013 or 2015"),
+    scalar("eta", "s", "this robot's own ETA (1e6 = infinite)"),
+    scalar("time", "s", "time of the last team update"),
+    text("last_dropped", FSM_LAST_WIDTH, "why the last datagram was dropped, and its sender"),
+), "team play: roles by ETA, the team-mates' last messages and their ages, confusion and flips"))
+
+ROBOT_TABLES = ROBOT_TABLES + (WCM_TEAM.key,)
