@@ -3,7 +3,8 @@ at each camera frame, camera -> vision -> world model.
 
     cognition = Cognition("blue1", body, camera, blackboard)   # Vision from configs/vision/vision.toml
     cognition.update()          # one frame: choose the camera, capture, label, detect, write vcm;
-                                # then the world model (runtime/world), if given, writes wcm
+                                # then the world model (runtime/world), if given, writes wcm,
+                                # then team play (runtime/team), if given: team messages, roles
 
 It talks to the main loop only through the blackboard: it reads `vcm.camera.command` (set by
 behaviour or the dashboard) and writes vcm (camera, image, ball, goal, line, corner, spot,
@@ -49,7 +50,8 @@ log = logging.getLogger(__name__)
 READS = ("vcm.camera",)
 WRITES = ("vcm.camera", "vcm.image", "vcm.status") + PERCEPT_TABLES
 TABLES = tuple(dict.fromkeys(READS + WRITES))  # what a cognition loop needs on its blackboard
-# with a world model the loop also runs it, which declares its own tables (runtime/world/world_model.py)
+# with a world model the loop also runs it, which declares its own tables (runtime/world/world_model.py),
+# and so does team play (runtime/team/team.py)
 
 CAMERAS = ("top", "bottom")  # vcm.camera.select 0, 1
 PerceptSource = Callable[[str], Mapping[str, Mapping[str, Any]]]
@@ -59,7 +61,7 @@ class Cognition:
     def __init__(self, robot_id: str, body: Body, camera: Camera, blackboard, *,
                  params: VisionParams | None = None, vision: Vision | None = None,
                  percepts: PerceptSource | None = None,
-                 world: WorldModel | None = None):
+                 world: WorldModel | None = None, team=None):
         if blackboard is None:
             raise ValueError("the cognition loop writes only to shared memory: it needs a blackboard")
         self.robot_id = robot_id
@@ -84,6 +86,7 @@ class Cognition:
         status = self.vision.status() if self.vision is not None else {}
         blackboard["vcm.status"].write_many(dict(status, oracle=float(self.source == "oracle"), source=self.source))
         self.world = world  # runs after perception on every processed frame, on the same blackboard
+        self.team = team    # runtime.team.team.Team: after the world model (UPenn's Team.update)
 
     @property
     def period_ticks(self) -> int:
@@ -140,6 +143,8 @@ class Cognition:
                                    rollAngle=float(imu[0]), bodyTilt=float(imu[1]))
             if self.world is not None:
                 self.world.update()
+            if self.team is not None:
+                self.team.update()
 
     def _publish_percepts(self, given: Mapping[str, Mapping[str, Any]], meta: dict[str, Any]) -> None:
         """Oracle mode: the percept tables from `given` (all fields else 0); vcm.image without an

@@ -119,6 +119,14 @@ class PoseFilter:
             self.y = self.y + spread_m * self.rng.standard_normal(self.n)
         self.w = np.zeros(self.n)
 
+    def flip(self) -> None:
+        """Mirror every hypothesis through the centre spot (x, y -> -x, -y, a -> a + pi): team play
+        found the pose on the wrong half (UPenn 2015 flip_particles). A position covariance is
+        unchanged by the half turn (R = -I), so the paper's filter flips with this too."""
+        self.x = -self.x
+        self.y = -self.y
+        self.a = wrap(self.a + math.pi)
+
     def inject(self, poses: np.ndarray, log_prior: np.ndarray | None = None) -> None:
         """Replace the lowest-weight particles by `poses` (m, 3), at the best weight plus
         `log_prior` (m,) if given."""

@@ -27,7 +27,10 @@ Per frame:
    poses consistent with this frame's observations (or uniform ones), at most once per
    `inject_cooldown_s`: sensor resetting, candidates that fit this frame's observations scored
    against all of them and against where the robot got lost (`_inject`). (UPenn has none.)
-6. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle (with the paper's
+6. Flip (team play, runtime/team/team.py): when wcm.robot.flipped is 1 the filter is mirrored
+   (x, y -> -x, -y, a -> a + pi; both filters) before this frame's odometry, the flag cleared and
+   the flip counted in wcm.status.flips.
+7. Output: wcm.robot (pose, spread, covariance, fall, penalty), wcm.particle (with the paper's
    filter each hypothesis' position covariance too), wcm.ball (robot and
    field frame), wcm.goal (attacked and defended goal, bearings, the ball's angle to the goal,
    time since each landmark was seen), wcm.status. The filter never writes a NaN pose: non-finite
@@ -41,7 +44,8 @@ Sides: blue defends -x and red defends +x (the default scene's kick-off). Poses 
 frame (runtime/field.py), so both teams' estimates compare directly with the ground truth.
 
 Reads: vcm.goal, vcm.corner, vcm.line, vcm.ball, vcm.image, mcm.walk, mcm.motion, gcm.game,
-gcm.team (each where it exists on the blackboard), the Body's foot sensors and battery.
+gcm.team (each where it exists on the blackboard), wcm.robot.flipped, the Body's foot sensors and
+battery.
 Writes: wcm.robot, wcm.particle, wcm.ball, wcm.goal, wcm.status.
 State: plain attributes and the filters' arrays (picklable).
 """
@@ -60,7 +64,7 @@ from runtime.world.pose_filter import PoseFilter, wrap
 from runtime.world.rb_filter import RaoBlackwellizedFilter
 
 READS = ("vcm.goal", "vcm.corner", "vcm.line", "vcm.ball", "vcm.image", "mcm.walk", "mcm.motion",
-         "gcm.game", "gcm.team")
+         "gcm.game", "gcm.team", "wcm.robot")
 WRITES = ("wcm.robot", "wcm.particle", "wcm.ball", "wcm.goal", "wcm.status")
 
 INITIAL, READY, SET, PLAYING, FINISHED = 0, 1, 2, 3, 4  # gcm.game.state
@@ -98,6 +102,7 @@ class WorldModel:
         self._views: dict[str, dict[str, np.ndarray]] = {}
         self.updates = self.observations = self.dropped = self.resets = self.injections = 0
         self.odom_jumps = 0
+        self.flips = 0
         self.last_reset = self.last_reset_why = ""
         self.mode = ""
         self.last_odometry: tuple[float, float, float] | None = None
@@ -252,6 +257,7 @@ class WorldModel:
             self.mode = "placement"
         else:
             self.mode = "tracking" if tracking else "fallen"
+        self._flip_if_asked(t, apply=state != INITIAL and not penalised)  # re-made anyway there
         pf.odometry(*odom)
         self.ball.predict(t, odom)
         if tracking:
@@ -267,6 +273,22 @@ class WorldModel:
             self.pose, std, cov = pf.estimate()
         self.updates += 1
         self._publish(t, std, cov, fallen, motion)
+
+    def _flip_if_asked(self, t: float, apply: bool = True) -> None:
+        """Team play asked for a mirror image (wcm.robot.flipped): flip the filter, clear the flag."""
+        w = self.blackboard["wcm.robot"]
+        flag = w.view("flipped")
+        if flag[()] > 0.5 and not apply:
+            w.write(flipped=0.0)
+        elif flag[()] > 0.5:
+            self.filter.flip()
+            x, y, a = self.pose
+            self.pose = (-x, -y, float(wrap(a + math.pi)))
+            ax, ay, aa = self.anchor
+            self.anchor = (-ax, -ay, float(wrap(aa + math.pi)))
+            self.flips += 1
+            self.last_reset, self.last_reset_why = f"flip at {t:.2f} s", "flip"
+            w.write(flipped=0.0)
 
     # ---- percepts --------------------------------------------------------------------------------
 
@@ -472,4 +494,5 @@ class WorldModel:
             "dropped": self.dropped + self.ball.dropped, "resets": self.resets,
             "lastReset": self.last_reset, "resamples": pf.resamples, "ess": pf.ess(),
             "agreement": self.agreement, "injections": self.injections, "odomJumps": self.odom_jumps,
+            "flips": self.flips,
         })
