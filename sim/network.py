@@ -32,12 +32,21 @@ a local address expects one (from its own send port), and `expect(n)` announces 
 `poll` waits (select, at most `expect_timeout_s` wall time) until they are in, and counts the ones
 that did not come as `late` (they are delivered when they do). Nothing else waits.
 
+Team messages (#16): `listen(port, robots=...)` opens a port whose datagrams go only to the named
+robots (a team's port: its players), and `impair(port, impairment, rng)` makes the simulated
+network drop, delay and reorder what arrives there, on simulation time (`poll(now)` gives it):
+each copy for each robot is dropped with probability `drop` (counted in stats()["impaired_dropped"]),
+else released at the first poll at or after now + delay_s + U(0, jitter_s); without `reorder` a
+copy is never released before the one that arrived before it (for the same robot). The draws come
+from the given RNG in arrival order, which the lockstep fixes: the same seed gives the same drops.
+
 A port in use is one clear error (PortInUse), e.g. "UDP port 3838 is in use (another Touchline or
 GameController?): use --gc-port or --gamecontroller none".
 """
 from __future__ import annotations
 
 import errno
+import heapq
 import select
 import socket
 import time
@@ -99,10 +108,18 @@ class UdpHub:
         self._sockets: dict[int, socket.socket] = {}   # bound port -> socket
         self._return_ports: set[int] = set()
         self._inboxes: dict[str, dict[int, deque]] = {}
+        self._audience: dict[int, set[str]] = {}   # ports only some robots receive (team ports)
+        self._impaired: dict[int, object] = {}     # port -> impairment (drop, delay_s, jitter_s, reorder)
+        self._impair_rng = None
+        self._delayed: list[tuple[float, int, str, int, tuple[bytes, tuple[str, int]]]] = []  # a heap
+        self._delayed_count = 0
+        self._last_release: dict[tuple[str, int], float] = {}
+        self._now: float | None = None
         self._own_pending = 0   # datagrams our own send socket sent to one of our ports
         self._any_pending = 0   # datagrams announced by expect()
         self._stats = {"received": 0, "delivered": 0, "returns": 0, "ignored_on_return_port": 0,
-                       "sent": 0, "send_errors": 0, "receive_errors": 0, "late": 0, "callback_errors": 0}
+                       "sent": 0, "send_errors": 0, "receive_errors": 0, "late": 0, "callback_errors": 0,
+                       "impaired_dropped": 0, "delayed": 0}
         self._dropped: dict[str, int] = {}
         self.last_error = ""
         self._tx: socket.socket | None = None
@@ -122,7 +139,7 @@ class UdpHub:
 
     # ---- sockets --------------------------------------------------------------------------------------
 
-    def _bind(self, port: int, what: str) -> int:
+    def _bind(self, port: int, what: str, robots: set[str] | None = None) -> int:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             s.setblocking(False)
@@ -148,17 +165,39 @@ class UdpHub:
             raise
         bound = s.getsockname()[1]
         self._sockets[bound] = s
-        for boxes in self._inboxes.values():
-            boxes[bound] = deque(maxlen=self.inbox_size)
+        if robots is not None:
+            self._audience[bound] = set(robots)
+        for rid, boxes in self._inboxes.items():
+            if robots is None or rid in robots:
+                boxes[bound] = deque(maxlen=self.inbox_size)
         return bound
 
-    def listen(self, port: int) -> int:
-        """Open one more port whose datagrams go to every robot (team messages, #16); the bound number."""
+    def listen(self, port: int, robots=None) -> int:
+        """Open one more port (0: any free one); the bound number. Its datagrams go to every robot, or
+        with `robots` (ids) only to those (a team's port: its players). Listening again on a port of
+        this hub adds the robots named."""
         if self.closed:
             raise RuntimeError("the UDP hub is closed")
         if port and port in self._sockets:
+            if robots is not None and port in self._audience:
+                self._audience[port].update(robots)
+                for rid in robots:
+                    if rid in self._inboxes and port not in self._inboxes[rid]:
+                        self._inboxes[rid][port] = deque(maxlen=self.inbox_size)
             return port
-        return self._bind(port, f"UDP {port}")
+        return self._bind(port, f"UDP {port}", None if robots is None else set(robots))
+
+    def impair(self, port: int, impairment, rng) -> None:
+        """Drop, delay and reorder what arrives on `port` (an object with drop, delay_s, jitter_s,
+        reorder, e.g. sim.scene.NetworkImpairment; None: a perfect network again), drawing from
+        `rng` (a numpy Generator; one for every impaired port of the hub)."""
+        if port not in self._sockets:
+            raise ValueError(f"UDP port {port} is not a port of this hub ({', '.join(map(str, self._sockets))})")
+        if impairment is None:
+            self._impaired.pop(port, None)
+            return
+        self._impaired[port] = impairment
+        self._impair_rng = rng
 
     @property
     def ports(self) -> tuple[int, ...]:
@@ -171,7 +210,8 @@ class UdpHub:
         """The robot's Network; from now on it gets a copy of every datagram polled."""
         if robot_id not in self._inboxes:
             self._inboxes[robot_id] = {p: deque(maxlen=self.inbox_size) for p in self._sockets
-                                       if p not in self._return_ports}
+                                       if p not in self._return_ports
+                                       and (p not in self._audience or robot_id in self._audience[p])}
             self._dropped[robot_id] = 0
         return RobotNetwork(self, robot_id)
 
@@ -224,11 +264,13 @@ class UdpHub:
 
     # ---- receiving ------------------------------------------------------------------------------------
 
-    def poll(self) -> int:
+    def poll(self, now: float | None = None) -> int:
         """Read every pending datagram (non-blocking) and queue it for every robot, or hand it to the
-        return callbacks; wait briefly for expected ones. Returns the number of datagrams read."""
+        return callbacks; wait briefly for expected ones. `now` (simulation time) drives impaired
+        ports' delays; without it they deliver at once. Returns the number of datagrams read."""
         if self.closed:
             return 0
+        self._now = now
         n = self._drain()
         deadline = None
         while self._own_pending > 0 or self._any_pending > 0:
@@ -241,7 +283,36 @@ class UdpHub:
                 break
             select.select(list(self._sockets.values()), [], [], deadline - now)
             n += self._drain()
+        if self._delayed:
+            self._release(self._now)
         return n
+
+    def _release(self, now: float | None) -> None:
+        delayed = self._delayed
+        while delayed and (now is None or delayed[0][0] <= now + 1e-9):
+            _, _, rid, port, item = heapq.heappop(delayed)
+            box = self._inboxes.get(rid, {}).get(port)
+            if box is None:
+                continue
+            if len(box) == box.maxlen:
+                self._dropped[rid] += 1
+            box.append(item)
+            self._stats["delivered"] += 1
+
+    def _impaired_copy(self, imp, rid: str, port: int, item) -> None:
+        rng = self._impair_rng
+        if imp.drop > 0.0 and rng.random() < imp.drop:
+            self._stats["impaired_dropped"] += 1
+            return
+        now = self._now if self._now is not None else 0.0
+        release = now + imp.delay_s + (imp.jitter_s * rng.random() if imp.jitter_s > 0.0 else 0.0)
+        if not imp.reorder:
+            key = (rid, port)
+            release = max(release, self._last_release.get(key, release))
+            self._last_release[key] = release
+        self._delayed_count += 1
+        self._stats["delayed"] += 1
+        heapq.heappush(self._delayed, (release, self._delayed_count, rid, port, item))
 
     def _drain(self) -> int:
         n = 0
@@ -281,8 +352,14 @@ class UdpHub:
                     self.last_error = f"on_return {callback!r}: {type(err).__name__}: {err}"
             return
         item = (data, addr)
+        imp = self._impaired.get(port)
         for rid, boxes in self._inboxes.items():
-            box = boxes[port]
+            box = boxes.get(port)
+            if box is None:
+                continue   # a team port of the other team
+            if imp is not None:
+                self._impaired_copy(imp, rid, port, item)
+                continue
             if len(box) == box.maxlen:
                 self._dropped[rid] += 1
             box.append(item)
@@ -292,8 +369,10 @@ class UdpHub:
 
     def stats(self) -> dict:
         """Counters since start: received, delivered (copies queued), dropped per robot, returns,
-        sent, send_errors, receive_errors, late, callback_errors, ignored_on_return_port."""
-        return {**self._stats, "dropped": dict(self._dropped), "gc_port": self.gc_port,
+        sent, send_errors, receive_errors, late, callback_errors, ignored_on_return_port, impaired_dropped
+        (copies an impaired port dropped), delayed (copies an impaired port held back, at least to the
+        next poll), pending (held back now)."""
+        return {**self._stats, "dropped": dict(self._dropped), "pending": len(self._delayed), "gc_port": self.gc_port,
                 "return_port": self.return_port, "bind_host": self.bind_host, "last_error": self.last_error}
 
     def close(self) -> None:

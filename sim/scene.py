@@ -106,12 +106,34 @@ class TeamNumbers(Strict):
         return self.blue if team == "blue" else self.red
 
 
+class NetworkImpairment(Strict):
+    """`[network]`: what the simulated network does to team messages (the team ports 10000 + team
+    number only; GameController packets are never touched), on simulation time, with draws from an
+    RNG seeded by the scene seed (sim/network.py `UdpHub.impair`): the same seed, the same drops.
+    Left out: a perfect network (every message at the next tick)."""
+    drop: float = Field(0.0, ge=0.0, le=1.0, description="probability that a team message is lost for one "
+                        "receiver (each robot's copy is drawn on its own, as on Wi-Fi)",
+                        json_schema_extra={"unit": "0..1"})
+    delay_s: float = Field(0.0, ge=0.0, le=10.0, description="added to every team message's delivery (beyond "
+                           "the next tick)", json_schema_extra={"unit": "s"})
+    jitter_s: float = Field(0.0, ge=0.0, le=10.0, description="plus a uniform random delay in 0 .. jitter_s",
+                            json_schema_extra={"unit": "s"})
+    reorder: bool = Field(False, description="let the jitter reorder messages (false: a message is never "
+                          "delivered before one that arrived before it)")
+
+    @property
+    def perfect(self) -> bool:
+        return self.drop == 0.0 and self.delay_s == 0.0 and self.jitter_s == 0.0
+
+
 class SceneConfig(Strict):
     scene: SceneInfo
     ball: BallPlacement
     teams: TeamNumbers = Field(default_factory=TeamNumbers, description="SPL team numbers ([teams], optional; "
                                                                        "default blue 25, red 26)")
     lighting: Lighting = Field(default_factory=Lighting, description="the hall's light ([lighting], optional)")
+    network: NetworkImpairment = Field(default_factory=NetworkImpairment, description="drops, delay and "
+                                       "reordering of team messages ([network], optional)")
     robots: list[RobotPlacement] = Field(..., min_length=1, max_length=MAX_ROBOTS,
                                          description=f"1 to {MAX_ROBOTS} robots")
 

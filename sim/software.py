@@ -50,6 +50,8 @@ from runtime.motion.walk_params import WalkParams
 from runtime.behaviour.behaviour import Behaviour
 from runtime.cognition import Cognition, PerceptSource
 from runtime.gamecontroller.receiver import GameControl, load_receiver_params
+from runtime.team.params import TeamParams, load_team_params
+from runtime.team.team import Team
 from runtime.world.field_map import FieldMap
 from runtime.world.world_model import BLUE, RED, WorldModel
 from runtime.robot import RobotRuntime
@@ -80,6 +82,7 @@ class RobotSoftware:
     perception: str = "off"
     behaviour: Behaviour | None = None  # Game, Body and Head FSMs (`.fsms`), when the scene asks for it
     gamecontrol: GameControl | None = None  # GameController packets and buttons -> gcm (with a blackboard)
+    team: Team | None = None  # team play (robots with behaviour): in the cognition loop after the world model
     controller: Callable[[], None] = field(default=None, repr=False)  # the world controller: both loops
 
 
@@ -110,7 +113,8 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    percepts: PerceptSource | None = None, field: FieldMap | None = None,
                    seed: int = 0, behaviour: bool = False, network=None,
                    team_number: int | None = None, gc_port: int | None = None,
-                   return_port: int | None = None) -> RobotSoftware:
+                   return_port: int | None = None, team_port: int | None = None,
+                   team_host: str | None = None, team_params: TeamParams | None = None) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
     on the same blackboard, with the world model on `field` (its pose filter seeded by
@@ -119,7 +123,9 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
     writes gcm.game/gcm.team: from packets on `network` (a runtime.ports.Network, e.g. a
     sim.network.UdpHub's port, with the hub's `gc_port`/`return_port`) for SPL team
     `team_number`, or with no network in UPenn's Webots mode (playing from the start; the
-    buttons change it)."""
+    buttons change it). With `behaviour` and a blackboard, team play (runtime/team) runs in the
+    cognition loop after the world model, sending to (`team_host`, `team_port`: the hub's port of
+    the robot's team, by default 10000 + team number) and receiving there."""
     if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
     if perception == "oracle" and percepts is None:
@@ -146,14 +152,20 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
         world = WorldModel(robot.robot_id, robot, blackboard, field,
                            rng=np.random.default_rng([seed, robot.index, 14]),
                            color=BLUE if robot.team == "blue" else RED, player=robot.number)
+        team = None
+        if behaviour and blackboard is not None:
+            number = SPL_TEAMS[robot.team] if team_number is None else team_number
+            team = Team(robot.robot_id, robot, blackboard, network, team_number=number, player=robot.number,
+                        color=0 if robot.team == "blue" else 1, params=team_params or load_team_params(),
+                        field_length_m=2.0 * field.half_length_m, host=team_host, port=team_port)
         cognition = Cognition(robot.robot_id, robot, robot, blackboard,
-                              percepts=percepts if perception == "oracle" else None, world=world)
+                              percepts=percepts if perception == "oracle" else None, world=world, team=team)
     if behaviour:
         plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
                                       rng=np.random.default_rng([seed, robot.index, 15])))
     runtime.add(motion)
     return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, gamecontrol,
-                         runtime.tick)
+                         cognition.team if cognition is not None else None, runtime.tick)
 
 
 def oracle_source(world: World, robot_id: str) -> PerceptSource:
@@ -178,7 +190,11 @@ class InstalledSoftware:
         self._taken: set[str] = set()
         self._private_ns: str | None = None
         self.field_map = FieldMap.from_config(world.field)
+        self.team_params = load_team_params()
+        self.team_ports: dict[str, int] = {}   # "blue"/"red" -> the hub's port for that team's messages
         try:
+            if network is not None:
+                self._listen_team_ports(robots)
             for rid in robots if robots is not None else world.robot_ids:
                 perception = world.scene.perception_of(rid)
                 ns = namespace
@@ -191,9 +207,32 @@ class InstalledSoftware:
             self.close()
             raise
 
+    def _listen_team_ports(self, robots: list[str] | None) -> None:
+        """The hub listens on each playing team's port (10000 + team number; if another program or
+        game holds it, any free port: the number is not part of the game's result), for that team's
+        robots only, with the scene's [network] impairment on it."""
+        from sim.network import PortInUse
+
+        scene = self.world.scene
+        ids = robots if robots is not None else self.world.robot_ids
+        impairment = scene.network
+        rng = np.random.default_rng([scene.scene.seed, 16])  # the network's own draws: the same seed, the same drops
+        for colour in ("blue", "red"):
+            mates = [rid for rid in ids if self.world.robots[rid].team == colour and scene.behaviour_of(rid)]
+            if not mates:
+                continue
+            wanted = self.team_params.port_base + self.teams[colour]
+            try:
+                port = self.network.listen(wanted, robots=mates)
+            except PortInUse:
+                port = self.network.listen(0, robots=mates)
+            self.team_ports[colour] = port
+            self.network.impair(port, None if impairment.perfect else impairment, rng)
+
     def _poll_network(self, world: World) -> None:
-        """A world hook at the start of every tick: the datagrams that arrived go to the robots."""
-        self.network.poll()
+        """A world hook at the start of every tick: the datagrams that arrived go to the robots
+        (team messages on an impaired port when their simulated delay is over)."""
+        self.network.poll(world.time_s)
 
     def _private_namespace(self) -> str:
         if self._private_ns is None:
@@ -211,7 +250,11 @@ class InstalledSoftware:
                                   network=hub.port(rid) if hub is not None else None,
                                   team_number=self.teams[robot.team],
                                   gc_port=hub.gc_port if hub is not None else None,
-                                  return_port=getattr(hub, "return_port", None) if hub is not None else None)
+                                  return_port=getattr(hub, "return_port", None) if hub is not None else None,
+                                  team_port=self.team_ports.get(robot.team),
+                                  team_host=(None if hub is None or hub.bind_host in ("0.0.0.0", "")
+                                             else hub.bind_host),
+                                  team_params=self.team_params)
         if software.cognition is not None or software.gamecontrol is not None:
             software.controller = Loops(self.world, software.runtime.tick, software.cognition,
                                         software.gamecontrol)

@@ -23,7 +23,8 @@ machine; a count above 5 in bodyPosition, bodyChase or bodyGotoCenter stops the 
 the higher count and walk past (bodyObstacleAvoid).
 
 Roles (gcm.team.role 1 attacker, 2 defender, 3 supporter, 4 defender two) when team play set one,
-else by player number: 2 attacker, 3 defender, 4 supporter, 5 defender two.
+else by player number: 2 attacker, 3 defender, 4 supporter, 5 defender two. A confused player
+(wcm.team.confused, runtime/team) dribbles instead of kicking (`choose_kick`).
 
 Every event carries the values that fired it (e.g. ("approach", {"ball_r": 0.27, "ball_age": 0.1})).
 Parameters: configs/behaviour/player.toml (`PlayerParams`); ctx.params may be a PlayerParams or
@@ -232,8 +233,11 @@ class Player:
     def choose_kick(self) -> str:
         """UPenn postDist.kick: standing kick 0.3-1.8 m from the nearest attacked post or beyond
         4.0 m, walk-kick in between; an opponent close (sonar) makes it a walk-kick; nearer than
-        0.3 m there is nothing to kick: dribble (designed)."""
+        0.3 m there is nothing to kick: dribble (designed). A confused player (team play: it fell
+        near the centre and may have the field mirrored) dribbles instead of shooting (2015)."""
         k = self.p.kick
+        if getattr(self.view, "confused", False):  # views of older tests have no team play
+            return DRIBBLE
         px, py, _ = self.view.pose
         d = min(math.hypot(x - px, y - py) for x, y in self.posts())
         if d < k.post_near_m:

@@ -6,7 +6,7 @@ reads them all, so the 100 Hz loop does no numpy on tiny vectors and every state
     view.refresh()
     if view.ball_age < 1.0 and view.ball_r < 0.28: ...
 
-Reads: wcm.robot, wcm.ball, wcm.goal (the world model), gcm.game, gcm.team (the GameController
+Reads: wcm.robot, wcm.ball, wcm.goal (the world model), wcm.team (team play: confused), gcm.game, gcm.team (the GameController
 receiver), mcm.motion, mcm.walk (motion). Writes nothing. A table that is not on the blackboard
 leaves its values at their defaults (no ball, pose at the origin, game playing).
 """
@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-READS = ("wcm.robot", "wcm.ball", "wcm.goal", "gcm.game", "gcm.team", "mcm.motion", "mcm.walk")
+READS = ("wcm.robot", "wcm.ball", "wcm.goal", "wcm.team", "gcm.game", "gcm.team", "mcm.motion", "mcm.walk")
 WRITES: tuple[str, ...] = ()
 
 INF = math.inf
@@ -55,6 +55,7 @@ class WorldView:
         self.player = 0
         self.role = -1.0
         self.color = 0
+        self.confused = False  # team play: fell near the centre, the pose may be mirrored
         # motion
         self.motion_state = ""
         self.is_fallen = False
@@ -106,6 +107,9 @@ class WorldView:
             self.player = int(team["player_id"])
             self.role = float(team["role"])
             self.color = int(team["color"])
+        tm = self._read("wcm.team")
+        if tm is not None:
+            self.confused = bool(tm["confused"] > 0.5)
         game = self._read("gcm.game")
         if game is not None:
             self.game_state = int(game["state"])
