@@ -61,6 +61,9 @@ class Eta2015(Strict):
 class TeamParams(Strict):
     send_rate_hz: float = _p(5.0, 0.1, 30.0, "Hz", "team messages per second per robot (UPenn 2015 send_fps 5; "
                              "2013 ~10, one per Team.update)")
+    compute_rate_hz: float = _p(10.0, 0.5, 100.0, "Hz", "ETAs, roles, confusion, flip check and team ball this "
+                                "often (and whenever a message is sent); the inbox is read every cognition "
+                                "frame (UPenn 2013: Team.update every 3rd image, ~10 Hz)")
     host: str = Field("127.0.0.1", description="where team messages go (the simulator's hub binds 127.0.0.1; "
                       "on a field the broadcast address)", json_schema_extra={"unit": ""})
     port_base: int = Field(10000, ge=1024, le=65000, description="team messages go to UDP port_base + team number "

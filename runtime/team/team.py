@@ -5,7 +5,8 @@ run_cognition; reference upenn-runtime.md §7).
                 field_length_m=9.0)
     team.update()          # one cognition frame: receive, roles, confusion, flip check, team ball, send
 
-Per frame:
+Every cognition frame the inbox is read (step 1); steps 2-8 run at `compute_rate_hz` (UPenn 2013
+ran Team.update on every 3rd processed image, ~10 Hz) and on every frame a message is due:
 1. Receive every datagram on UDP port `port_base` + team number (runtime.ports.Network; never
    blocks). Each is unpacked (runtime/team/message.py); refused ones are counted in wcm.team
    dropped_size / dropped_malformed, another team's number in dropped_team, our own player
@@ -101,6 +102,8 @@ class Team:
         self.hard_x = self.p.flip_threshold_hard_x_m * k
         self.flip_x, self.flip_y = self.p.flip_threshold_x_m * k, self.p.flip_threshold_y_m * k
         self.period = 1.0 / self.p.send_rate_hz
+        self.compute_period = 1.0 / self.p.compute_rate_hz
+        self.last_full = -math.inf
         for table in WRITES:
             if table not in blackboard:
                 blackboard.create(table)
@@ -178,6 +181,11 @@ class Team:
     def update(self) -> None:
         now = self.body.time_s()
         p = self.p
+        self._receive(now)   # every frame: the inbox stays short and no message waits a frame
+        due = self.next_send is None or now >= self.next_send - 1e-9
+        if not due and now - self.last_full < self.compute_period - 1e-9:
+            return
+        self.last_full = now
         robot, ball, goal = self._read("wcm.robot"), self._read("wcm.ball"), self._read("wcm.goal")
         game, team = self._read("gcm.game"), self._read("gcm.team")
         if team is not None and team["player_id"] >= 1:
@@ -189,7 +197,6 @@ class Team:
             k = self.player - 1
             penalised = bool(0 <= k < len(pen) and pen[k] != 0)
         own = self._own_message(now, robot, ball, goal, penalised)
-        self._receive(now)
 
         # ETAs (own fresh, mates from their last message) and roles
         etas = [INFINITE] * NUM_PLAYERS
@@ -343,42 +350,55 @@ class Team:
 
     # ---- output ----------------------------------------------------------------------------------
     def _publish(self, now: float, current: dict[int, TeamMessage], ages, etas, team_ball, score) -> None:
-        n5 = range(NUM_PLAYERS)
-        known: dict[int, TeamMessage] = {n: m.msg for n, m in self.mates.items()}
-        known[self.player] = current[self.player]
-        get = known.get
-        role_x = {}
-        for n, m in current.items():
-            r = m.role if n != self.player else self.role
-            role_x.setdefault(r, (m, etas[n - 1]))
+        me = self.player
+        n = NUM_PLAYERS
+        role_l, x_l, y_l, a_l = [-1.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        bx_l, by_l, bage_l = [0.0] * n, [0.0] * n, [-1.0] * n
+        fall_l, pen_l, conf_l = [0.0] * n, [0.0] * n, [0.0] * n
+        mates = self.mates
+        by_role: dict[int, tuple[TeamMessage, float]] = {}
+        for i in range(n):
+            num = i + 1
+            if num == me:
+                m, role = current[me], self.role
+            else:
+                mate = mates.get(num)
+                if mate is None:
+                    continue
+                m, role = mate.msg, m_role(mate.msg)
+                if num in current:
+                    by_role.setdefault(role, (m, etas[i]))
+            role_l[i], x_l[i], y_l[i], a_l[i] = float(role), m.x, m.y, m.a
+            bx_l[i], by_l[i] = m.ball_field_x, m.ball_field_y
+            if m.ball_seen:
+                bage_l[i] = m.ball_age_s + max(ages[i], 0.0)
+            fall_l[i], pen_l[i], conf_l[i] = float(m.fallen), float(m.penalised), float(m.confused)
+        own = current[me]
+        by_role[self.role] = (own, etas[me - 1])   # our own view of our role wins
+
         def of(role):
-            m, eta = role_x.get(role, (None, INFINITE))
-            return (eta, (m.x, m.y, m.a) if m is not None else (0.0, 0.0, 0.0))
+            m, eta = by_role.get(role, (None, INFINITE))
+            return eta, ((m.x, m.y, m.a) if m is not None else (0.0, 0.0, 0.0))
+
         att, dfd, sup, gk = of(ATTACKER), of(DEFENDER), of(SUPPORTER), of(GOALIE)
-        mates = [get(i + 1) for i in n5]
-        values = {
+        c = self.counts
+        self.blackboard["wcm.team"].write_many({
             "attacker_eta": att[0], "defender_eta": dfd[0], "supporter_eta": sup[0],
             "goalie_alive": float(self.goalie_alive),
             "attacker_pose": att[1], "defender_pose": dfd[1], "supporter_pose": sup[1], "goalie_pose": gk[1],
-            "mate_age": ages,
-            "mate_role": [(-1.0 if m is None else float(self.role if i + 1 == self.player else m.role))
-                          for i, m in enumerate(mates)],
-            "mate_x": [0.0 if m is None else m.x for m in mates],
-            "mate_y": [0.0 if m is None else m.y for m in mates],
-            "mate_a": [0.0 if m is None else m.a for m in mates],
-            "mate_ball_x": [0.0 if m is None else m.ball_field_x for m in mates],
-            "mate_ball_y": [0.0 if m is None else m.ball_field_y for m in mates],
-            "mate_ball_age": [-1.0 if m is None or not m.ball_seen else m.ball_age_s + max(ages[i], 0.0)
-                              for i, m in enumerate(mates)],
-            "mate_eta": etas,
-            "mate_fallen": [0.0 if m is None else float(m.fallen) for m in mates],
-            "mate_penalised": [0.0 if m is None else float(m.penalised) for m in mates],
-            "mate_confused": [0.0 if m is None else float(m.confused) for m in mates],
+            "mate_age": ages, "mate_role": role_l, "mate_x": x_l, "mate_y": y_l, "mate_a": a_l,
+            "mate_ball_x": bx_l, "mate_ball_y": by_l, "mate_ball_age": bage_l, "mate_eta": etas,
+            "mate_fallen": fall_l, "mate_penalised": pen_l, "mate_confused": conf_l,
             "confused": float(self.confused), "confused_since": self.confused_since,
             "flips": float(self.flips), "role_changes": float(self.role_changes),
             "formula": float(self.p.formula), "eta": self.eta, "time": now,
             "last_dropped": self.last_dropped,
-            **{k: float(v) for k, v in self.counts.items()},
-        }
-        self.blackboard["wcm.team"].write_many(values)
+            "sent": c["sent"], "received": c["received"], "own_echoes": c["own_echoes"],
+            "dropped_size": c["dropped_size"], "dropped_malformed": c["dropped_malformed"],
+            "dropped_team": c["dropped_team"], "dropped_own": c["dropped_own"], "dropped_stale": c["dropped_stale"],
+        })
         self.blackboard["wcm.robot"].write(team_ball=team_ball, team_ball_score=score)
+
+
+def m_role(m: TeamMessage) -> int:
+    return m.role if m.role != msg_mod.NO_ROLE else -1
