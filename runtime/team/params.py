@@ -74,6 +74,10 @@ class TeamParams(Strict):
     eta2015: Eta2015 = Field(default_factory=Eta2015, description="the 2015 formula's constants")
     mate_timeout_s: float = _p(5.0, 0.1, 60.0, "s", "a mate whose last message is older than this has an "
                                "infinite ETA and no role (UPenn 5)")
+    attacker_conflict_margin_s: float = _p(1.0, 0.0, 60.0, "s", "two robots both claiming the attacker: the "
+                                           "higher player number keeps it only if its ETA is lower by more "
+                                           "than this (Touchline: each sees its own data fresh and the other's "
+                                           "up to a message old)")
     defender_hysteresis_m: float = _p(0.3, 0.0, 5.0, "m", "added to the defend score of robots that are not the "
                                       "defender (defender two) now (UPenn 0.3)")
     role_states: tuple[int, ...] = Field((2, 3), description="game states in which roles are reassigned "

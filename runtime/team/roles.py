@@ -10,7 +10,8 @@ defend score (distance to the defended goal, + hysteresis unless already defende
 then the same for defender two when two remain; the last one is the supporter. With fewer
 players the roles go in the order attacker, defender, supporter, defender two (three field
 players: attacker, defender, supporter). Ties go to the lower player number, so every robot
-that has the same data computes the same roles.
+that has the same data computes the same roles; two robots claiming the attacker at once are
+settled by player number unless their ETAs differ by more than a margin (`assign_roles`).
 
 UPenn computed every id's defend score from the robot's own pose (reference §12), so the defender
 stayed defender; here each player's own pose is used.
@@ -75,9 +76,14 @@ class Candidate:
         return self.eta < INFINITE
 
 
-def assign_roles(candidates: list[Candidate], hysteresis_m: float) -> dict[int, int]:
+def assign_roles(candidates: list[Candidate], hysteresis_m: float, conflict_margin_s: float = 0.0) -> dict[int, int]:
     """Player number -> role for the goalie and every available field player (unavailable field
-    players are left out: they keep what they have)."""
+    players are left out: they keep what they have).
+
+    Two robots that both say they are the attacker (each decided on its own fresh data and the
+    other's older message: a robot walking to the ball always looks nearer to itself) are told
+    apart by player number: every claimant but the lowest-numbered adds `conflict_margin_s` to its
+    ETA, so both robots come to the same answer unless their ETAs are that close (Touchline)."""
     roles: dict[int, int] = {}
     field = []
     for c in candidates:
@@ -87,7 +93,9 @@ def assign_roles(candidates: list[Candidate], hysteresis_m: float) -> dict[int, 
             field.append(c)
     if not field:
         return roles
-    field.sort(key=lambda c: (c.eta, c.player))
+    claimants = sorted(c.player for c in field if c.role == ATTACKER)
+    extra = {n: conflict_margin_s for n in claimants[1:]}
+    field.sort(key=lambda c: (c.eta + extra.get(c.player, 0.0), c.player))
     roles[field[0].player] = ATTACKER
     rest = field[1:]
     for role in (DEFENDER, DEFENDER2):

@@ -217,7 +217,7 @@ class Team:
                                    m.role if m.role != msg_mod.NO_ROLE else DEFAULT_ROLE[n]))
         self.eta = etas[self.player - 1]
         if state in p.role_states:
-            roles = assign_roles(cands, p.defender_hysteresis_m)
+            roles = assign_roles(cands, p.defender_hysteresis_m, p.attacker_conflict_margin_s)
             new = roles.get(self.player, self.role)
             if new != self.role:
                 self.role = new

@@ -73,3 +73,14 @@ def test_team_params_reject_an_unknown_formula():
     from pydantic import ValidationError
     with pytest.raises(ValidationError):
         TeamParams(formula=2014)
+
+
+def test_two_claimants_of_the_attacker_are_settled_by_player_number_within_the_margin():
+    # each robot's own ETA looks better to itself: both views must give the same attacker
+    view_of_2 = _cands((2, 5.0, 3.0, ATTACKER), (3, 5.4, 3.0, ATTACKER))
+    view_of_3 = _cands((2, 5.3, 3.0, ATTACKER), (3, 5.1, 3.0, ATTACKER))
+    assert assign_roles(view_of_2, 0.3, 1.0)[2] == ATTACKER
+    assert assign_roles(view_of_3, 0.3, 1.0)[2] == ATTACKER
+    assert assign_roles(view_of_3, 0.3, 0.0)[3] == ATTACKER          # without the margin they disagree
+    clearly = _cands((2, 9.0, 3.0, ATTACKER), (3, 5.0, 3.0, ATTACKER))
+    assert assign_roles(clearly, 0.3, 1.0)[3] == ATTACKER            # beyond it the better one wins

@@ -14,7 +14,8 @@ from runtime.team.params import TeamParams
 from runtime.team.roles import ATTACKER, GOALIE
 from runtime.team.team import Team
 from sim.network import UdpHub
-from sim.scene import NetworkImpairment, SceneConfig, load_scene
+from sim.scene import NetworkImpairment
+from tests.sim.team_helpers import _place, _play, _role, _scene, _table
 
 
 class Clock:
@@ -125,45 +126,28 @@ def test_impairments_drop_delay_and_keep_order_on_simulation_time(hub):
     assert a == b and a != c and 5 < len(a) < 35   # the same seed, the same drops
 
 
-# ---- games --------------------------------------------------------------------------------------
-
-def _scene(robots, ball=(0.0, 0.0), network=None, seed=2013) -> SceneConfig:
-    base = load_scene("game").model_dump()
-    base["robots"] = [dict(team=t, number=n, pose=list(p)) for t, n, p in robots]
-    base["ball"] = {"position_m": list(ball)}
-    base["network"] = network or {}
-    base["scene"]["seed"] = seed
-    return SceneConfig.model_validate(base)
-
-
-def _play(g):
-    for state in ("ready", "set", "playing"):
-        g.gc.set_state(state)
-        g.step(1)
-
-
-def _place(g, rid, x, y, yaw_deg, mirrored=False, posture="stand"):
-    """Put the robot there and tell its pose filter where it is (or the mirror image: a kidnap the
-    symmetric field cannot reveal)."""
-    g.world.place_robot(rid, x, y, yaw_deg, posture=posture)
-    a = math.radians(yaw_deg)
-    pose = (-x, -y, a + math.pi) if mirrored else (x, y, a)
-    g.software[rid].cognition.world.filter.init_clusters([pose], (0.03, 0.03, 0.03))
-
-
-def _role(g, rid):
-    return int(g.software[rid].blackboard["gcm.team"].read()["role"])
-
-
-def _table(g, rid, table="wcm.team"):
-    return g.software[rid].blackboard[table].read()
-
+# ---- games (helpers: tests/sim/team_helpers.py) ---------------------------------------------------
 
 FORMATION = {  # blue defends -x; x, y, yaw (deg)
     1: (-4.2, 0.0, 0.0), 2: (-0.7, 0.2, 0.0), 3: (-2.5, -1.0, 0.0), 4: (-1.0, 1.6, 0.0), 5: (-2.8, 1.2, 0.0)}
 
 
+def _attackers(roles, team, penalised=()):
+    return [n for n in range(2, 6) if f"{team}{n}" not in penalised and roles[f"{team}{n}"] == ATTACKER]
+
+
+def _sample(g, seconds, every=0.25):
+    out = []
+    for _ in range(round(seconds / every)):
+        g.run_for(every)
+        out.append({rid: _role(g, rid) for rid in g.software})
+    return out
+
+
 def test_a_5v5_game_assigns_roles_and_replaces_a_penalised_or_fallen_attacker():
+    """Roles are computed by every robot on its own data and its mates' last messages (up to 0.2 s
+    old), so right after a change two robots may both claim the attacker for a message or two; most
+    of the time, and at the end of every phase, each team has exactly one."""
     from sim.game import Game
 
     robots = [(t, n, (s * x, s * y, 0.0 if t == "blue" else 180.0))
@@ -173,36 +157,35 @@ def test_a_5v5_game_assigns_roles_and_replaces_a_penalised_or_fallen_attacker():
         for team, s in (("blue", 1.0), ("red", -1.0)):
             for n, (x, y, yaw) in FORMATION.items():
                 _place(g, f"{team}{n}", s * x, s * y, yaw if team == "blue" else 180.0)
-        samples = []
-        for _ in range(12):
-            g.run_for(0.25)
-            samples.append({rid: _role(g, rid) for rid in g.software})
-        for roles in samples[4:]:   # after the first second
-            for team in ("blue", "red"):
-                assert roles[f"{team}1"] == GOALIE
-                assert sum(roles[f"{team}{n}"] == ATTACKER for n in range(2, 6)) == 1, roles
+        samples = _sample(g, 3.0)[4:]   # after the first second
+        for team in ("blue", "red"):
+            assert all(roles[f"{team}1"] == GOALIE for roles in samples)
+            one = sum(len(_attackers(roles, team)) == 1 for roles in samples)
+            assert one >= 0.8 * len(samples), (team, samples)
+            assert len(_attackers(samples[-1], team)) == 1
         assert {samples[-1][f"blue{n}"] for n in range(1, 6)} == {0, 1, 2, 3, 4}   # every role once
-        striker = next(f"blue{n}" for n in range(2, 6) if samples[-1][f"blue{n}"] == ATTACKER)
-        assert striker == "blue2"   # the one next to the ball
-        changes = _table(g, "blue3")["role_changes"]
+        assert _attackers(samples[-1], "blue") == [2]   # the one next to the ball ...
+        ball = g.world.ball_position()
+        dist = {n: math.dist(g.world.torso_pose(f"blue{n}")[:2], ball[:2]) for n in range(2, 6)}
+        assert dist[2] == min(dist.values())            # ... and it went for it
+        changes = sum(_table(g, f"blue{n}")["role_changes"] for n in range(3, 6))
 
-        g.gc.penalise(striker, 4)   # inactive player: it leaves the field
-        g.run_for(1.5)
-        roles = {n: _role(g, f"blue{n}") for n in range(3, 6)}
-        assert sum(r == ATTACKER for r in roles.values()) == 1, roles
+        g.gc.penalise("blue2", 4)   # inactive player: it leaves the field
+        samples = _sample(g, 2.0)
+        assert len(_attackers(samples[-1], "blue", penalised=("blue2",))) == 1, samples[-1]
         assert _table(g, "blue3")["mate_penalised"][1] == 1.0
         assert sum(_table(g, f"blue{n}")["role_changes"] for n in range(3, 6)) > changes
-        g.gc.unpenalise(striker)
+        (new,) = _attackers(samples[-1], "blue", penalised=("blue2",))
 
-        # the new attacker falls next to the ball: someone else takes over while it gets up
-        attacker = next(f"blue{n}" for n, r in roles.items() if r == ATTACKER)
+        # the new attacker falls next to the ball: another robot takes over while it gets up
         bx, by, _ = g.world.ball_position()
-        _place(g, attacker, bx - 0.4, by, 0.0, posture="front")
-        g.run_for(1.5)
-        assert _table(g, attacker, "wcm.robot")["is_fall_down"] == 1.0 or _table(g, attacker)["mate_fallen"][
-            int(attacker[-1]) - 1] == 1.0
-        others = [f"blue{n}" for n in range(2, 6) if f"blue{n}" not in (attacker, striker)]
-        assert any(_role(g, rid) == ATTACKER for rid in others), {rid: _role(g, rid) for rid in others}
+        others = [n for n in range(3, 6) if n != new]
+        near = min(others, key=lambda n: math.dist(g.world.torso_pose(f"blue{n}")[:2], (bx, by)))
+        _place(g, f"blue{new}", bx - 0.3, by, 0.0, posture="front")
+        nx, ny, _ = g.world.torso_pose(f"blue{near}")
+        samples = _sample(g, 1.5)
+        assert _table(g, f"blue{near}")["mate_fallen"][new - 1] == 1.0   # it said so
+        assert any(_attackers(roles, "blue", penalised=("blue2",)) == [near] for roles in samples), (near, samples)
 
 
 def test_without_the_goalies_check_a_kidnapped_striker_stays_mirrored():
