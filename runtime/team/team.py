@@ -150,7 +150,14 @@ class Team:
     def _receive(self, now: float) -> None:
         if self.network is None:
             return
-        for data, addr in self.network.receive(self.port):
+        try:
+            datagrams = self.network.receive(self.port)
+        except (OSError, ValueError, KeyError) as err:   # a port the platform does not have: no team, no crash
+            if not self.last_dropped.startswith("receive"):
+                log.warning("%s: cannot receive team messages on UDP %d: %s", self.robot_id, self.port, err)
+            self.last_dropped = f"receive on {self.port}: {err}"[:150]
+            return
+        for data, addr in datagrams:
             try:
                 m = unpack(data)
             except TeamMessageError as err:
