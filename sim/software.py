@@ -25,6 +25,14 @@ sensed at the end of the previous tick (the same moment the main loop's sensors 
 the main loop. They share only the blackboard: cognition gets the Body/Camera ports and the
 blackboard, never Motion or Walk. A fault in either stops both (the world reports it).
 
+Team play (runtime/team): every robot with behaviour runs it in its cognition loop after the world
+model. With a hub, InstalledSoftware has it listen on each playing team's port (10000 + team
+number, or a free port when another game holds that one; only that team's robots get its
+datagrams) with the scene's [network] impairment (drop, delay, jitter, reorder) on simulation time,
+its draws from an RNG seeded by the scene seed. A team message sent in tick k is read by the hub's
+poll at the start of tick k + 1 (the hub waits for it), so every robot sees it at the same tick in
+every run.
+
 Cost, and why perception is "off" by default: rendering a top frame costs ~17 ms and a bottom
 one ~8 ms (`touchline bench render`), so vision at 33 Hz alternating cameras costs ~13 ms of
 rendering per robot per 30 ms, and ten robots would run the default scene ~5x slower than real
