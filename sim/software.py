@@ -59,6 +59,7 @@ from runtime.behaviour.behaviour import Behaviour
 from runtime.cognition import Cognition, PerceptSource
 from runtime.gamecontroller.receiver import GameControl, load_receiver_params
 from runtime.team.params import TeamParams, load_team_params
+from runtime.team.roles import DEFAULT_ROLE
 from runtime.team.team import Team
 from runtime.world.field_map import FieldMap
 from runtime.world.world_model import BLUE, RED, WorldModel
@@ -168,6 +169,9 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                         field_length_m=2.0 * field.half_length_m, host=team_host, port=team_port)
         cognition = Cognition(robot.robot_id, robot, robot, blackboard,
                               percepts=percepts if perception == "oracle" else None, world=world, team=team)
+    if blackboard is not None and "gcm.team" in blackboard and (cognition is None or cognition.team is None):
+        # no team play: the player number's role (2 attacker, ...), as behaviour would assume it
+        blackboard["gcm.team"].write(role=float(DEFAULT_ROLE.get(robot.number, 0)))
     if behaviour:
         plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
                                       rng=np.random.default_rng([seed, robot.index, 15])))

@@ -50,18 +50,21 @@ def robot(state, rid):
     return next(r for r in state["robots"] if r["id"] == rid)
 
 
-def test_scoreboard_and_roles_without_team_play(session, view):
+def test_scoreboard_and_roles_from_team_play(session, view):
     st = view.state()
     b = st["scoreboard"]
     assert b["source"] == "gamecontroller" and b["state"] == "initial" and b["half"] == 1
     assert b["secs_remaining"] == 600 and [(t["team"], t["number"], t["score"]) for t in b["teams"]] == \
         [("blue", 25, 0), ("red", 26, 0)]
-    assert len(st["robots"]) == 10 and st["team_play"] is False
-    # no team play: the fixed roles by player number, as the behaviour plays them
+    # every robot of the game scene plays, so runs team play (runtime/team): before the first set
+    # it has written the player number's role (the same the behaviour would assume without it)
+    assert len(st["robots"]) == 10 and st["team_play"] is True
     letters = {r["id"]: (r["role_letter"], r["role_source"]) for r in st["robots"]}
-    assert letters["blue1"] == ("G", "number") and letters["red2"] == ("A", "number")
-    assert letters["blue5"] == ("D2", "number")
-    assert all(r["team_view"] is None and r["eta"] is None for r in st["robots"])
+    assert letters["blue1"] == ("G", "team") and letters["red2"] == ("A", "team")
+    assert letters["blue5"] == ("D2", "team")
+    assert all(r["team_view"] is not None for r in st["robots"])
+    # without team play the player number decides, as body_player.role_of does
+    assert role_of(0.0, 5, False) == (4, "number") and role_of(0.0, 1, False) == (0, "number")
     assert not any(r["penalty"] or r["crashed"] or r["fallen"] for r in st["robots"])
 
 
@@ -69,7 +72,7 @@ def test_a_role_written_on_the_blackboard_shows(session, view):
     session.call(lambda w: session.software["blue2"].blackboard["gcm.team"].write(role=3))
     session.step(1)
     r = robot(view.state(), "blue2")
-    assert (r["role"], r["role_letter"], r["role_name"], r["role_source"]) == (3, "S", "supporter", "gcm")
+    assert (r["role"], r["role_letter"], r["role_name"], r["role_source"]) == (3, "S", "supporter", "team")
     # the 2D field view draws the same letters on the robots
     feed = FieldFeed(session, view.shm)
     roles = {e["id"]: e.get("role") for e in json.loads(feed.message(session.frame))["robots"]}
@@ -121,7 +124,10 @@ def test_team_mate_view_from_wcm_team(session, view):
     schema = wcm_team_schema()
     board = session.software["blue3"].blackboard
 
+    team = session.software["blue3"].cognition.team
+
     def make(w):
+        session.software["blue3"].cognition.team = None   # its own team play would rewrite the table
         if "wcm.team" not in board:
             board.create(schema)
         board["wcm.team"].write(mate_age=[0.2, -1, 0.43, 1.5, 7.0], mate_role=[0, 1, 2, 3, 4],
@@ -145,8 +151,9 @@ def test_team_mate_view_from_wcm_team(session, view):
     assert tv["mates"][2]["pose"] == [-1.0, -1.0, 3.142]
     assert (tv["confused"], tv["flips"], tv["role_changes"], tv["received"]) == (True, 2, 4, 17)
     assert tv["dropped"]["malformed"] == 3
-    assert robot(st, "blue4")["team_view"] is None  # the others still have no team play
+    assert robot(st, "blue4")["team_view"] is not None  # the others have their own
     assert GameState.model_validate(st).robots[2].team_view.mates[1].age is None  # GET /api/game's model fits
+    session.call(lambda w: setattr(session.software["blue3"].cognition, "team", team))
 
 
 def test_events_of_a_game_win_over_the_session_log(session, view):
