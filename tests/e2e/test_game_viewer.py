@@ -40,14 +40,15 @@ def test_scoreboard_feed_and_roles_follow_the_game(start_server, open_dashboard)
         assert page.inner_text("[data-testid=game-clock]") == "10:00"
         assert (page.inner_text("[data-testid=game-score-blue]"), page.inner_text("[data-testid=game-score-red]")) == ("0", "0")
         assert "25" in page.inner_text("[data-testid=game-team-blue]")
-        # no team play on this server: fixed roles by number, said so
-        assert page.is_visible("[data-testid=game-no-team-play]")
+        # every robot plays, so team play runs: its roles before the first set are the player numbers' ones
+        page.wait_for_selector("[data-testid=game-robot-blue1]", timeout=20_000)
+        assert not page.is_visible("[data-testid=game-no-team-play]")
         assert "goalie" in page.inner_text("[data-testid=game-robot-blue1]")
         assert "defender two" in page.inner_text("[data-testid=game-robot-red5]")
 
         for state in ("ready", "set", "playing"):
             api(url, "/api/gamecontroller/state", {"state": state})
-        api(url, "/api/sim/step", {"ticks": 20})
+        api(url, "/api/sim/step", {"ticks": 100})  # a second of play: the roles by ETA settle (team play)
         text_is(page, "game-state", "playing")
         st = api(url, "/api/gamecontroller/goal", {"team": "blue"})
         assert st["game"]["teams"][0]["score"] == 1
@@ -71,9 +72,10 @@ def test_scoreboard_feed_and_roles_follow_the_game(start_server, open_dashboard)
         assert next(r for r in g["robots"] if r["id"] == "red3")["penalty"] == 2
         assert {e["kind"] for e in g["events"]} >= {"goal", "penalty", "state"}
 
-        # a robot's team-mate view: none without team play
+        # a robot's team-mate view: its team play's table, one row per player number
         page.click("[data-testid=game-robot-blue3]")
-        page.wait_for_selector("[data-testid=game-mates-none]", timeout=10_000)
+        page.wait_for_selector("[data-testid=game-mate-1]", timeout=10_000)
+        assert not page.is_visible("[data-testid=game-mates-none]")
         # clicking an event moves the timeline where the server has one; here it has none: a tooltip says so
         goal.click()
         if "/api/timeline/seek" not in api(url, "/openapi.json")["paths"]:
@@ -86,7 +88,10 @@ def test_scoreboard_feed_and_roles_follow_the_game(start_server, open_dashboard)
                                timeout=30_000)
         tags = page.evaluate("() => window.touchlineRoleTags.snapshot()")
         robots = {r["id"]: r for r in api(url, "/api/robots")}
-        assert (tags["blue1"]["text"], tags["red2"]["text"], tags["blue5"]["text"]) == ("G", "A", "D2")
+        # the roles team play gave them (reassigned by ETA in set and playing)
+        letters = {r["id"]: r["role_letter"] for r in api(url, "/api/game")["robots"]}
+        assert tags["blue1"]["text"] == "G" and letters["blue1"] == "G"
+        assert all(tags[rid]["text"] == letters[rid] for rid in ("red2", "blue5", "blue3"))
         for rid in ("blue1", "red4"):
             assert abs(tags[rid]["x"] - robots[rid]["x_m"]) < 0.05 and abs(tags[rid]["y"] - robots[rid]["y_m"]) < 0.05
             assert tags[rid]["z"] > 0.5 and tags[rid]["visible"]
@@ -99,7 +104,7 @@ def test_scoreboard_feed_and_roles_follow_the_game(start_server, open_dashboard)
                                timeout=30_000)
         rgb = np.asarray(Image.open(io.BytesIO(canvas.screenshot())).convert("RGB")).astype(int)
         d2 = (np.abs(rgb - np.array(D2_RGB)).max(axis=2) < 16).sum()
-        assert d2 > 40, f"{d2} pixels of the D2 badge colour: no role badges drawn"
+        assert d2 > 40, f"{d2} pixels of the D2 badge colour: no role badges drawn ({letters})"
         page.locator("[data-testid=fieldview]").screenshot(path=str(SHOTS / "game-field-roles.png"))
         page.uncheck("[data-testid=fv-roles]")
         page.wait_for_timeout(500)
