@@ -69,7 +69,8 @@ from sim.robot import SimRobot
 from sim.world import World
 
 READS: tuple[str, ...] = ()
-WRITES = ("gcm.fsm",)  # created for behaviour before Motion (gcm.game/team: the GameControl receiver)
+WRITES = ("gcm.fsm", "gcm.team")  # gcm.fsm created for behaviour before Motion (gcm.game/team: the GameControl
+# receiver); gcm.team.role: the player number's role for a robot without team play
 
 SPL_TEAMS = {"blue": 25, "red": 26}  # SPL team numbers when the scene gives none (UPenn's was 25)
 
