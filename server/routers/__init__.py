@@ -7,3 +7,7 @@ ROUTERS = [sim.router, scenes.router, robots.router, ball.router, cameras.router
            stream.router, keyframes.router, walk.router, limits.router, health.router, field.router,
            gamecontroller.router, fsm.router]
 ROUTERS.append(game.router)  # the game viewer (server/game_view.py)
+
+from server.routers import colortables, vision  # noqa: E402 - issue 13: vision frames and the colortable tool
+
+ROUTERS += [vision.router, colortables.router]
