@@ -410,7 +410,11 @@ class UdpHub:
         return {"inboxes": {rid: {port: list(box) for port, box in boxes.items()}
                             for rid, boxes in self._inboxes.items()},
                 "stash": {port: list(items) for port, items in self._stash.items()},
-                "stats": dict(self._stats), "dropped": dict(self._dropped), "last_error": self.last_error}
+                "stats": dict(self._stats), "dropped": dict(self._dropped), "last_error": self.last_error,
+                # the impaired ports' datagrams still on their simulated way, and their random draws
+                "delayed": list(self._delayed), "delayed_count": self._delayed_count,
+                "last_release": dict(self._last_release),
+                "impair_rng": None if self._impair_rng is None else self._impair_rng.bit_generator.state}
 
     def restore(self, snap: dict) -> None:
         """Back to a snapshot's queues. Whatever is on the sockets now was sent in a future that is
@@ -430,6 +434,11 @@ class UdpHub:
         self._stats.update(snap["stats"])
         self._dropped.update(snap["dropped"])
         self.last_error = snap["last_error"]
+        self._delayed = list(snap.get("delayed", ()))  # a copy of a heap is a heap
+        self._delayed_count = snap.get("delayed_count", 0)
+        self._last_release = dict(snap.get("last_release", {}))
+        if self._impair_rng is not None and snap.get("impair_rng") is not None:
+            self._impair_rng.bit_generator.state = snap["impair_rng"]
 
     # ---- status and teardown --------------------------------------------------------------------------
 
