@@ -10,8 +10,13 @@ import pytest
 
 from sim.game import Game, GameSnapshot, SceneMismatch
 from sim.network import UdpHub
+from sim.scene import NetworkImpairment, load_scene
 
 N = 120  # ticks per compared run (1.2 s of play: robots walk, the GameController sends packets)
+# the game scene with a lossy, slow Wi-Fi: team messages dropped, delayed and reordered by seeded draws,
+# so a snapshot has datagrams on their simulated way and the impairment's random state in it
+SCENE = load_scene("game").model_copy(update={"network": NetworkImpairment(drop=0.2, delay_s=0.05, jitter_s=0.05,
+                                                                            reorder=True)})
 
 
 def _record(game: Game, ticks: int) -> dict:
@@ -31,6 +36,13 @@ def _record(game: Game, ticks: int) -> dict:
             "gc_state": game.gc.snapshot(), "events": list(game.events), "tick": game.world.tick,
             "faults": [f[:3] for f in game.world.faults], "inbox": game.hub.snapshot()["inboxes"],
             "returns": game.hub.stats()["returns"]}
+
+
+def snap_state(game: Game, snap: GameSnapshot) -> dict:
+    """The snapshot's contents (what restore would load), for looking into it."""
+    from sim import snapshot as sm
+
+    return sm.loads(snap.blob, {**game._shared(), **game._anchors()})
 
 
 def _same(a: dict, b: dict) -> None:
@@ -58,13 +70,17 @@ def hub():
 @pytest.fixture(scope="module")
 def played(hub):
     """A game in playing for a while, a snapshot, and the original run from it."""
-    game = Game("game", hub=hub)
+    game = Game(SCENE, hub=hub)
     game.gc.set_state("ready")
     game.step(30)
     game.gc.set_state("set")
     game.step(10)
     game.gc.set_state("playing")
     game.step(60)
+    for _ in range(60):  # on to a tick with team messages on their simulated way (5 Hz, 50-100 ms late)
+        if game.hub.snapshot()["delayed"]:
+            break
+        game.step(1)
     snap = game.snapshot()
     original = _record(game, N)
     yield game, snap, original
@@ -73,13 +89,18 @@ def played(hub):
 
 def test_the_original_run_is_not_trivial(played):
     game, snap, original = played
-    assert isinstance(snap, GameSnapshot) and snap.tick == 100
+    assert isinstance(snap, GameSnapshot) and 100 <= snap.tick < 160
     moved = np.abs(original["qpos"][-1] - original["qpos"][0]).max()
     assert moved > 0.05, "nothing moved: the comparison would prove nothing"
     assert original["returns"] > 0, "no return packets went over the hub"
     assert original["gc"]["state"] == "playing"
     assert any(ev.kind == "gamecontroller" for ev in original["events"])
     assert not original["faults"]
+    stats = game.hub.stats()
+    assert stats["delayed"] > 0 and stats["impaired_dropped"] > 0, "the team messages' impairment never acted"
+    in_flight = [item for item in snap_state(game, snap)["hub"]["delayed"]]
+    assert in_flight, "no team message was on its way at the snapshot: the test would not show they are kept"
+    assert snap.fingerprint["scene"] == "game"
 
 
 def test_a_branch_from_a_snapshot_equals_the_original_run(played):
@@ -103,7 +124,7 @@ def test_restoring_twice_gives_the_same_run_again(played):
 
 def test_restore_into_a_fresh_game_of_the_same_scene(played, hub):
     game, snap, original = played
-    fresh = Game("game", hub=hub)
+    fresh = Game(SCENE, hub=hub)
     try:
         assert fresh.world.tick == 0
         fresh.restore(snap)
@@ -127,7 +148,7 @@ def test_a_snapshot_of_another_scene_is_refused(played):
 
 def test_a_snapshot_needs_the_same_network(played):
     _, snap, _ = played
-    with Game("game") as own_ports:  # its own hub on other free ports
+    with Game(SCENE) as own_ports:  # its own hub on other free ports
         with pytest.raises(SceneMismatch, match="network"):
             own_ports.restore(snap)
 
