@@ -14,7 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import harness  # noqa: E402
-from server import session  # noqa: E402
+from sim import game  # noqa: E402
 from server.cli import main  # noqa: E402
 from sim.world import World  # noqa: E402
 
@@ -23,7 +23,7 @@ def watched_world(scene) -> World:
     return harness.watch(World(scene))
 
 
-session.World = watched_world  # the session builds its worlds (first scene and reloads) with this
+game.World = watched_world  # the session's Game builds its worlds (first scene and reloads) with this
 
 if __name__ == "__main__":
     main()
