@@ -282,6 +282,153 @@ def _line_angle(dx: float, dy: float) -> float:
     return a
 
 
+class _Frame:
+    """What one camera frame needs, computed once per `percepts` call: the camera's true pose in the
+    world (projection straight from world points, so no per-percept frame changes), the robot's ground
+    frame (for the reported positions), and bounding spheres of what could hide a point in the image.
+
+    Occlusion is decided by mj_multiRay as before, but only for points whose ray from the camera passes
+    through one of those spheres: every opaque geom mj_ray could hit (all but the observer's head, which
+    `bodyexclude` leaves out, and the carpet, which lies below every point looked at) is inside a sphere,
+    so a ray that meets no sphere meets no geom before its point, and the ray cast would say "seen"."""
+
+    __slots__ = ("src", "camera", "O", "A", "f", "W", "H", "cos", "sin", "tx", "ty", "C", "R2",
+                 "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q")
+
+    def __init__(self, src: "OracleSource", camera: str):
+        self.src, self.camera = src, camera
+        w = src.world
+        d = w.data
+        t = w.torso_ids[src.index]
+        xm = d.xmat[t]
+        yaw = math.atan2(xm[3], xm[0])
+        self.cos, self.sin = math.cos(yaw), math.sin(yaw)
+        self.tx, self.ty = float(d.xpos[t, 0]), float(d.xpos[t, 1])
+        cid = w.camera_ids[(src.robot_id, camera)]
+        mat = d.cam_xmat[cid].reshape(3, 3)  # columns: MuJoCo camera x (right), y (up), z (backward)
+        self.A = mat[:, [2, 0, 1]] * np.array([-1.0, -1.0, 1.0])  # world -> (forward, left, up) as columns
+        self.O = d.cam_xpos[cid].copy()
+        info = w.robots[src.robot_id].info(camera)
+        self.f, self.W, self.H = float(info.focal_px), float(info.width), float(info.height)
+        self._q = self.A.T.tolist()  # rows: forward, left, up (plain floats for single points)
+        self._ht = None
+        self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = src._occluders(self)
+
+    @property
+    def ht(self) -> HeadTransform:
+        """The HeadTransform of the frame (horizon and ground projection, for false positives only)."""
+        if self._ht is None:
+            self._ht = self.src.view(self.camera)
+        return self._ht
+
+    # ---- frames
+    def ground(self, x: float, y: float) -> tuple[float, float]:
+        """World (field) x, y -> the robot's ground frame."""
+        dx, dy = x - self.tx, y - self.ty
+        return self.cos * dx + self.sin * dy, -self.sin * dx + self.cos * dy
+
+    def world(self, gx: float, gy: float) -> tuple[float, float]:
+        return self.tx + self.cos * gx - self.sin * gy, self.ty + self.sin * gx + self.cos * gy
+
+    # ---- projections (HeadTransform's pixel convention)
+    def cam(self, points: np.ndarray) -> np.ndarray:
+        """(n, 3) world points -> (n, 3) camera coordinates (forward, left, up)."""
+        return (points - self.O) @ self.A
+
+    def pix_q(self, q: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels of camera coordinates (n, 3); NaN behind the camera."""
+        depth = np.where(q[:, 0] > 1e-9, q[:, 0], np.nan)
+        f = self.f / scale
+        return (self.W / scale - 1) / 2 - f * q[:, 1] / depth, (self.H / scale - 1) / 2 - f * q[:, 2] / depth
+
+    def pix(self, points: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        return self.pix_q(self.cam(points), scale)
+
+    def pix1(self, x: float, y: float, z: float, scale: float = 1.0) -> tuple[float, float]:
+        """Pixel of one world point (NaN behind the camera)."""
+        dx, dy, dz = x - self.O[0], y - self.O[1], z - self.O[2]
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._q
+        forward = dx * a0 + dy * a1 + dz * a2
+        if not forward > 1e-9:
+            return math.nan, math.nan
+        f = self.f / scale
+        return ((self.W / scale - 1) / 2 - f * (dx * b0 + dy * b1 + dz * b2) / forward,
+                (self.H / scale - 1) / 2 - f * (dx * c0 + dy * c1 + dz * c2) / forward)
+
+    def depth1(self, x: float, y: float, z: float) -> float:
+        """Distance of a world point along the optical axis."""
+        a0, a1, a2 = self._q[0]
+        return (x - self.O[0]) * a0 + (y - self.O[1]) * a1 + (z - self.O[2]) * a2
+
+    def inside(self, px, py, scale: float = 1.0) -> np.ndarray:
+        """In the image (NaN is not)."""
+        w, h = self.W / scale, self.H / scale
+        return (px >= -0.5) & (px <= w - 0.5) & (py >= -0.5) & (py <= h - 0.5)
+
+    # ---- visibility
+    def candidates(self, points: np.ndarray, targets: tuple[int, ...], margin: float = 0.0) -> np.ndarray:
+        """(n,) True where an occluder (grown by `margin`) meets the segment camera -> point: only
+        those rays can be blocked. With a margin h, False also clears every ray to points within h
+        of the point (the triangle camera, point ± h lies within h of the segment)."""
+        n = len(points)
+        cand = points[:, 2] <= GROUND_EPS_M + margin
+        if self.C is None:
+            cand[:] = True
+            return cand
+        v = points - self.O
+        if len(self.C):  # other robots: spheres
+            length2 = np.einsum("ij,ij->i", v, v)
+            w = self.C - self.O
+            proj = v @ w.T  # (n, m)
+            s = np.clip(proj / np.maximum(length2, 1e-300)[:, None], 0.0, 1.0)  # nearest point on the segment
+            d2 = np.einsum("ij,ij->i", w, w)[None, :] - 2.0 * s * proj + s * s * length2[:, None]
+            r2 = self.R2 if margin == 0.0 else (np.sqrt(self.R2) + margin) ** 2
+            cand |= (d2 <= r2[None, :]).any(axis=1)
+        keep = [k for k, g in enumerate(self.box_geom) if g not in targets]  # a target hit first is seen
+        if keep:  # single geoms: their boxes (slab test of the segment camera -> point, t in 0..1)
+            rot, o, half = self.box_rot[keep], self.box_o[keep], self.box_half[keep] + margin
+            vl = np.einsum("nj,mji->nmi", v, rot)  # (n, m, 3) in each box's frame
+            with np.errstate(divide="ignore", invalid="ignore"):
+                inv = 1.0 / vl
+                t1, t2 = (-half - o)[None] * inv, (half - o)[None] * inv
+                t_enter = np.fmax.reduce(np.fmin(t1, t2), axis=-1)
+                t_leave = np.fmin.reduce(np.fmax(t1, t2), axis=-1)
+                hit = (t_leave >= np.maximum(t_enter, 0.0)) & (t_enter <= 1.0)
+                hit |= np.isnan(t_enter) | np.isnan(t_leave)
+            cand |= hit.any(axis=1)
+        return cand
+
+    def unblocked(self, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
+        """OracleSource._unblocked_many for (n, 3) world points, ray-casting only the points whose
+        ray passes through an occluder's sphere or box (or that lie at or under the ground)."""
+        n = len(points)
+        if n == 0:
+            return np.zeros(0, dtype=bool)
+        if n <= FEW_RAYS:  # casting a handful of rays costs less than sorting them out
+            return self.src._unblocked_many(self.O, points, targets)
+        cand = self.candidates(points, targets)
+        seen = np.ones(n, dtype=bool)
+        if cand.any():
+            seen[cand] = self.src._unblocked_many(self.O, points[cand], targets)
+        return seen
+
+    def seen(self, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
+        """(n,) world points in the image and not occluded."""
+        px, py = self.pix(points)
+        ok = self.inside(px, py)
+        if ok.any():
+            ok[ok] = self.unblocked(points[ok], targets)
+        return ok
+
+    def share(self, points: np.ndarray, targets: tuple[int, ...]) -> float:
+        return float(self.seen(points, targets).mean())
+
+
+GROUND_EPS_M = 1e-4  # points this close to the carpet (or under it) are always ray-cast
+SPHERE_MARGIN_M = 1e-3  # occluder spheres are this much larger than their geoms' bounding spheres
+FEW_RAYS = 16  # up to this many points are ray-cast without the sphere/box test
+
+
 class OracleSource:
     """Oracle percepts of one robot (see the module docstring)."""
 
@@ -314,7 +461,73 @@ class OracleSource:
         hl = cfg.field.length_m / 2 - cfg.field.penalty_mark_distance_m
         self.spots = [(hl, 0.0), (-hl, 0.0)]
         self.spot_size = cfg.field.penalty_mark_size_m
+        h = self.spot_size / 2
+        self._spot_pts = [np.array([[sx + dx, sy + dy, self.line_z]
+                                    for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))])
+                          for sx, sy in self.spots]
         self.post_mid = np.array([[*xy, self.post_top / 2] for posts, _ in self.goals.values() for xy, _ in posts])
+        self._post_zs = np.linspace(0.0, self.post_top, 21)
+        self._index_occluders()
+
+    def _index_occluders(self) -> None:
+        """Every geom a ray cast could stop at, grouped into occluders (one per other robot, the
+        others alone), sorted by occluder for np.*.reduceat; the carpet is left out (see _Frame)."""
+        m = self.world.model
+        carpet = m.geom("carpet").id if "carpet" in [m.geom(g).name for g in range(m.ngeom)] else -1
+        owner = np.full(m.ngeom, -1)
+        for k, ids in enumerate(self.world.robot_geom_ids):
+            owner[ids] = k
+        rows = []  # (occluder key, geom)
+        self._occ_all = True  # a plane other than the carpet: no spheres, every ray is cast
+        for g in range(m.ngeom):
+            group = int(m.geom_group[g])
+            if g == carpet or not (0 <= group < len(OPAQUE) and OPAQUE[group]) or m.geom_bodyid[g] == self.head_body:
+                continue
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE or m.geom_rbound[g] <= 0:
+                return
+            # other robots one sphere each; the observer's own body geom by geom (its cameras are inside it)
+            mate = owner[g] >= 0 and owner[g] != self.index
+            rows.append(((0, int(owner[g])) if mate else (1, g), g))
+        self._occ_all = False
+        rows.sort()
+        keys = [k for k, _ in rows]
+        self._occ_geoms = np.array([g for _, g in rows], dtype=int)
+        starts = [i for i in range(len(keys)) if i == 0 or keys[i] != keys[i - 1]]
+        self._occ_starts = np.array(starts, dtype=int)
+        self._occ_counts = np.diff(np.append(self._occ_starts, len(keys)))
+        self._occ_of = np.repeat(np.arange(len(starts)), self._occ_counts)
+        self._occ_rbound = m.geom_rbound[self._occ_geoms].copy()
+        # occluders of one geom are tested as its bounding box (tighter than a sphere: a crossbar, a torso)
+        self._occ_single = np.array([rows[i][0][0] == 1 for i in starts], dtype=bool)
+        single = self._occ_geoms[self._occ_starts[self._occ_single]]
+        self._box_geoms = single
+        self._box_centre = m.geom_aabb[single, :3].copy()
+        self._box_half = m.geom_aabb[single, 3:] + SPHERE_MARGIN_M
+
+    def _occluders(self, fr: _Frame):
+        """(centres (m, 3), squared radii (m,)) of the occluders that reach into the camera's view;
+        (None, None) when every ray must be cast."""
+        if self._occ_all:
+            return None, None, [], None, None, None
+        xp = self.world.data.geom_xpos[self._occ_geoms]
+        centre = np.add.reduceat(xp, self._occ_starts, axis=0) / self._occ_counts[:, None]
+        off = xp - centre[self._occ_of]
+        radius = np.maximum.reduceat(np.sqrt(np.einsum("ij,ij->i", off, off)) + self._occ_rbound,
+                                     self._occ_starts) + SPHERE_MARGIN_M
+        # the view is the pyramid through the image's edges: spheres wholly outside it hide nothing in it
+        q = (centre - fr.O) @ fr.A
+        a, b = 1.01 * fr.W / (2 * fr.f), 1.01 * fr.H / (2 * fr.f)
+        na, nb = math.hypot(1.0, a), math.hypot(1.0, b)
+        fw = q[:, 0]
+        keep = ((fw > -radius) & ((a * fw - q[:, 1]) / na > -radius) & ((a * fw + q[:, 1]) / na > -radius)
+                & ((b * fw - q[:, 2]) / nb > -radius) & ((b * fw + q[:, 2]) / nb > -radius))
+        sphere = keep & ~self._occ_single
+        box = keep[self._occ_single]
+        g = self._box_geoms[box]
+        rot = self.world.data.geom_xmat[g].reshape(-1, 3, 3)
+        centre_box = self.world.data.geom_xpos[g] + np.einsum("mij,mj->mi", rot, self._box_centre[box])
+        o = np.einsum("mji,mj->mi", rot, fr.O - centre_box)  # the camera in each box's frame
+        return centre[sphere], radius[sphere] ** 2, g.tolist(), o, rot, self._box_half[box]
 
     # ------------------------------------------------------------ frames
     def ground_in_world(self) -> np.ndarray:
@@ -338,13 +551,10 @@ class OracleSource:
         return HeadTransform(info, world_to_ground @ torso_world, world_to_ground @ cam_world, "L")
 
     # ------------------------------------------------------------ visibility
-    def _unblocked(self, origin: np.ndarray, point: np.ndarray, targets: tuple[int, ...]) -> bool:
-        """True when the first opaque geom on the ray origin -> point is a target or lies beyond the point."""
-        return bool(self._unblocked_many(origin, np.asarray(point, float)[None, :], targets)[0])
-
     def _unblocked_many(self, origin: np.ndarray, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
-        """`_unblocked` for (n, 3) world points at once: one mj_multiRay from the camera, leaving out
-        the see-through group (lines, nets) so the first hit is the first opaque geom."""
+        """For (n, 3) world points: True when the first opaque geom on the ray origin -> point is a
+        target or lies beyond the point. One mj_multiRay from the camera, leaving out the see-through
+        group (lines, nets) so the first hit is the first opaque geom."""
         n = len(points)
         if n == 0:
             return np.zeros(0, dtype=bool)
@@ -361,16 +571,6 @@ class OracleSource:
             seen |= gid == t
         return seen
 
-    def _seen(self, ht: HeadTransform, origin: np.ndarray, to_ground: np.ndarray, points: np.ndarray,
-              targets: tuple[int, ...]) -> tuple[float, np.ndarray]:
-        """(share of the world points seen, (n,) seen mask)."""
-        g = points @ to_ground[:3, :3].T + to_ground[:3, 3]
-        px, py = ht.pixel_of(g[:, 0], g[:, 1], g[:, 2])
-        seen = ht.in_image(px, py) & np.isfinite(px)
-        if seen.any():
-            seen[seen] = self._unblocked_many(origin, points[seen], targets)
-        return float(seen.mean()), seen
-
     # ------------------------------------------------------------ noise
     def _noisy(self, p: NoiseParams, x: float, y: float, n_r: float, n_a: float) -> tuple[float, float, float]:
         """(x, y, r) with range and bearing noise from standard normal draws n_r, n_a."""
@@ -384,10 +584,7 @@ class OracleSource:
     def percepts(self, camera: str) -> dict[str, dict]:
         """The vcm tables for the frame `camera` would deliver now: table key -> field values
         (every field of the table; zeros where nothing is detected)."""
-        ht = self.view(camera)
-        g2w = self.ground_in_world()
-        w2g = np.linalg.inv(g2w)
-        origin = self.world.data.cam_xpos[self.world.camera_ids[(self.robot_id, camera)]].copy()
+        fr = _Frame(self, camera)
         u = self.rng.random(16)
         n = self.rng.standard_normal(12)
         # drawn after the first ones, so ball/goal/corner keep their sequences of before
@@ -395,11 +592,12 @@ class OracleSource:
         n_line = self.rng.standard_normal(4 * MAX_LINES)
         u_spot = self.rng.random(4)
         n_spot = self.rng.standard_normal(2)
-        out = {"vcm.ball": self._ball(ht, origin, w2g, u[0:4], n[0:2]),
-               "vcm.goal": self._goal(ht, origin, w2g, u[4:12], n[2:10]),
-               "vcm.corner": self._corner(ht, origin, w2g, u[12:16], n[10:12]),
-               "vcm.line": self._line(ht, origin, w2g, u_line, n_line),
-               "vcm.spot": self._spot(ht, origin, w2g, u_spot, n_spot)}
+        u, n = u.tolist(), n.tolist()
+        out = {"vcm.ball": self._ball(fr, u[0:4], n[0:2]),
+               "vcm.goal": self._goal(fr, u[4:12], n[2:10]),
+               "vcm.corner": self._corner(fr, u[12:16], n[10:12]),
+               "vcm.line": self._line(fr, u_line.tolist(), n_line.tolist()),
+               "vcm.spot": self._spot(fr, u_spot.tolist(), n_spot.tolist())}
         return {table: {k: [float(a) for a in v] if isinstance(v, list) else float(v) for k, v in fields.items()}
                 for table, fields in out.items()}
 
@@ -422,62 +620,61 @@ class OracleSource:
             x, y = x * max_range / r, y * max_range / r
         return x, y
 
-    def _depth(self, ht: HeadTransform, p_ground) -> float:
-        return float((np.asarray(p_ground, float) - ht.position_m) @ ht.rotation[:, 0])
-
-    def _ball(self, ht, origin, w2g, u, n) -> dict:
+    def _ball(self, fr: _Frame, u, n) -> dict:
         p = self.params.ball
         out = empty_ball()
-        d = self.world.data
-        c = d.xpos[self.world.ball_body].copy()
+        c = self.world.data.xpos[self.world.ball_body].copy()
         rad = self.ball_radius
-        view = c - origin
-        dist = float(np.linalg.norm(view))
-        view /= dist
-        side = np.cross(view, (0.0, 0.0, 1.0))
-        side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([0.0, 1.0, 0.0])
-        up = np.cross(side, view)
+        view = c - fr.O
+        view /= math.sqrt(view @ view)
+        vx, vy, vz = view.tolist()
+        norm = math.hypot(vx, vy)
+        sx, sy = (vy / norm, -vx / norm) if norm > 1e-9 else (0.0, 1.0)  # view x up, horizontal
         k = RIM_FRACTION * rad
-        points = np.stack([c, c + k * side, c - k * side, c + k * up, c - k * up])
-        cg = w2g[:3, :3] @ c + w2g[:3, 3]
-        r_true = math.hypot(cg[0], cg[1])
-        depth = self._depth(ht, cg)
-        diameter = 2 * rad * ht.focal_px(SCALE_A) / depth if depth > 1e-6 else 0.0
-        share, _ = self._seen(ht, origin, w2g, points, (self.ball_geom,))
+        side = np.array([k * sx, k * sy, 0.0])
+        up = np.array([-k * sy * vz, k * sx * vz, k * (sx * vy - sy * vx)])  # side x view
+        points = np.stack([c, c + side, c - side, c + up, c - up])
+        cx_w, cy_w, cz = c.tolist()
+        gx, gy = fr.ground(cx_w, cy_w)
+        r_true = math.hypot(gx, gy)
+        depth = fr.depth1(cx_w, cy_w, cz)
+        f_a = fr.f / SCALE_A
+        diameter = 2 * rad * f_a / depth if depth > 1e-6 else 0.0
+        share = fr.share(points, (self.ball_geom,))
         seen = (share >= self.params.visibility.min_visible_fraction and diameter >= p.min_diameter_px
                 and r_true <= p.max_range_m)
         if seen and u[0] >= p.miss_probability(r_true):
-            x, y, r = self._noisy(p, cg[0], cg[1], n[0], n[1])
-            cx, cy = ht.pixel_of(cg[0], cg[1], cg[2], SCALE_A)
-            z = float(cg[2])
+            x, y, r = self._noisy(p, gx, gy, n[0], n[1])
+            px, py = fr.pix1(cx_w, cy_w, cz, SCALE_A)
+            z = cz
         elif not seen and u[1] < p.false_positive_rate:
-            spot = self._random_ground(ht, u[2], u[3], rad, p.max_range_m)
+            spot = self._random_ground(fr.ht, u[2], u[3], rad, p.max_range_m)
             if spot is None:
                 return out
             x, y = spot
             r, z = math.hypot(x, y), rad
-            cx, cy = ht.pixel_of(x, y, z, SCALE_A)
-            depth = self._depth(ht, (x, y, z))
-            diameter = 2 * rad * ht.focal_px(SCALE_A) / depth
+            wx, wy = fr.world(x, y)
+            px, py = fr.pix1(wx, wy, z, SCALE_A)
+            diameter = 2 * rad * f_a / fr.depth1(wx, wy, z)
         else:
             return out
-        out.update(detect=1.0, centroid=[float(cx), float(cy)], v=[x, y, z, 1.0], r=r,
+        out.update(detect=1.0, centroid=[px, py], v=[x, y, z, 1.0], r=r,
                    dr=p.report_dr_frac * r, da=math.radians(p.report_da_deg),
                    axisMajor=float(diameter), axisMinor=float(diameter))
         return out
 
-    def _post_image(self, ht, xy_ground) -> dict:
-        """Pixel fields of a post standing at ground (x, y): label A box, centroid, axes, orientation."""
-        x, y = xy_ground
-        zs = np.linspace(0.0, self.post_top, 21)
-        px, py = ht.pixel_of(np.full_like(zs, x), np.full_like(zs, y), zs, SCALE_A)
-        inside = ht.in_image(px, py, SCALE_A) & np.isfinite(px)
+    def _post_image(self, fr: _Frame, wx: float, wy: float) -> dict:
+        """Pixel fields of a post standing at world (x, y): label A box, centroid, axes, orientation."""
+        q0 = (np.array([wx, wy, 0.0]) - fr.O) @ fr.A
+        q = q0[None, :] + self._post_zs[:, None] * fr.A[2][None, :]  # along the post: world z in camera coordinates
+        px, py = fr.pix_q(q, SCALE_A)
+        inside = fr.inside(px, py, SCALE_A)
         if not inside.any():
             inside = np.isfinite(px)
         px, py = px[inside], py[inside]
-        depth = self._depth(ht, (x, y, self.post_top / 2))
-        width = 2 * self.post_radius * ht.focal_px(SCALE_A) / max(depth, 1e-6)
-        w, h = ht.size_px(SCALE_A)
+        depth = fr.depth1(wx, wy, self.post_top / 2)
+        width = 2 * self.post_radius * (fr.f / SCALE_A) / max(depth, 1e-6)
+        w, h = fr.W / SCALE_A, fr.H / SCALE_A
         box = [max(-0.5, float(px.min()) - width / 2), min(w - 0.5, float(px.max()) + width / 2),
                max(-0.5, float(py.min())), min(h - 0.5, float(py.max()))]
         length = float(math.hypot(px[-1] - px[0], py[-1] - py[0])) if len(px) > 1 else 0.0
@@ -486,16 +683,22 @@ class OracleSource:
                 "axis": [max(length, width), width], "orientation": orientation,
                 "top_in_image": bool(inside[-1]) if len(inside) else False}
 
-    def _goal(self, ht, origin, w2g, u, n) -> dict:
+    def _post_samples(self, k: int) -> np.ndarray:
+        if getattr(self, "_post_samples_k", None) != k:
+            self._post_samples_z = np.linspace(0.05, self.post_top - 0.1, k) if k > 1 \
+                else np.array([self.post_top / 2])
+            self._post_samples_k = k
+        return self._post_samples_z
+
+    def _goal(self, fr: _Frame, u, n) -> dict:
         p = self.params.goal
         vis = self.params.visibility
         out = empty_goal()
-        candidates = []  # (goal name, [(post index, ground xy, r)])
+        candidates = []  # (goal name, [(post index, ground xy, r, world xy)])
         # cull: posts behind the camera or far beside the image need no closer look
-        mid = self.post_mid @ w2g[:3, :3].T + w2g[:3, 3]
-        mx, _ = ht.pixel_of(mid[:, 0], mid[:, 1], mid[:, 2])
-        width, _ = ht.size_px()
-        near = np.isfinite(mx) & (mx > -0.5 * width) & (mx < 1.5 * width)
+        mx, _ = fr.pix(self.post_mid)
+        near = (np.isfinite(mx) & (mx > -0.5 * fr.W) & (mx < 1.5 * fr.W)).tolist()
+        f_a = fr.f / SCALE_A
         slot = 0
         for gname, (posts, crossbar) in self.goals.items():
             seen_posts = []
@@ -503,37 +706,36 @@ class OracleSource:
                 if not near[slot]:
                     slot += 1
                     continue
-                zs = np.linspace(0.05, self.post_top - 0.1, vis.post_samples) if vis.post_samples > 1 \
-                    else np.array([self.post_top / 2])
-                pts = np.stack([np.full_like(zs, fx), np.full_like(zs, fy), zs], axis=1)
-                gp = w2g[:3, :3] @ np.array([fx, fy, 0.0]) + w2g[:3, 3]
-                r = math.hypot(gp[0], gp[1])
-                depth = self._depth(ht, (gp[0], gp[1], self.post_top / 2))
-                width = 2 * self.post_radius * ht.focal_px(SCALE_A) / depth if depth > 1e-6 else 0.0
+                gx, gy = fr.ground(fx, fy)
+                r = math.hypot(gx, gy)
+                depth = fr.depth1(fx, fy, self.post_top / 2)
+                width = 2 * self.post_radius * f_a / depth if depth > 1e-6 else 0.0
                 ok = r <= p.max_range_m and width >= p.min_width_px
                 if ok:
-                    share, _ = self._seen(ht, origin, w2g, pts, (geom, crossbar))
-                    ok = share >= vis.min_visible_fraction
+                    zs = self._post_samples(vis.post_samples)
+                    pts = np.empty((len(zs), 3))
+                    pts[:, 0], pts[:, 1], pts[:, 2] = fx, fy, zs
+                    ok = fr.share(pts, (geom, crossbar)) >= vis.min_visible_fraction
                 if ok and u[slot] >= p.miss_probability(r):
-                    seen_posts.append((slot, (float(gp[0]), float(gp[1])), r, (fx, fy)))
+                    seen_posts.append((slot, (gx, gy), r, (fx, fy)))
                 slot += 1
             if seen_posts:
                 candidates.append((gname, seen_posts, crossbar))
         if candidates:
             gname, seen_posts, crossbar = max(candidates, key=lambda c: (len(c[1]), -min(s[2] for s in c[1])))
-            images = [self._post_image(ht, s[1]) for s in seen_posts]
+            images = [self._post_image(fr, *s[3]) for s in seen_posts]
             noisy = [self._noisy(p, *s[1], n[2 * s[0]], n[2 * s[0] + 1]) for s in seen_posts]
             if len(seen_posts) == 2:
                 order = sorted(range(2), key=lambda i: images[i]["centroid"][0])  # left in the image first
                 kind = GOAL_BOTH
             else:
                 order = [0]
-                kind = self._single_post_type(ht, origin, w2g, gname, seen_posts[0][3], images[0], crossbar, u[6])
+                kind = self._single_post_type(fr, gname, seen_posts[0][3], images[0], crossbar, u[6])
         elif u[4] < p.false_positive_rate:
-            spot = self._random_ground(ht, u[5], u[7], 0.0, p.max_range_m)
+            spot = self._random_ground(fr.ht, u[5], u[7], 0.0, p.max_range_m)
             if spot is None:
                 return out
-            images = [self._post_image(ht, spot)]
+            images = [self._post_image(fr, *fr.world(*spot))]
             noisy = [(spot[0], spot[1], math.hypot(*spot))]
             order, kind = [0], GOAL_UNKNOWN
         else:
@@ -549,100 +751,102 @@ class OracleSource:
             out[f"postOrientation{k}"] = im["orientation"]
         return out
 
-    def _single_post_type(self, ht, origin, w2g, gname, post_xy, image, crossbar, u_flip) -> int:
+    def _single_post_type(self, fr: _Frame, gname, post_xy, image, crossbar, u_flip) -> int:
         """Left/right from the crossbar next to the post (detectGoal.lua), unknown if not seen."""
         posts, _ = self.goals[gname]
         other = next(xy for xy, _ in posts if xy != post_xy)
         if not image["top_in_image"]:
             return GOAL_UNKNOWN
-        direction = np.array([other[0] - post_xy[0], other[1] - post_xy[1]])
-        direction /= np.linalg.norm(direction)
-        probe = np.array([post_xy[0] + self.params.goal.crossbar_probe_m * direction[0],
-                          post_xy[1] + self.params.goal.crossbar_probe_m * direction[1], self.crossbar_z])
-        post_top = np.array([post_xy[0], post_xy[1], self.crossbar_z])
-        share, _ = self._seen(ht, origin, w2g, probe[None, :], (crossbar,))
-        if share < 1.0:
+        dx, dy = other[0] - post_xy[0], other[1] - post_xy[1]
+        norm = math.hypot(dx, dy)
+        probe = (post_xy[0] + self.params.goal.crossbar_probe_m * dx / norm,
+                 post_xy[1] + self.params.goal.crossbar_probe_m * dy / norm, self.crossbar_z)
+        if fr.share(np.array([probe]), (crossbar,)) < 1.0:
             return GOAL_UNKNOWN
-        gp = np.stack([probe, post_top]) @ w2g[:3, :3].T + w2g[:3, 3]
-        px, _ = ht.pixel_of(gp[:, 0], gp[:, 1], gp[:, 2], SCALE_A)
-        kind = GOAL_LEFT if px[0] > px[1] else GOAL_RIGHT  # crossbar to the right: a left post
+        px_probe, _ = fr.pix1(*probe, SCALE_A)
+        px_top, _ = fr.pix1(post_xy[0], post_xy[1], self.crossbar_z, SCALE_A)
+        kind = GOAL_LEFT if px_probe > px_top else GOAL_RIGHT  # crossbar to the right: a left post
         if u_flip < self.params.goal.wrong_type_prob:
             kind = GOAL_RIGHT if kind == GOAL_LEFT else GOAL_LEFT
         return kind
 
-    def _corner(self, ht, origin, w2g, u, n) -> dict:
+    def _corner(self, fr: _Frame, u, n) -> dict:
         p = self.params.corner
         out = empty_corner()
-        gp_all = self.corner_xyz @ w2g[:3, :3].T + w2g[:3, 3]
-        px, py = ht.pixel_of(gp_all[:, 0], gp_all[:, 1], gp_all[:, 2])
-        r_all = np.hypot(gp_all[:, 0], gp_all[:, 1])
-        inside = ht.in_image(px, py) & np.isfinite(px) & (r_all <= p.max_range_m)
+        pts = self.corner_xyz
+        px, py = fr.pix(pts)
+        dx, dy = pts[:, 0] - fr.tx, pts[:, 1] - fr.ty
+        r_all = np.hypot(dx, dy)
+        inside = fr.inside(px, py) & (r_all <= p.max_range_m)
         best = None  # the nearest corner seen (detectCorner picks the closest)
-        for i in np.flatnonzero(inside)[np.argsort(r_all[inside])]:
-            if self._unblocked(origin, self.corner_xyz[i], ()):
-                best = (self.corners[i], float(r_all[i]), gp_all[i])
-                break
+        if inside.any():
+            order = np.flatnonzero(inside)[np.argsort(r_all[inside])]
+            seen = fr.unblocked(pts[order], ())
+            if seen.any():
+                i = int(order[int(np.argmax(seen))])
+                best = (self.corners[i], float(r_all[i]), fr.ground(float(pts[i, 0]), float(pts[i, 1])))
+        c, s = fr.cos, fr.sin
         if best is not None and u[0] >= p.miss_probability(best[1]):
-            c, _, gp = best
-            x, y, _ = self._noisy(p, gp[0], gp[1], n[0], n[1])
-            rot = w2g[:2, :2]
-            arms = [rot @ np.array(a) for a in (c.arm1, c.arm2)]
-            true_pts = [gp[:2]] + [gp[:2] + p.arm_m * a for a in arms]
-            kind = c.kind
+            corner, _, (gx, gy) = best
+            x, y, _ = self._noisy(p, gx, gy, n[0], n[1])
+            arms = [(c * ax + s * ay, -s * ax + c * ay) for ax, ay in (corner.arm1, corner.arm2)]  # into the ground frame
+            kind = corner.kind
         elif best is None and u[1] < p.false_positive_rate:
-            spot = self._random_ground(ht, u[2], u[3], 0.0, p.max_range_m)
+            spot = self._random_ground(fr.ht, u[2], u[3], 0.0, p.max_range_m)
             if spot is None:
                 return out
-            x, y = spot
+            x, y = gx, gy = spot
             a = 2 * math.pi * u[0]
-            arms = [np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])]
-            true_pts = [np.array(spot)] + [np.array(spot) + p.arm_m * arm for arm in arms]
+            arms = [(math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))]
             kind = CORNER_L
         else:
             return out
-        shift = np.array([x, y]) - true_pts[0]
-        ground = [pt + shift for pt in true_pts]
-        pix = [ht.pixel_of(pt[0], pt[1], 0.0, SCALE_A) for pt in true_pts]
+        true_pts = [(gx, gy)] + [(gx + p.arm_m * ax, gy + p.arm_m * ay) for ax, ay in arms]
+        shx, shy = x - gx, y - gy
         out.update(detect=1.0, type=float(kind))
-        for key, (cx, cy) in zip(("vc0", "v10", "v20"), pix):
-            out[key] = [float(cx), float(cy), 0.0, 0.0]
-        for key, pt in zip(("v", "v1", "v2"), ground):
-            out[key] = [float(pt[0]), float(pt[1]), 0.0, 1.0]
+        for key, (tx, ty) in zip(("vc0", "v10", "v20"), true_pts):
+            cx, cy = fr.pix1(*fr.world(tx, ty), 0.0, SCALE_A)
+            out[key] = [cx, cy, 0.0, 0.0]
+        for key, (tx, ty) in zip(("v", "v1", "v2"), true_pts):
+            out[key] = [tx + shx, ty + shy, 0.0, 1.0]
         return out
 
     # ------------------------------------------------------------ lines and the penalty spot
-    def _line_points_seen(self, ht, origin, g2w, xy: np.ndarray, max_range: float) -> np.ndarray:
-        """Ground-frame points (n, 2) of field lines: in the image, within range and unblocked."""
-        px, py = ht.pixel_of(xy[:, 0], xy[:, 1], self.line_z)
-        seen = np.isfinite(px) & ht.in_image(px, py) & (np.hypot(xy[:, 0], xy[:, 1]) <= max_range)
-        if seen.any():
-            g = np.column_stack([xy[seen], np.full(int(seen.sum()), self.line_z)])
-            seen[seen] = self._unblocked_many(origin, g @ g2w[:3, :3].T + g2w[:3, 3], ())
-        return seen
-
-    def _line_samples(self, step: float) -> tuple[np.ndarray, list[tuple[int, int, float]]]:
-        """Every straight field line sampled every `step` (field frame, (N, 2)) and per line
-        (first sample, number of samples, length); made once."""
+    def _line_samples(self, step: float):
+        """Every straight field line sampled every `step` (world points at line height, (N, 3)),
+        per line (first sample, number of samples, length) and its samples' parameters; made once."""
         if getattr(self, "_samples_step", None) != step:
-            pts, spans = [], []
+            pts, spans, params = [], [], []
             for ln in self.lines:
                 a, b = np.array(ln.a, float), np.array(ln.b, float)
                 length = float(np.linalg.norm(b - a))
                 k = max(2, int(math.ceil(length / step)) + 1)
                 ts = np.linspace(0.0, 1.0, k)
                 spans.append((sum(len(q) for q in pts), k, length))
+                params.append(ts.tolist())
                 pts.append(a[None, :] + ts[:, None] * (b - a)[None, :])
-            self._samples, self._spans, self._samples_step = np.concatenate(pts), spans, step
-        return self._samples, self._spans
+            xy = np.concatenate(pts)
+            self._samples = np.column_stack([xy, np.full(len(xy), self.line_z)])
+            self._spans, self._sample_ts, self._samples_step = spans, params, step
+            self._line_ends = [(np.array([*ln.a, self.line_z]), np.array([*ln.b, self.line_z])) for ln in self.lines]
+        return self._samples, self._spans, self._sample_ts
 
-    def _visible_runs(self, ht, origin, w2g, p) -> list[tuple[np.ndarray, np.ndarray]]:
+    def _line_points_seen(self, fr: _Frame, q: np.ndarray, world: np.ndarray, rx, ry, max_range: float) -> np.ndarray:
+        """Line points (camera coordinates q, world points, ground-frame offsets rx, ry from the
+        robot) in the image, within range and unblocked."""
+        px, py = fr.pix_q(q)
+        seen = fr.inside(px, py) & (np.hypot(rx, ry) <= max_range)
+        if seen.any():
+            seen[seen] = fr.unblocked(world[seen], ())
+        return seen
+
+    def _visible_runs(self, fr: _Frame, p) -> list[tuple[tuple[float, float], tuple[float, float]]]:
         """The visible pieces (ground-frame ends) of every straight field line, line by line: all
         samples projected and ray-cast at once, then each piece's ends refined by bisection (all
         ends of all lines at once) towards where the line leaves the image, the range or the view."""
-        g2w = np.linalg.inv(w2g)
-        rot, shift = w2g[:2, :2], w2g[:2, 3]
-        samples, spans = self._line_samples(p.sample_step_m)
-        seen_all = self._line_points_seen(ht, origin, g2w, samples @ rot.T + shift, p.max_range_m)
+        samples, spans, sample_ts = self._line_samples(p.sample_step_m)
+        seen_all = self._line_points_seen(fr, fr.cam(samples), samples, samples[:, 0] - fr.tx,
+                                          samples[:, 1] - fr.ty, p.max_range_m)
         if not seen_all.any():
             return []
         seg_a, seg_b, t_in, t_out = [], [], [], []
@@ -651,17 +855,16 @@ class OracleSource:
             if not seen.any():
                 continue
             edges = np.diff(np.concatenate(([0], seen.astype(np.int8), [0])))
-            starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-            ts = np.linspace(0.0, 1.0, k)
+            starts, stops = np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()
+            ts = sample_ts[li]
             # one field line hidden in the middle (a robot) is still one line when the gap is short
-            merged = [[int(starts[0]), int(stops[0])]]
+            merged = [[starts[0], stops[0]]]
             for i, j in zip(starts[1:], stops[1:]):
                 if (ts[i] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
-                    merged[-1][1] = int(j)
+                    merged[-1][1] = j
                 else:
-                    merged.append([int(i), int(j)])
-            a = rot @ np.array(self.lines[li].a, float) + shift
-            b = rot @ np.array(self.lines[li].b, float) + shift
+                    merged.append([i, j])
+            a, b = self._line_ends[li]
             for i, j in merged:
                 seg_a += [a, a]
                 seg_b += [b, b]
@@ -669,52 +872,102 @@ class OracleSource:
                 t_out += [ts[i - 1] if i > 0 else 0.0, ts[j + 1] if j < k - 1 else 1.0]
         seg_a, seg_b = np.array(seg_a), np.array(seg_b)
         t_in, t_out = np.array(t_in), np.array(t_out)
+        seg_d = seg_b - seg_a
+        qa = fr.cam(seg_a)  # the points are affine in t: so are their camera coordinates
+        qd = seg_d @ fr.A
+        ax, ay = seg_a[:, 0] - fr.tx, seg_a[:, 1] - fr.ty
         open_end = t_in != t_out  # an end at the line's own end stays there
+        if open_end.any():
+            sel = np.flatnonzero(open_end)
+            # an end whose last step (camera, t_in .. t_out) no occluder can reach needs no ray cast
+            mid0 = (t_in[sel] + t_out[sel]) / 2
+            half = np.abs(t_out[sel] - t_in[sel]) * np.sqrt(np.einsum("ij,ij->i", seg_d[sel], seg_d[sel])) / 2
+            risky = fr.candidates(seg_a[sel] + mid0[:, None] * seg_d[sel], (), float(half.max()) + 1e-6)
+            for e, rays in zip(sel.tolist(), risky.tolist()):
+                t_in[e] = self._bisect(fr, qa[e].tolist(), qd[e].tolist(), float(ax[e]), float(ay[e]),
+                                       seg_a[e].tolist(), seg_d[e].tolist(), float(t_in[e]), float(t_out[e]),
+                                       p.max_range_m, rays)
+        ends = seg_a[:, :2] + t_in[:, None] * seg_d[:, :2]
+        gx = fr.cos * (ends[:, 0] - fr.tx) + fr.sin * (ends[:, 1] - fr.ty)
+        gy = -fr.sin * (ends[:, 0] - fr.tx) + fr.cos * (ends[:, 1] - fr.ty)
+        g = np.column_stack([gx, gy]).tolist()
+        return [(tuple(g[2 * r]), tuple(g[2 * r + 1])) for r in range(len(g) // 2)]
+
+    def _bisect(self, fr: _Frame, qa, qd, ax, ay, a, d, t_in: float, t_out: float, max_range: float,
+                rays: bool) -> float:
+        """The bisection of _visible_runs for one end on plain floats: in the image, within range and
+        (if `rays`: some occluder could be in the way) unblocked, by one mj_ray per step. Camera
+        coordinates qa + t qd, offsets from the robot (ax, ay) + t d, world points a + t d."""
+        w, h, f = fr.W, fr.H, fr.f
+        cx, cy = (w - 1) / 2, (h - 1) / 2
+        if rays:
+            m, data = self.world.model, self.world.data
+            origin = fr.O
+            o0, o1, o2 = origin.tolist()
+            vec = np.empty(3)
+            gid = np.empty(1, dtype=np.int32)
         for _ in range(8):
             mid = (t_in + t_out) / 2
-            ok = self._line_points_seen(ht, origin, g2w, seg_a + mid[:, None] * (seg_b - seg_a), p.max_range_m)
-            t_in = np.where(open_end & ok, mid, t_in)
-            t_out = np.where(open_end & ~ok, mid, t_out)
-        ends = seg_a + t_in[:, None] * (seg_b - seg_a)
-        return [(ends[2 * r], ends[2 * r + 1]) for r in range(len(ends) // 2)]
+            forward = qa[0] + mid * qd[0]
+            ok = forward > 1e-9
+            if ok:
+                px = cx - f * (qa[1] + mid * qd[1]) / forward
+                py = cy - f * (qa[2] + mid * qd[2]) / forward
+                ok = (-0.5 <= px <= w - 0.5 and -0.5 <= py <= h - 0.5
+                      and math.hypot(ax + mid * d[0], ay + mid * d[1]) <= max_range)
+            if ok and rays:  # as _unblocked_many: the first opaque geom lies beyond the point
+                vx, vy, vz = a[0] + mid * d[0] - o0, a[1] + mid * d[1] - o1, a[2] + mid * d[2] - o2
+                dist = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if dist >= 1e-9:
+                    vec[0], vec[1], vec[2] = vx / dist, vy / dist, vz / dist
+                    hit = mujoco.mj_ray(m, data, origin, vec, OPAQUE, 1, self.head_body, gid)
+                    ok = gid[0] < 0 or hit >= dist - 1e-6
+            if ok:
+                t_in = mid
+            else:
+                t_out = mid
+        return t_in
 
-    def _line(self, ht, origin, w2g, u, n) -> dict:
+    def _ground_pix(self, fr: _Frame, gx: float, gy: float, scale: float) -> tuple[float, float]:
+        """Pixel of a ground-frame point on the ground (z = 0)."""
+        return fr.pix1(*fr.world(gx, gy), 0.0, scale)
+
+    def _line(self, fr: _Frame, u, n) -> dict:
         p = self.params.line
         out = empty_line()
         found = []  # (true ground end 1, end 2)
-        runs = self._visible_runs(ht, origin, w2g, p)
+        runs = self._visible_runs(fr, p)
         if runs:
-            e = np.array(runs)  # (n, 2 ends, 2)
-            px, py = ht.pixel_of(e[:, :, 0], e[:, :, 1], 0.0, SCALE_A)
-            long_enough = np.hypot(px[:, 1] - px[:, 0], py[:, 1] - py[:, 0]) >= \
-                p.min_length_px * ht.size_px(SCALE_A)[0] / 320
-            found = [run for run, ok in zip(runs, long_enough) if ok]
-        found.sort(key=lambda e: -float(np.linalg.norm(e[1] - e[0])))  # longest first, as detect_lines
+            min_len = p.min_length_px * (fr.W / SCALE_A) / 320
+            for e1, e2 in runs:
+                x1, y1 = self._ground_pix(fr, *e1, SCALE_A)
+                x2, y2 = self._ground_pix(fr, *e2, SCALE_A)
+                if math.hypot(x2 - x1, y2 - y1) >= min_len:  # NaN (behind the camera) is not
+                    found.append((e1, e2, (x1, y1), (x2, y2)))
+        found.sort(key=lambda e: -math.sqrt((e[1][0] - e[0][0]) ** 2 + (e[1][1] - e[0][1]) ** 2))  # longest first, as detect_lines
         lines = []
-        for rank, (e1, e2) in enumerate(found[:MAX_LINES]):
+        for rank, (e1, e2, p1, p2) in enumerate(found[:MAX_LINES]):
             near = min(math.hypot(*e1), math.hypot(*e2))
             if u[rank] < p.miss_probability(near):
                 continue
-            v1 = self._noisy(p, float(e1[0]), float(e1[1]), n[4 * rank], n[4 * rank + 1])[:2]
-            v2 = self._noisy(p, float(e2[0]), float(e2[1]), n[4 * rank + 2], n[4 * rank + 3])[:2]
-            lines.append((v1, v2, e1, e2))
+            v1 = self._noisy(p, e1[0], e1[1], n[4 * rank], n[4 * rank + 1])[:2]
+            v2 = self._noisy(p, e2[0], e2[1], n[4 * rank + 2], n[4 * rank + 3])[:2]
+            lines.append((v1, v2, p1, p2))
         if not found and u[MAX_LINES] < p.false_positive_rate:
-            spot = self._random_ground(ht, u[MAX_LINES + 1], u[MAX_LINES + 2], 0.0, p.max_range_m)
+            spot = self._random_ground(fr.ht, u[MAX_LINES + 1], u[MAX_LINES + 2], 0.0, p.max_range_m)
             if spot is not None:
                 ang = math.pi * u[MAX_LINES + 3]
-                d = 0.5 * p.false_length_m * np.array([math.cos(ang), math.sin(ang)])
-                e1, e2 = np.array(spot) - d, np.array(spot) + d
-                lines.append((tuple(e1), tuple(e2), e1, e2))
+                dx, dy = 0.5 * p.false_length_m * math.cos(ang), 0.5 * p.false_length_m * math.sin(ang)
+                e1, e2 = (spot[0] - dx, spot[1] - dy), (spot[0] + dx, spot[1] + dy)
+                lines.append((e1, e2, self._ground_pix(fr, *e1, SCALE_A), self._ground_pix(fr, *e2, SCALE_A)))
         if not lines:
             return out
         lines.sort(key=lambda ln: -math.hypot(ln[1][0] - ln[0][0], ln[1][1] - ln[0][1]))
         out.update(detect=1.0, nLines=float(len(lines)))
-        for i, (v1, v2, e1, e2) in enumerate(lines):
-            p1 = ht.pixel_of(e1[0], e1[1], 0.0, SCALE_A)
-            p2 = ht.pixel_of(e2[0], e2[1], 0.0, SCALE_A)
+        for i, (v1, v2, p1, p2) in enumerate(lines):
             out["v1x"][i], out["v1y"][i], out["v2x"][i], out["v2y"][i] = v1[0], v1[1], v2[0], v2[1]
-            out["endpoint11"][i], out["endpoint12"][i] = float(p1[0]), float(p1[1])
-            out["endpoint21"][i], out["endpoint22"][i] = float(p2[0]), float(p2[1])
+            out["endpoint11"][i], out["endpoint12"][i] = p1
+            out["endpoint21"][i], out["endpoint22"][i] = p2
             out["lengths"][i] = math.hypot(v2[0] - v1[0], v2[1] - v1[1])
             out["angles"][i] = _line_angle(v2[0] - v1[0], v2[1] - v1[1])
         v1, v2 = lines[0][0], lines[0][1]
@@ -722,46 +975,42 @@ class OracleSource:
         out["angle"] = out["angles"][0]
         return out
 
-    def _spot_image(self, ht, x, y) -> tuple[list[float], list[float], float]:
+    def _spot_image(self, fr: _Frame, x: float, y: float) -> tuple[list[float], list[float], float]:
         """(label B box x0, x1, y0, y1; label A centroid; width in label A px) of a mark at ground (x, y)."""
         h = self.spot_size / 2
-        xs = np.array([x - h, x + h, x, x])
-        ys = np.array([y, y, y - h, y + h])
-        bx, by = ht.pixel_of(xs, ys, 0.0, SCALE_A * SCALE_B)
-        ax, ay = ht.pixel_of(xs, ys, 0.0, SCALE_A)
-        cx, cy = ht.pixel_of(x, y, 0.0, SCALE_A)
-        width = float(max(ax.max() - ax.min(), ay.max() - ay.min()))
+        ground = ((x - h, y), (x + h, y), (x, y - h), (x, y + h), (x, y))  # the cross's arm ends, the centre
+        pts = np.array([[*fr.world(gx, gy), 0.0] for gx, gy in ground])
+        q = fr.cam(pts)
+        bx, by = fr.pix_q(q[:4], SCALE_A * SCALE_B)
+        ax, ay = fr.pix_q(q, SCALE_A)
+        width = float(max(ax[:4].max() - ax[:4].min(), ay[:4].max() - ay[:4].min()))
         return ([float(bx.min()), float(bx.max()), float(by.min()), float(by.max())],
-                [float(cx), float(cy)], width)
+                [float(ax[4]), float(ay[4])], width)
 
-    def _spot(self, ht, origin, w2g, u, n) -> dict:
+    def _spot(self, fr: _Frame, u, n) -> dict:
         p = self.params.spot
         out = empty_spot()
-        h = self.spot_size / 2
         best = None  # the nearest mark seen
-        for sx, sy in self.spots:
-            g = w2g[:3, :3] @ np.array([sx, sy, 0.0]) + w2g[:3, 3]
-            r = math.hypot(g[0], g[1])
+        for (sx, sy), pts in zip(self.spots, self._spot_pts):
+            gx, gy = fr.ground(sx, sy)
+            r = math.hypot(gx, gy)
             if r > p.max_range_m or (best is not None and r >= best[0]):
                 continue
-            _, _, width = self._spot_image(ht, g[0], g[1])
+            _, _, width = self._spot_image(fr, gx, gy)
             if not (np.isfinite(width) and width >= p.min_size_px):
                 continue
-            pts = np.array([[sx + dx, sy + dy, self.line_z]
-                            for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))])
-            share, _ = self._seen(ht, origin, w2g, pts, ())
-            if share >= self.params.visibility.min_visible_fraction:
-                best = (r, float(g[0]), float(g[1]))
+            if fr.share(pts, ()) >= self.params.visibility.min_visible_fraction:
+                best = (r, gx, gy)
         if best is not None and u[0] >= p.miss_probability(best[0]):
             x_true, y_true = best[1], best[2]
             x, y, _ = self._noisy(p, x_true, y_true, n[0], n[1])
         elif best is None and u[1] < p.false_positive_rate:
-            spot = self._random_ground(ht, u[2], u[3], 0.0, p.max_range_m)
+            spot = self._random_ground(fr.ht, u[2], u[3], 0.0, p.max_range_m)
             if spot is None:
                 return out
             x_true, y_true = x, y = spot
         else:
             return out
-        box, centroid, _ = self._spot_image(ht, x_true, y_true)
+        box, centroid, _ = self._spot_image(fr, x_true, y_true)
         out.update(detect=1.0, color=float(Label.WHITE), v=[x, y, 0.0, 1.0], bboxB=box, centroid=centroid)
         return out
