@@ -193,6 +193,21 @@ def leg_targets_in_torso(torso_in_world: np.ndarray, left_in_world: np.ndarray,
     return inv @ left_in_world, inv @ right_in_world
 
 
+def foot_in_torso(torso_x: float, torso_y: float, torso_z: float, torso_pitch: float, torso_yaw: float,
+                  foot_x: float, foot_y: float, foot_z: float, foot_yaw: float) -> np.ndarray:
+    """A flat foot's pose (x, y, z, yaw) in a torso frame pose6(x, y, z, 0, pitch, yaw): the walk's
+    leg targets, i.e. leg_targets_in_torso of two pose6's, on plain floats (it runs at 100 Hz)."""
+    ca, sa = math.cos(torso_yaw), math.sin(torso_yaw)
+    cb, sb = math.cos(torso_pitch), math.sin(torso_pitch)
+    cd, sd = math.cos(foot_yaw - torso_yaw), math.sin(foot_yaw - torso_yaw)
+    dx, dy, dz = foot_x - torso_x, foot_y - torso_y, foot_z - torso_z
+    # Rt = Rz(yaw)·Ry(pitch); the foot's rotation Rtᵀ·Rz(foot yaw) and position Rtᵀ·(p_foot − p_torso)
+    return np.array([[cb * cd, -cb * sd, -sb, ca * cb * dx + sa * cb * dy - sb * dz],
+                     [sd, cd, 0.0, -sa * dx + ca * dy],
+                     [sb * cd, -sb * sd, cb, ca * sb * dx + sa * sb * dy + cb * dz],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
 def rigid_inverse(t: np.ndarray) -> np.ndarray:
     """Inverse of a rotation-and-translation transform (cheaper and exacter than a general inverse)."""
     out = np.eye(4)

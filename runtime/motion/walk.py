@@ -512,10 +512,12 @@ class Walk:
     def _leg_ik(self, u_torso, u_left, u_right, z_left, z_right, support: str):
         g = self.p.geometry
         torso = pose_global((-g.footX + self.kick_x_comp, 0.0, 0.0), u_torso)
-        t_torso = K.pose6(torso[0], torso[1], g.bodyHeight, 0.0, g.bodyTilt * DEG, torso[2])
-        t_left = K.pose6(u_left[0], u_left[1], z_left, 0.0, 0.0, u_left[2])
-        t_right = K.pose6(u_right[0], u_right[1], z_right, 0.0, 0.0, u_right[2])
-        left_in_torso, right_in_torso = K.leg_targets_in_torso(t_torso, t_left, t_right)
+        tx, ty, ta = float(torso[0]), float(torso[1]), float(torso[2])
+        tilt = g.bodyTilt * DEG
+        left_in_torso = K.foot_in_torso(tx, ty, g.bodyHeight, tilt, ta, float(u_left[0]), float(u_left[1]),
+                                        float(z_left), float(u_left[2]))
+        right_in_torso = K.foot_in_torso(tx, ty, g.bodyHeight, tilt, ta, float(u_right[0]), float(u_right[1]),
+                                         float(z_right), float(u_right[2]))
         return K.inverse_legs(left_in_torso, right_in_torso, support)
 
     def _arm_pose(self) -> tuple[np.ndarray, np.ndarray]:

@@ -90,3 +90,14 @@ def test_unreachable_target_is_clamped_not_nan():
     q_l, q_r = K.inverse_legs(far, K.pose6(0.0, -0.05, -0.3), "L")
     assert np.all(np.isfinite(q_l)) and np.all(np.isfinite(q_r))
     assert abs(q_l[3]) < 1e-3  # stretched knee
+
+
+def test_foot_in_torso_equals_the_pose6_chain():
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        tx, ty, tz, pitch, yaw, fx, fy, fz, fyaw = rng.uniform(-1.0, 1.0, 9)
+        torso = K.pose6(tx, ty, tz, 0.0, pitch, yaw)
+        foot = K.pose6(fx, fy, fz, 0.0, 0.0, fyaw)
+        expected, _ = K.leg_targets_in_torso(torso, foot, foot)
+        got = K.foot_in_torso(tx, ty, tz, pitch, yaw, fx, fy, fz, fyaw)
+        assert np.allclose(got, expected, atol=1e-12), (got, expected)
