@@ -198,9 +198,13 @@ class HeadTransform:
         names = ("TL", "TR", "BL", "BR", "C")
         px = np.array([-0.5, w - 0.5, -0.5, w - 0.5, cx])
         py = np.array([-0.5, -0.5, h - 0.5, h - 0.5, cy])
-        gx, gy = self.project(px, py, 0.0, scale)
         c = self.camera_in_ground[:3, 3]
         d = self.rays(px, py, scale)
+        # the rays' ground points, as `project` (which would compute the rays again) finds them
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (0.0 - c[2]) / d[:, 2]
+        t = np.where(t > 0, t, np.nan)
+        gx, gy = c[0] + t * d[:, 0], c[1] + t * d[:, 1]
         horizontal = np.hypot(d[:, 0], d[:, 1])
         far = ~np.isfinite(gx) | (np.hypot(gx - c[0], gy - c[1]) > max_range_m)
         with np.errstate(divide="ignore", invalid="ignore"):
