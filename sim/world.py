@@ -419,14 +419,23 @@ class World:
                 m.actuator_gainprm[act, 0] = kp
                 m.actuator_biasprm[act, 1] = -kp
                 m.actuator_biasprm[act, 2] = -kv
-                if k < len(phases) - 1:
-                    mujoco.mj_step(m, d, nstep=nsub)
+                # sensors (100 sonar rays, IMU) are read once per tick, after the last substep: computing
+                # them only in that substep gives the same readings at a third less physics time (sensors
+                # never feed back into the dynamics)
+                last = k == len(phases) - 1
+                quiet = nsub - 1 if last else nsub
+                if quiet:
+                    flags = m.opt.disableflags
+                    m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
+                    try:
+                        mujoco.mj_step(m, d, nstep=quiet)
+                    finally:
+                        m.opt.disableflags = flags
+                if not last:
                     continue
                 # the tick's last substep on its own, its starting state kept: a restore replays it,
                 # so everything mj_step leaves in MjData (positions of the step's start, contacts,
                 # forces) is as it was, not what an mj_forward of the end state would compute
-                if nsub > 1:
-                    mujoco.mj_step(m, d, nstep=nsub - 1)
                 mujoco.mj_getState(m, d, self._last_substep, mujoco.mjtState.mjSTATE_INTEGRATION)
                 self._stepped = True
                 mujoco.mj_step(m, d)
