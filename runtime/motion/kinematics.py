@@ -75,8 +75,6 @@ def hip_position(side: str) -> np.ndarray:
     return np.array([0.0, _side_sign(side) * HIP_OFFSET_Y_M, -HIP_OFFSET_Z_M])
 
 
-_HIP = {"L": hip_position("L"), "R": hip_position("R")}  # constants of the 100 Hz IK (never mutated)
-_TILT_INV = {"L": rot_x(-_HYP_TILT_RAD["L"]), "R": rot_x(-_HYP_TILT_RAD["R"])}
 
 
 def sole_corners(side: str) -> np.ndarray:
@@ -111,12 +109,23 @@ def forward_leg(side: str, q) -> np.ndarray:
     return transform(rot, pos)
 
 
-def _in_hip_frame(side: str, foot_in_torso: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ankle position and foot rotation in the tilted hip frame (HipYawPitch axis = ∓z)."""
-    tilt_inv = _TILT_INV[side]
-    rot = tilt_inv @ foot_in_torso[:3, :3]
-    ankle = foot_in_torso[:3, 3] + FOOT_HEIGHT_M * foot_in_torso[:3, 2]  # R @ (0, 0, h)
-    return tilt_inv @ (ankle - _HIP[side]), rot
+# cos, sin of -tilt: the rows of Rx(-tilt), the hip frame's rotation, as numbers (the IK runs at 100 Hz)
+_TILT_INV_CS = {side: (math.cos(-t), math.sin(-t)) for side, t in _HYP_TILT_RAD.items()}
+
+
+def _in_hip_frame(side: str, foot_in_torso) -> tuple[tuple[float, float, float], tuple]:
+    """Ankle position and foot rotation (rows) in the tilted hip frame (HipYawPitch axis = ∓z), on
+    plain floats: Rx(−tilt)·R and Rx(−tilt)·(p + R·(0, 0, h) − hip)."""
+    m = foot_in_torso.tolist() if isinstance(foot_in_torso, np.ndarray) else foot_in_torso
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = m[0], m[1], m[2]
+    c, s = _TILT_INV_CS[side]
+    h = FOOT_HEIGHT_M
+    hip_y = HIP_OFFSET_Y_M if side == "L" else -HIP_OFFSET_Y_M
+    ax, ay, az = px + h * r02, py + h * r12 - hip_y, pz + h * r22 + HIP_OFFSET_Z_M
+    ankle = (ax, c * ay - s * az, s * ay + c * az)
+    rot = ((r00, r01, r02), (c * r10 - s * r20, c * r11 - s * r21, c * r12 - s * r22),
+           (s * r10 + c * r20, s * r11 + c * r21, s * r12 + c * r22))
+    return ankle, rot
 
 
 def clamp(x: float, lo: float, hi: float) -> float:
@@ -131,49 +140,62 @@ def _knee_rad(dist_m: float) -> float:
     return math.pi - math.acos(cos_inner)
 
 
-def hip_yaw_pitch_for(side: str, foot_in_torso: np.ndarray) -> float:
+def hip_yaw_pitch_for(side: str, foot_in_torso) -> float:
     """The HipYawPitch angle that lets this leg reach `foot_in_torso` exactly (six-joint IK)."""
-    ankle, rot = _in_hip_frame(side, foot_in_torso)
-    # Hip seen from the ankle, in the foot frame: fixes knee, ankle pitch and ankle roll.
-    v = rot.T @ (-ankle)
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    (a0, a1, a2), ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)) = _in_hip_frame(side, foot_in_torso)
+    # Hip seen from the ankle, in the foot frame (Rᵀ·(−ankle)): fixes knee, ankle pitch and ankle roll.
+    vx = -(r00 * a0 + r10 * a1 + r20 * a2)
+    vy = -(r01 * a0 + r11 * a1 + r21 * a2)
+    vz = -(r02 * a0 + r12 * a1 + r22 * a2)
     knee = _knee_rad(math.sqrt(vx * vx + vy * vy + vz * vz))
     ankle_roll = math.atan2(vy, vz)
     # the shank-thigh pair seen from the ankle: angle between the hip direction and the tibia
     l1, l2 = THIGH_LENGTH_M, TIBIA_LENGTH_M
     w0, w1 = -l1 * math.sin(knee), l2 + l1 * math.cos(knee)  # hip in the tibia frame (x, z), from the ankle
     ankle_pitch = math.atan2(w0, w1) - math.atan2(vx, math.hypot(vy, vz))
-    # Hip rotation = foot rotation without the lower joints: Rz(yaw)·Rx(roll')·Ry(pitch).
-    hip_rot = rot @ rot_x(-ankle_roll) @ rot_y(-(knee + ankle_pitch))
-    yaw = math.atan2(-float(hip_rot[0, 1]), float(hip_rot[1, 1]))
+    # Hip rotation = foot rotation without the lower joints: R·Rx(−roll)·Ry(−(knee + pitch)) =
+    # Rz(yaw)·...; its column 1 is that of R·Rx(−roll) (Ry leaves y alone)
+    ca, sa = math.cos(-ankle_roll), math.sin(-ankle_roll)
+    h01, h11 = r01 * ca + r02 * sa, r11 * ca + r12 * sa
+    yaw = math.atan2(-h01, h11)
     return float(_HYP_SIGN[side] * yaw)
 
 
-def inverse_leg(side: str, foot_in_torso: np.ndarray, q_hyp: float) -> np.ndarray:
+def inverse_leg(side: str, foot_in_torso, q_hyp: float) -> np.ndarray:
     """Six joint angles of one leg with HipYawPitch fixed at `q_hyp`.
 
     The ankle position is reached exactly (three joints: hip roll, hip pitch, knee); the ankle
     joints then put the sole parallel to the target sole. With `q_hyp` from
     `hip_yaw_pitch_for` the whole pose is reached.
     """
-    ankle, rot = _in_hip_frame(side, foot_in_torso)
-    yaw_rot = rot_z(_HYP_SIGN[side] * q_hyp)
+    (a0, a1, a2), rot = _in_hip_frame(side, foot_in_torso)
+    q_hyp = float(q_hyp)
+    zc, zs = math.cos(_HYP_SIGN[side] * q_hyp), math.sin(_HYP_SIGN[side] * q_hyp)
     tilt = _HYP_TILT_RAD[side]
-    # Below the HipYawPitch joint the chain is Rx(hip roll − tilt)·Ry(hip pitch)·...
-    p = yaw_rot.T @ ankle
-    px, py, pz = float(p[0]), float(p[1]), float(p[2])
+    # Below the HipYawPitch joint the chain is Rx(hip roll − tilt)·Ry(hip pitch)·...; p = Rz(yaw)ᵀ·ankle
+    px, py, pz = zc * a0 + zs * a1, -zs * a0 + zc * a1, a2
     r_rel = math.atan2(py, -pz)
     hip_roll = r_rel + tilt
     knee = _knee_rad(math.sqrt(px * px + py * py + pz * pz))
-    # ankle in the hip-roll frame lies in its x-z plane
-    u = rot_x(-r_rel) @ p
+    # ankle in the hip-roll frame (Rx(−r_rel)·p) lies in its x-z plane
+    u0, u2 = px, math.sin(-r_rel) * py + math.cos(-r_rel) * pz
     l1, l2 = THIGH_LENGTH_M, TIBIA_LENGTH_M
     w0, w1 = -l2 * math.sin(knee), -l1 - l2 * math.cos(knee)  # ankle in the thigh frame (x, z)
-    hip_pitch = math.atan2(float(u[0]), float(u[2])) - math.atan2(w0, w1)
+    hip_pitch = math.atan2(u0, u2) - math.atan2(w0, w1)
     hip_pitch = (hip_pitch + math.pi) % (2 * math.pi) - math.pi
-    # remaining rotation for the ankle joints: Ry(ankle pitch)·Rx(ankle roll) ≈ rem; match the sole normal
-    rem = (yaw_rot @ rot_x(r_rel) @ rot_y(hip_pitch + knee)).T @ rot
-    n0, n1, n2 = float(rem[0, 2]), float(rem[1, 2]), float(rem[2, 2])
+    # remaining rotation for the ankle joints: Ry(ankle pitch)·Rx(ankle roll) ≈ Bᵀ·R with
+    # B = Rz(yaw)·Rx(r_rel)·Ry(hip pitch + knee); match the sole normal (column 2 of Bᵀ·R)
+    c1, s1 = math.cos(r_rel), math.sin(r_rel)
+    c2, s2 = math.cos(hip_pitch + knee), math.sin(hip_pitch + knee)
+    # C = Rz(yaw)·Rx(r_rel) = [[zc, -zs c1, zs s1], [zs, zc c1, -zc s1], [0, s1, c1]]
+    c00, c01, c02 = zc, -zs * c1, zs * s1
+    c10, c11, c12 = zs, zc * c1, -zc * s1
+    c21, c22 = s1, c1
+    k0, k1, k2 = rot[0][2], rot[1][2], rot[2][2]
+    # B = C·Ry: column 0 = C0·c2 − C2·s2, column 1 = C1, column 2 = C0·s2 + C2·c2
+    n0 = (c00 * c2 - c02 * s2) * k0 + (c10 * c2 - c12 * s2) * k1 + (-c22 * s2) * k2
+    n1 = c01 * k0 + c11 * k1 + c21 * k2
+    n2 = (c00 * s2 + c02 * c2) * k0 + (c10 * s2 + c12 * c2) * k1 + (c22 * c2) * k2
     ankle_roll = math.asin(clamp(-n1, -1.0, 1.0))
     ankle_pitch = math.atan2(n0, n2)
     return np.array([q_hyp, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll])
