@@ -58,6 +58,24 @@ def se2_interpolate(t: float, a, b) -> np.ndarray:
     return np.array([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), wrap(a[2] + t * wrap(b[2] - a[2]))])
 
 
+def _glob(rel, base) -> tuple[float, float, float]:
+    """pose_global on plain floats (the per-tick path)."""
+    c, s = math.cos(base[2]), math.sin(base[2])
+    return (base[0] + c * rel[0] - s * rel[1], base[1] + s * rel[0] + c * rel[1], wrap(base[2] + rel[2]))
+
+
+def _rel(pose, base) -> tuple[float, float, float]:
+    """pose_relative on plain floats."""
+    c, s = math.cos(base[2]), math.sin(base[2])
+    dx, dy = pose[0] - base[0], pose[1] - base[1]
+    return (c * dx + s * dy, -s * dx + c * dy, wrap(pose[2] - base[2]))
+
+
+def _lerp(t: float, a, b) -> tuple[float, float, float]:
+    """se2_interpolate on plain floats."""
+    return (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), wrap(a[2] + t * wrap(b[2] - a[2])))
+
+
 def clip_utf8(text: str, max_bytes: int) -> str:
     """`text` cut to at most `max_bytes` of UTF-8 (shm text fields are fixed-size byte arrays)."""
     return text.encode("utf-8")[:max_bytes].decode("utf-8", "ignore")
@@ -80,6 +98,8 @@ class Walk:
         self.table = blackboard["mcm.walk"] if blackboard is not None and "mcm.walk" in blackboard else None
         self.p = params if params is not None else load_walk_params()
         self._imu_gains: tuple = (None, ())
+        self._arms: tuple = (None, (), ())  # (geometry, left, right): _arm_floats
+        self._stiff: tuple = (None, {})  # (compensation, {swing_left: stiffness}): _stiffness
         self._pending: WalkParams | None = None
         self.params_version = 0
         self.params_rejected = 0
@@ -436,20 +456,21 @@ class Walk:
             self.zmp_coef[i] = (a_p, a_n)
             self.ramp_slopes[i] = (m1, m2)
 
-    def _zmp_com(self, ph: float) -> tuple[np.ndarray, np.ndarray]:
+    def _zmp_com(self, ph: float) -> tuple[list[float], list[float]]:
         """Planned COM and ZMP (x, y) at phase `ph` (UPenn zmp_com)."""
         tm = self.p.timing
         T = self.t_step
         t = ph * T
         t1, t2 = T * tm.phSingle1, T * tm.phSingle2
         tz = tm.tZmp
-        com = np.zeros(2)
-        zmp = np.zeros(2)
+        com = [0.0, 0.0]
+        zmp = [0.0, 0.0]
         et = math.exp(t / tz)
+        coef, slopes, support = self.zmp_coef.tolist(), self.ramp_slopes.tolist(), self.u_support.tolist()
         for i in range(2):
-            a_p, a_n = self.zmp_coef[i]
-            m1, m2 = self.ramp_slopes[i]
-            zs = self.u_support[i]
+            a_p, a_n = coef[i]
+            m1, m2 = slopes[i]
+            zs = support[i]
             x = zs + a_p * et + a_n / et
             z = zs
             if t < t1:
@@ -459,7 +480,7 @@ class Walk:
                 x += m2 * (t - t2) - tz * m2 * math.sinh((t - t2) / tz)
                 z += m2 * (t - t2)
             com[i], zmp[i] = x, z
-        return com, zmp
+        return com, zmp  # lists of floats
 
     # ---------------------------------------------------------------- per tick
     def _foot_phase(self, ph: float) -> tuple[float, float, float]:
@@ -481,38 +502,43 @@ class Walk:
             zf = 0.0
         z = p.geometry.stepHeight * self.height_factor * zf
         swing_left = self.support_leg == 1
-        start, end = (self.u_left1, self.u_left2) if swing_left else (self.u_right1, self.u_right2)
+        # the step plan as floats (numpy scalars make every product below several times slower)
+        l1, l2, r1, r2 = self.u_left1.tolist(), self.u_left2.tolist(), self.u_right1.tolist(), self.u_right2.tolist()
+        start, end = (l1, l2) if swing_left else (r1, r2)
         if self.step_kind == "front_kick":
             k = xf + (p.geometry.walkKickOvershoot - 1.0) * math.sin(math.pi * xf)
-            foot = se2_interpolate(k, start, end)
+            foot = _lerp(k, start, end)
         elif self.step_kind == "side_kick" and self.waypoint is not None:
+            waypoint = self.waypoint.tolist()
             if xf < 0.5:
                 # out first, then forward: the foot passes outside the ball (which lies ahead of it,
                 # inside), then sweeps inward
                 u = 2 * xf
-                rel = pose_relative(self.waypoint, start)
-                foot = pose_global((u * u * rel[0], min(1.0, 2 * u) * rel[1], u * rel[2]), start)
+                rel = _rel(waypoint, start)
+                foot = _glob((u * u * rel[0], min(1.0, 2 * u) * rel[1], u * rel[2]), start)
             else:
-                foot = se2_interpolate(2 * xf - 1.0, self.waypoint, end)
+                foot = _lerp(2 * xf - 1.0, waypoint, end)
         else:
-            foot = se2_interpolate(xf, start, end)
+            foot = _lerp(xf, start, end)
         if swing_left:
-            self.u_left, self.u_right, self.z_left, self.z_right = foot, self.u_right1.copy(), z, 0.0
+            left, right = foot, r1
+            self.u_left, self.u_right, self.z_left, self.z_right = np.array(foot), self.u_right1.copy(), z, 0.0
         else:
-            self.u_right, self.u_left, self.z_right, self.z_left = foot, self.u_left1.copy(), z, 0.0
-        com, self.zmp_now = self._zmp_com(ph)
-        yaw = se2_interpolate(ph, se2_interpolate(0.5, self.u_left1, self.u_right1),
-                              se2_interpolate(0.5, self.u_left2, self.u_right2))[2]
-        self.u_torso = np.array([com[0], com[1], yaw])
+            left, right = l1, foot
+            self.u_right, self.u_left, self.z_right, self.z_left = np.array(foot), self.u_left1.copy(), z, 0.0
+        com, zmp = self._zmp_com(ph)
+        self.zmp_now = np.array(zmp)
+        yaw = _lerp(ph, _lerp(0.5, l1, r1), _lerp(0.5, l2, r2))[2]
+        torso = (com[0], com[1], yaw)
+        self.u_torso = np.array(torso)
         # hip-roll compensation on the support hip, ramped in and out of single support
         ph_comp = min(1.0, s_single / 0.1, (1.0 - s_single) / 0.1)
         self.hip_roll_comp = ph_comp * p.compensation.hipRollCompensation * DEG
-        self._command(swing_left, ph_comp)
+        self._command(swing_left, ph_comp, torso, left, right)
 
     def _leg_ik(self, u_torso, u_left, u_right, z_left, z_right, support: str):
         g = self.p.geometry
-        torso = pose_global((-g.footX + self.kick_x_comp, 0.0, 0.0), u_torso)
-        tx, ty, ta = float(torso[0]), float(torso[1]), float(torso[2])
+        tx, ty, ta = _glob((-g.footX + self.kick_x_comp, 0.0, 0.0), [float(v) for v in u_torso])
         tilt = g.bodyTilt * DEG
         left_in_torso = K.foot_in_torso(tx, ty, g.bodyHeight, tilt, ta, float(u_left[0]), float(u_left[1]),
                                         float(z_left), float(u_left[2]))
@@ -526,12 +552,39 @@ class Walk:
         right = left * np.array([1.0, -1.0, -1.0, -1.0])
         return left, right
 
+    def _arm_floats(self) -> tuple[list[float], list[float]]:
+        """_arm_pose as lists, computed once per geometry (the arms are set every tick)."""
+        g = self.p.geometry
+        if self._arms[0] is not g:
+            left, right = self._arm_pose()
+            self._arms = (g, left.tolist(), right.tolist())
+        return list(self._arms[1]), list(self._arms[2])
+
+    def _stiffness(self, swing_left: bool | None) -> np.ndarray:
+        """The walk's stiffness vector (support legs, a swing leg, arms), made once per parameter
+        set and side (read-only: the body copies it). None: standing, both legs support."""
+        c = self.p.compensation
+        if self._stiff[0] is not c:
+            self._stiff = (c, {})
+        cache = self._stiff[1]
+        stiff = cache.get(swing_left)
+        if stiff is None:
+            stiff = np.full(NUM_JOINTS, c.hardnessArm)
+            if swing_left is None:
+                stiff[L_LEG] = stiff[R_LEG] = c.hardnessSupport
+            else:
+                stiff[L_LEG] = c.hardnessSwing if swing_left else c.hardnessSupport
+                stiff[R_LEG] = c.hardnessSupport if swing_left else c.hardnessSwing
+            stiff.flags.writeable = False
+            cache[swing_left] = stiff
+        return stiff
+
     def _gyro_feedback(self, support_yaw: float) -> None:
         imu = self.p.imu
         sensed = self.body.imu()
-        gyro = sensed.gyro_rad_s
+        gyro = sensed.gyro_rad_s.tolist()
         # roll/pitch rates about the support foot's axes
-        ya = wrap(support_yaw - self.u_torso[2])
+        ya = wrap(support_yaw - float(self.u_torso[2]))
         c, s = math.cos(ya), math.sin(ya)
         roll, pitch = c * gyro[0] + s * gyro[1], -s * gyro[0] + c * gyro[1]
         self.gyro_foot = np.array([roll, pitch])
@@ -547,18 +600,18 @@ class Walk:
             target = dead_zone((pitch if pitch_axis else roll) * gain, deadband, limit)
             shift[key] += alpha * (target - shift[key])
         # torso attitude (fused angle) on the support hip: keeps the torso upright against servo sag
-        angle = sensed.angle_rad
-        self.lean_step += angle
+        self.lean_step += sensed.angle_rad
+        angle = sensed.angle_rad.tolist()
         self.lean_ticks += 1
         lim = imu.angleFeedbackMax * DEG
         self.shift["hipPitchAngle"] = clip(imu.hipPitchAngleGain * (angle[1] - self.p.geometry.bodyTilt * DEG), -lim, lim)
         self.shift["hipRollAngle"] = clip(imu.hipRollAngleGain * angle[0], -lim, lim)
 
-    def _command(self, swing_left: bool, ph_comp: float) -> None:
+    def _command(self, swing_left: bool, ph_comp: float, torso, left, right) -> None:
+        """Joint commands for the torso and feet (the floats of u_torso, u_left, u_right)."""
         support = "R" if swing_left else "L"
-        q_l, q_r = self._leg_ik(self.u_torso, self.u_left, self.u_right, self.z_left, self.z_right, support)
-        support_u = self.u_right if swing_left else self.u_left
-        self._gyro_feedback(support_u[2])
+        q_l, q_r = self._leg_ik(torso, left, right, self.z_left, self.z_right, support)
+        self._gyro_feedback(right[2] if swing_left else left[2])
         sh = self.shift
         q_sup = q_r if swing_left else q_l
         sign = -1.0 if swing_left else 1.0  # hip-roll compensation leans toward the support side
@@ -567,11 +620,7 @@ class Walk:
         q_sup[3] += sh["kneeX"]
         q_sup[4] += sh["ankleX"]
         q_sup[5] += sh["ankleY"] + sign * ph_comp * self.p.compensation.ankleRollCompensation * DEG
-        c = self.p.compensation
-        stiff = np.full(NUM_JOINTS, c.hardnessArm)
-        stiff[L_LEG] = c.hardnessSwing if swing_left else c.hardnessSupport
-        stiff[R_LEG] = c.hardnessSupport if swing_left else c.hardnessSwing
-        self._send(q_l, q_r, stiff)
+        self._send(q_l, q_r, self._stiffness(swing_left))
 
     def _stand(self) -> None:
         """Not stepping: hold the current stance with the torso between the feet."""
@@ -585,16 +634,13 @@ class Walk:
                 q[2] += self.shift["hipPitchAngle"]
                 q[3] += self.shift["kneeX"]
                 q[4] += self.shift["ankleX"]
-        c = self.p.compensation
-        stiff = np.full(NUM_JOINTS, c.hardnessArm)
-        stiff[L_LEG] = stiff[R_LEG] = c.hardnessSupport
-        self._send(q_l, q_r, stiff)
+        self._send(q_l, q_r, self._stiffness(None))
 
     def _send(self, q_l: np.ndarray, q_r: np.ndarray, stiff: np.ndarray) -> None:
         q = self.body.joint_commands_rad()
         q[L_LEG], q[R_LEG] = q_l, q_r
         q[JOINT_INDEX["RHipYawPitch"]] = q_l[0]
-        arm_l, arm_r = self._arm_pose()
+        arm_l, arm_r = self._arm_floats()
         arm_l[0] += self.shift["armX"]
         arm_r[0] += self.shift["armX"]
         arm_l[1] = max(arm_l[1] + self.shift["armY"], 8 * DEG)  # UPenn: shoulder roll at least 8 deg out
@@ -606,10 +652,11 @@ class Walk:
     def _odometry(self) -> None:
         """Feet-midpoint odometry (UPenn mcm.get_odometry), each increment scaled by odomScale."""
         c = self.p.compensation
-        u_foot = se2_interpolate(0.5, self.u_left, self.u_right)
-        delta = pose_relative(u_foot, self.u_foot) * np.array([c.odomScaleX, c.odomScaleY, c.odomScaleA])
-        self.odometry = pose_global(delta, self.odometry)
-        self.u_foot = u_foot
+        u_foot = _lerp(0.5, self.u_left.tolist(), self.u_right.tolist())
+        dx, dy, da = _rel(u_foot, self.u_foot.tolist())
+        delta = (dx * c.odomScaleX, dy * c.odomScaleY, da * c.odomScaleA)
+        self.odometry = np.array(_glob(delta, self.odometry.tolist()))
+        self.u_foot = np.array(u_foot)
 
     def _publish(self, t: float) -> None:
         if self.table is None:
@@ -620,7 +667,7 @@ class Walk:
             "time": t, "active": float(self._active), "stopRequest": float(self.stop_request),
             "tStep": self.t_step, "bodyHeight": g.bodyHeight, "stepHeight": g.stepHeight, "footY": g.footY,
             "supportX": s.supportX, "supportY": s.supportY, "kickXComp": self.kick_x_comp,
-            "bodyOffset": pose_relative(self.u_torso, self.u_foot),
+            "bodyOffset": _rel(self.u_torso.tolist(), self.u_foot.tolist()),
             "uLeft": self.u_left, "uRight": self.u_right, "uTorso": self.u_torso, "uSupport": self.u_support,
             "uTorso1": self.u_torso1, "uTorso2": self.u_torso2,
             "zmp": self.zmp_now, "com": self.u_torso[:2], "zLeft": self.z_left, "zRight": self.z_right,
@@ -633,7 +680,7 @@ class Walk:
             "hipRollComp": self.hip_roll_comp * (1.0 if self.support_leg == 0 else -1.0),
             "supportMod": self.support_mod, "stepAdjust": self.step_adjust, "kickType": float(self.kick_type), "kickStep": float(self.kick_step),
             "uFoot": self.u_foot, "odometry": self.odometry,
-            "odomScale": np.array([c.odomScaleX, c.odomScaleY, c.odomScaleA]),
+            "odomScale": (c.odomScaleX, c.odomScaleY, c.odomScaleA),
             "paramsVersion": float(self.params_version), "paramsPending": float(self._pending is not None),
             "paramsRejected": float(self.params_rejected), "paramsMessage": clip_utf8(self.params_message, 160),
         })
