@@ -18,6 +18,7 @@ from sim.game import Game
 from sim.oracle import OracleSource
 from sim.world import TICK_S
 
+QUICK = {"seconds": 0.5, "ready_s": 0.5}  # tests/server/test_bench_faults.py
 
 def run(seconds: float = 10.0, ready_s: float = 10.0) -> str:
     """Time `seconds` of playing of the 10-robot oracle game (after `ready_s` of ready)."""

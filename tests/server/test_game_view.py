@@ -4,7 +4,6 @@ event feed, each robot's team-mate view from wcm.team (or "no team play" without
 from __future__ import annotations
 
 import json
-import types
 import uuid
 
 import pytest
@@ -91,7 +90,7 @@ def test_playing_a_penalty_and_a_goal_reach_scoreboard_robots_and_feed(session, 
     r = robot(st, "red3")
     assert r["penalty"] == 2 and r["penalty_name"] == "player pushing" and r["penalty_left_s"] == pytest.approx(30, abs=0.1)
     assert next(t for t in st["scoreboard"]["teams"] if t["team"] == "red")["penalised"] == 1
-    assert st["event_source"] == "session"
+    assert st["event_source"] == "game"  # the session runs a sim.game.Game
     pen = [e for e in st["events"] if e["kind"] == "penalty"]
     assert pen and "red3 penalised" in pen[-1]["message"]
     assert [e["message"].split()[1].rstrip(",") for e in st["events"] if e["kind"] == "state"][-3:] == \
@@ -157,15 +156,15 @@ def test_team_mate_view_from_wcm_team(session, view):
 
 
 def test_events_of_a_game_win_over_the_session_log(session, view):
+    session.step(1)  # a new frame: the view builds its state afresh
     t = session.frame.time_s
-    fake = types.SimpleNamespace(events=[
+    real = session.game.events
+    session.game.events = [
         GameEvent(t, "goal", "goal for red: red2 shot it over the line", team="red", robot="red2"),
         GameEvent(t, "gamecontroller", "GameController: goal for red (blue 1 : 1 red); ready, kick-off blue"),
         GameEvent(t, "flip", "blue2 flipped back by the goalie's ball", team="blue", robot="blue2"),
-        GameEvent(t, "gamecontroller", "GameController: red1 penalised: 4 inactive player", robot="red1")])
-    session.game = fake
+        GameEvent(t, "gamecontroller", "GameController: red1 penalised: 4 inactive player", robot="red1")]
     try:
-        session.step(1)
         st = view.state()
         assert st["event_source"] == "game" and st["events_total"] == 4
         # the GameController's line of the referee's goal is not shown twice
@@ -175,7 +174,7 @@ def test_events_of_a_game_win_over_the_session_log(session, view):
         assert st["events"][0]["kind"] == "crash" and st["events"][-1]["robot"] == "red1"
         assert st["events"][1]["team"] == "red"
     finally:
-        del session.game
+        session.game.events = real
 
 
 def test_classify_and_role_rules():
