@@ -96,17 +96,46 @@ def _hyp_rotation(side: str, q_hyp: float) -> np.ndarray:
     return rot_x(t) @ rot_z(_HYP_SIGN[side] * q_hyp) @ rot_x(-t)
 
 
+def _mm3(a, b) -> tuple:
+    """3x3 product on row tuples (numpy's per-call cost is ~20x a 3x3 product's arithmetic)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
+    return ((a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22),
+            (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22),
+            (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22))
+
+
+def _rx3(a: float) -> tuple:
+    c, s = math.cos(a), math.sin(a)
+    return ((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c))
+
+
+def _ry3(a: float) -> tuple:
+    c, s = math.cos(a), math.sin(a)
+    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
+
+
+def _rz3(a: float) -> tuple:
+    c, s = math.cos(a), math.sin(a)
+    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+
+
 def forward_leg(side: str, q) -> np.ndarray:
-    """Foot pose in the torso frame for one leg's six joint angles."""
+    """Foot pose in the torso frame for one leg's six joint angles (on floats: vision and the head
+    FSM call it every frame)."""
     q0, q1, q2, q3, q4, q5 = (float(v) for v in q)
-    _side_sign(side)
-    rot = _hyp_rotation(side, q0) @ rot_x(q1) @ rot_y(q2)
-    pos = hip_position(side) + rot @ np.array([0.0, 0.0, -THIGH_LENGTH_M])
-    rot = rot @ rot_y(q3)
-    pos = pos + rot @ np.array([0.0, 0.0, -TIBIA_LENGTH_M])
-    rot = rot @ rot_y(q4) @ rot_x(q5)
-    pos = pos + rot @ np.array([0.0, 0.0, -FOOT_HEIGHT_M])
-    return transform(rot, pos)
+    sign = _side_sign(side)
+    t = _HYP_TILT_RAD[side]
+    rot = _mm3(_mm3(_mm3(_mm3(_rx3(t), _rz3(_HYP_SIGN[side] * q0)), _rx3(-t)), _rx3(q1)), _ry3(q2))
+    # pos += rot·(0, 0, −length): minus length times rot's column 2
+    px, py, pz = -THIGH_LENGTH_M * rot[0][2], sign * HIP_OFFSET_Y_M - THIGH_LENGTH_M * rot[1][2], \
+        -HIP_OFFSET_Z_M - THIGH_LENGTH_M * rot[2][2]
+    rot = _mm3(rot, _ry3(q3))
+    px, py, pz = px - TIBIA_LENGTH_M * rot[0][2], py - TIBIA_LENGTH_M * rot[1][2], pz - TIBIA_LENGTH_M * rot[2][2]
+    rot = _mm3(_mm3(rot, _ry3(q4)), _rx3(q5))
+    px, py, pz = px - FOOT_HEIGHT_M * rot[0][2], py - FOOT_HEIGHT_M * rot[1][2], pz - FOOT_HEIGHT_M * rot[2][2]
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
+    return np.array([[r00, r01, r02, px], [r10, r11, r12, py], [r20, r21, r22, pz], [0.0, 0.0, 0.0, 1.0]])
 
 
 # cos, sin of -tilt: the rows of Rx(-tilt), the hip frame's rotation, as numbers (the IK runs at 100 Hz)
@@ -201,9 +230,10 @@ def inverse_leg(side: str, foot_in_torso, q_hyp: float) -> np.ndarray:
     return np.array([q_hyp, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll])
 
 
-def inverse_legs(left_foot_in_torso: np.ndarray, right_foot_in_torso: np.ndarray,
+def inverse_legs(left_foot_in_torso, right_foot_in_torso,
                  support: str = "L") -> tuple[np.ndarray, np.ndarray]:
-    """Both legs' joints; HipYawPitch is solved on the `support` leg ('L' or 'R') and shared."""
+    """Both legs' joints (targets: 4x4 arrays or foot_in_torso_rows); HipYawPitch is solved on the
+    `support` leg ('L' or 'R') and shared."""
     target = left_foot_in_torso if support == "L" else right_foot_in_torso
     q_hyp = hip_yaw_pitch_for(support, target)
     return inverse_leg("L", left_foot_in_torso, q_hyp), inverse_leg("R", right_foot_in_torso, q_hyp)
@@ -219,15 +249,21 @@ def foot_in_torso(torso_x: float, torso_y: float, torso_z: float, torso_pitch: f
                   foot_x: float, foot_y: float, foot_z: float, foot_yaw: float) -> np.ndarray:
     """A flat foot's pose (x, y, z, yaw) in a torso frame pose6(x, y, z, 0, pitch, yaw): the walk's
     leg targets, i.e. leg_targets_in_torso of two pose6's, on plain floats (it runs at 100 Hz)."""
+    return np.array(foot_in_torso_rows(torso_x, torso_y, torso_z, torso_pitch, torso_yaw,
+                                       foot_x, foot_y, foot_z, foot_yaw) + ((0.0, 0.0, 0.0, 1.0),))
+
+
+def foot_in_torso_rows(torso_x: float, torso_y: float, torso_z: float, torso_pitch: float, torso_yaw: float,
+                       foot_x: float, foot_y: float, foot_z: float, foot_yaw: float) -> tuple:
+    """foot_in_torso's top three rows as tuples (what inverse_legs takes without a numpy round trip)."""
     ca, sa = math.cos(torso_yaw), math.sin(torso_yaw)
     cb, sb = math.cos(torso_pitch), math.sin(torso_pitch)
     cd, sd = math.cos(foot_yaw - torso_yaw), math.sin(foot_yaw - torso_yaw)
     dx, dy, dz = foot_x - torso_x, foot_y - torso_y, foot_z - torso_z
     # Rt = Rz(yaw)·Ry(pitch); the foot's rotation Rtᵀ·Rz(foot yaw) and position Rtᵀ·(p_foot − p_torso)
-    return np.array([[cb * cd, -cb * sd, -sb, ca * cb * dx + sa * cb * dy - sb * dz],
-                     [sd, cd, 0.0, -sa * dx + ca * dy],
-                     [sb * cd, -sb * sd, cb, ca * sb * dx + sa * sb * dy + cb * dz],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return ((cb * cd, -cb * sd, -sb, ca * cb * dx + sa * cb * dy - sb * dz),
+            (sd, cd, 0.0, -sa * dx + ca * dy),
+            (sb * cd, -sb * sd, cb, ca * sb * dx + sa * sb * dy + cb * dz))
 
 
 def rigid_inverse(t: np.ndarray) -> np.ndarray:

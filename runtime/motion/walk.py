@@ -540,10 +540,10 @@ class Walk:
         g = self.p.geometry
         tx, ty, ta = _glob((-g.footX + self.kick_x_comp, 0.0, 0.0), [float(v) for v in u_torso])
         tilt = g.bodyTilt * DEG
-        left_in_torso = K.foot_in_torso(tx, ty, g.bodyHeight, tilt, ta, float(u_left[0]), float(u_left[1]),
-                                        float(z_left), float(u_left[2]))
-        right_in_torso = K.foot_in_torso(tx, ty, g.bodyHeight, tilt, ta, float(u_right[0]), float(u_right[1]),
-                                         float(z_right), float(u_right[2]))
+        left_in_torso = K.foot_in_torso_rows(tx, ty, g.bodyHeight, tilt, ta, float(u_left[0]), float(u_left[1]),
+                                             float(z_left), float(u_left[2]))
+        right_in_torso = K.foot_in_torso_rows(tx, ty, g.bodyHeight, tilt, ta, float(u_right[0]), float(u_right[1]),
+                                              float(z_right), float(u_right[2]))
         return K.inverse_legs(left_in_torso, right_in_torso, support)
 
     def _arm_pose(self) -> tuple[np.ndarray, np.ndarray]:
