@@ -32,6 +32,7 @@ import mmap
 import os
 import re
 import struct
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -304,6 +305,11 @@ class TableWriter:
         }
         self._fields = {f.name: f for f in schema.fields}
         self._text = frozenset(f.name for f in schema.fields if f.is_text)  # precomputed: hot path
+        # float64 scalars are most of what the 100 Hz loop writes: a float goes straight into the block
+        # as a double (half the cost of a numpy 0-d assignment); fields are 8-byte aligned
+        self._doubles = self._data[:len(self._data) // 8 * 8].cast("d")
+        self._f8_index = {f.name: schema.offsets[f.name] // 8 for f in schema.fields
+                          if f.dtype == "<f8" and not f.shape and sys.byteorder == "little"}  # "d" is native
         self._decode = _Decoder(schema)
         self._depth = 0
         self._section = _Section(self)
@@ -397,14 +403,20 @@ class TableWriter:
         the fields before it in `values` were written."""
         if self.closed:
             raise ShmError(f"writer of {self.name} is closed")
-        views, fields, text = self._views, self._fields, self._text
-        for key in values:
-            if key not in views:
-                raise KeyError(f"table {self.schema.key} has no field {key!r}; "
-                               f"fields: {', '.join(self.schema.field_names)}")
+        views, fields, text, doubles, f8 = self._views, self._fields, self._text, self._doubles, self._f8_index
+        if not values.keys() <= views.keys():  # one set operation; the loop names the first unknown field
+            for key in values:
+                if key not in views:
+                    raise KeyError(f"table {self.schema.key} has no field {key!r}; "
+                                   f"fields: {', '.join(self.schema.field_names)}")
         self._begin()
         try:
             for key, value in values.items():
+                if type(value) is float:
+                    i = f8.get(key)
+                    if i is not None:
+                        doubles[i] = value
+                        continue
                 if key in text:
                     value = _encode(fields[key], value)
                 views[key][...] = value
@@ -459,6 +471,7 @@ class TableWriter:
             except FileNotFoundError:
                 pass
         self._views.clear()
+        self._doubles.release()
         self._hdr.release()
         self._data.release()
         try:
