@@ -110,6 +110,7 @@ class UdpHub:
         self.on_return: list[ReturnCallback] = []
         self.closed = False
         self._sockets: dict[int, socket.socket] = {}   # bound port -> socket
+        self._named: dict[str, int] = {}               # listen(name=...) -> the port it got
         self._return_ports: set[int] = set()
         self._inboxes: dict[str, dict[int, deque]] = {}
         self._audience: dict[int, set[str]] = {}   # ports only some robots receive (team ports)
@@ -179,12 +180,23 @@ class UdpHub:
                 boxes[bound] = deque(maxlen=self.inbox_size)
         return bound
 
-    def listen(self, port: int, robots=None) -> int:
+    def listen(self, port: int, robots=None, name: str | None = None) -> int:
         """Open one more port (0: any free one); the bound number. Its datagrams go to every robot, or
         with `robots` (ids) only to those (a team's port: its players). Listening again on a port of
-        this hub adds the robots named."""
+        this hub adds the robots named. A `name` (e.g. "team blue") keeps the port for the hub's life:
+        listening again under that name gives the same port, also when it was a fallback for a busy
+        one (the next game on a session's hub uses the same ports, so its snapshots fit)."""
         if self.closed:
             raise RuntimeError("the UDP hub is closed")
+        if name is not None and name in self._named:
+            port = self._named[name]
+        elif name is not None:
+            try:
+                bound = self.listen(port, robots)
+            except PortInUse:
+                bound = self.listen(0, robots)
+            self._named[name] = bound
+            return bound
         if port and port in self._sockets:
             if robots is not None and port in self._audience:
                 self._audience[port].update(robots)

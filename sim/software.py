@@ -224,8 +224,6 @@ class InstalledSoftware:
         """The hub listens on each playing team's port (10000 + team number; if another program or
         game holds it, any free port: the number is not part of the game's result), for that team's
         robots only, with the scene's [network] impairment on it."""
-        from sim.network import PortInUse
-
         scene = self.world.scene
         ids = robots if robots is not None else self.world.robot_ids
         impairment = scene.network
@@ -235,10 +233,7 @@ class InstalledSoftware:
             if not mates:
                 continue
             wanted = self.team_params.port_base + self.teams[colour]
-            try:
-                port = self.network.listen(wanted, robots=mates)
-            except PortInUse:
-                port = self.network.listen(0, robots=mates)
+            port = self.network.listen(wanted, robots=mates, name=f"team {colour}")  # busy: a free one
             self.team_ports[colour] = port
             self.network.impair(port, None if impairment.perfect else impairment, rng)
 
