@@ -16,11 +16,23 @@ physics advances, then the tick listeners run (the referee looks at the world th
 The headless `touchline game`, the scenarios, `touchline bench game` and the dashboard's session all
 run games through here.
 
+Options (keywords, all with defaults that keep the old behaviour apart from the referee):
+- `referee`: None/True the automatic referee (sim/referee.py, configs/game/referee.toml) when there is
+  a GameController, False none, or a RefereeParams; `stats`: the statistics (sim/game_stats.py).
+  Both are tick listeners after physics; `game.touches` (who touched the ball) feeds both.
+- `opponent`: the red team: "ours" (the same software), "static" (no perception, no behaviour: it
+  stands at its kick-off positions all game, never called inactive) or "params:<path>" (our
+  software with another behaviour parameter set: a player.toml, or a folder with any of player.toml,
+  goalie.toml, head.toml; the rest from configs/behaviour).
+- `halves` (1 or 2), `half_s` (the GameController's half length), `ready_s`, `half_time_s`;
+  `perception` ("oracle" | "vision": every robot that perceives) and `seed` override the scene's.
+
 This is sim code, not robot software: it reads and writes no blackboard table.
 """
 from __future__ import annotations
 
 import dataclasses
+import math
 import socket
 from collections.abc import Callable
 from pathlib import Path
@@ -56,16 +68,114 @@ class SceneMismatch(ValueError):
     """A snapshot of another scene (or another set of robots) cannot be restored into this game."""
 
 
+OPPONENTS = ("ours", "static", "params:<path>")
+
+
+@dataclasses.dataclass(frozen=True)
+class TeamParams:
+    """A team's behaviour parameter sets (None: the configs/behaviour file); what Behaviour's
+    `params` takes (body_player, body_goalie and head pick their own set from it)."""
+    player: Any = None
+    goalie: Any = None
+    head: Any = None
+    source: str = ""
+
+
+def load_team_params(path: str | Path) -> TeamParams:
+    """A player.toml, or a folder with any of player.toml, goalie.toml, head.toml (ConfigError
+    names the file, key and range of a bad value)."""
+    from runtime.behaviour.goalie_params import load_goalie_params
+    from runtime.behaviour.head_params import load_head_params
+    from runtime.behaviour.params import load_player_params
+    from runtime.config import ConfigError
+
+    p = Path(path)
+    if p.is_dir():
+        files = {name: p / f"{name}.toml" for name in ("player", "goalie", "head")}
+        found = {k: v for k, v in files.items() if v.exists()}
+        if not found:
+            raise ConfigError(f"opponent parameters {p}: the folder has none of player.toml, goalie.toml, head.toml")
+        return TeamParams(player=load_player_params(found["player"]) if "player" in found else None,
+                          goalie=load_goalie_params(found["goalie"]) if "goalie" in found else None,
+                          head=load_head_params(found["head"]) if "head" in found else None, source=str(p))
+    if not p.exists():
+        raise ConfigError(f"opponent parameters {p}: no such file or folder (give a player.toml or a folder "
+                          "with player.toml / goalie.toml / head.toml)")
+    return TeamParams(player=load_player_params(p), source=str(p))
+
+
+def parse_opponent(opponent: str) -> tuple[str, TeamParams | None]:
+    """("ours" | "static" | "params", its parameters) from "ours", "static" or "params:<path>"."""
+    if opponent in ("ours", "static"):
+        return opponent, None
+    if opponent.startswith("params:") and len(opponent) > len("params:"):
+        return "params", load_team_params(opponent[len("params:"):])
+    raise ValueError(f"opponent must be one of {', '.join(OPPONENTS)}, got {opponent!r}")
+
+
+def game_scene(config: SceneConfig, *, opponent: str = "ours", perception: str | None = None,
+               seed: int | None = None) -> SceneConfig:
+    """The scene with the game options applied (a new SceneConfig; the file is not touched)."""
+    if perception is not None and perception not in ("oracle", "vision"):
+        raise ValueError(f"perception must be oracle or vision, got {perception!r}")
+    info = config.scene
+    update: dict[str, Any] = {}
+    if seed is not None:
+        update["seed"] = int(seed)
+    if perception is not None:
+        update["perception"] = perception
+    robots = list(config.robots)
+    if perception is not None:
+        robots = [r.model_copy(update={"perception": None}) if r.perception not in (None, "off") else r
+                  for r in robots]
+    if opponent == "static":
+        from runtime.world.params import load_localization_params
+
+        table = load_localization_params().kickoff_theirs
+        placed = []
+        for r in robots:
+            if r.team != "red":
+                placed.append(r)
+                continue
+            # its receiving team's set position, red's own-half frame rotated by 180 deg
+            pose = table[min(r.number, len(table)) - 1] if table else None
+            xya = (-pose.x, -pose.y, (pose.a_deg + 360.0) % 360.0 - 180.0) if pose else r.pose
+            placed.append(r.model_copy(update={"perception": "off", "behaviour": False, "pose": xya}))
+        robots = placed
+    if not update and robots == list(config.robots):
+        return config
+    return config.model_copy(update={"scene": info.model_copy(update=update), "robots": robots})
+
+
 class Game:
     def __init__(self, scene: str | Path | SceneConfig = "game", namespace: str | None = None, *,
                  protocol: int = 18, hub: UdpHub | None = None, gamecontroller: bool = True,
-                 gc_params=None, on_event: Callable[[GameEvent], None] | None = None):
+                 gc_params=None, on_event: Callable[[GameEvent], None] | None = None,
+                 referee=None, stats: bool = True, opponent: str = "ours", halves: int = 2,
+                 half_s: float | None = None, ready_s: float | None = None,
+                 half_time_s: float | None = None, perception: str | None = None, seed: int | None = None):
         """`hub`: an existing UdpHub to use (the dashboard keeps one for its whole session: the ports
         stay the same across scene loads); without one the game opens its own on free ports
         (so many headless games can run side by side) and closes it at the end."""
-        from sim.gamecontroller import BuiltinGameController
+        from sim.game_stats import GameStats
+        from sim.gamecontroller import BuiltinGameController, load_gamecontroller_params
+        from sim.referee import BallTouches, Referee, RefereeParams
 
+        if halves not in (1, 2):
+            raise ValueError(f"halves must be 1 or 2, got {halves!r}")
+        kind, team_params = parse_opponent(opponent)
         config = scene if isinstance(scene, SceneConfig) else load_scene(scene)
+        config = game_scene(config, opponent=kind, perception=perception, seed=seed)
+        self.opponent = opponent
+        self.halves = halves
+        gc_update = {k: v for k, v in (("half_s", half_s), ("ready_s", ready_s), ("half_time_s", half_time_s))
+                     if v is not None}
+        if gc_update:
+            base = gc_params or load_gamecontroller_params()
+            gc_params = base.model_validate({**base.model_dump(), **gc_update})
+        self.referee = None
+        self.stats = None
+        self.touches = None
         self.events: list[GameEvent] = []
         self.event_listeners: list[Callable[[GameEvent], None]] = [on_event] if on_event else []
         self.protocol = protocol
@@ -81,7 +191,10 @@ class Game:
             self.world = World(config)
             teams = {"blue": self.world.scene.teams.blue, "red": self.world.scene.teams.red}
             self.teams = teams
-            self.software = install_software(self.world, namespace, network=self.hub, teams=teams)
+            red_params = {p.robot_id: team_params for p in self.world.placements if p.team == "red"} \
+                if team_params is not None else None
+            self.software = install_software(self.world, namespace, network=self.hub, teams=teams,
+                                             behaviour_params=red_params)
             if gamecontroller:
                 self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 self.gc = BuiltinGameController(
@@ -91,6 +204,15 @@ class Game:
                     listen_returns=False)
                 self.hub.on_return.append(self._gc_return)
             self.world.before_tick.insert(0, self._before_tick)
+            self.touches = BallTouches(self.world)
+            if referee is None:
+                referee = self.gc is not None
+            if referee is not False and self.gc is not None:
+                params = referee if isinstance(referee, RefereeParams) else None
+                self.referee = Referee(self, params, halves=halves,
+                                       exempt_teams=("red",) if kind == "static" else ())
+            if stats:
+                self.stats = GameStats(self)
         except BaseException:
             self.close()
             raise
@@ -133,6 +255,41 @@ class Game:
     def run_for(self, seconds: float) -> None:
         self.world.step(max(0, round(seconds / TICK_S)))
 
+    @property
+    def over(self) -> bool:
+        """The referee has called the end of the game (the last half is finished)."""
+        return self.referee is not None and self.referee.over
+
+    def play(self, max_s: float | None = None, on_progress: Callable[["Game"], None] | None = None,
+             every_ticks: int = 100) -> None:
+        """Run until the referee ends the game (or `max_s` of simulated time), calling `on_progress`
+        every `every_ticks` ticks."""
+        if self.referee is None and max_s is None:
+            raise ValueError("without a referee the game never ends by itself: give max_s")
+        end = math.inf if max_s is None else self.time_s + max_s
+        while not self.over and self.time_s < end - 1e-9:
+            self.world.step(min(every_ticks, max(1, round((end - self.time_s) / TICK_S))) if end < math.inf
+                            else every_ticks)
+            if on_progress is not None:
+                on_progress(self)
+
+    def result(self) -> dict[str, Any]:
+        """The game as plain data: score, the statistics, the referee's status, faults, event counts."""
+        counts: dict[str, int] = {}
+        for ev in self.events:
+            counts[ev.kind] = counts.get(ev.kind, 0) + 1
+        gc = self.gc.status() if self.gc is not None else None
+        return {
+            "scene": self.world.scene.scene.name, "seed": self.world.scene.scene.seed,
+            "opponent": self.opponent, "halves": self.halves, "time_s": round(self.time_s, 2),
+            "score": dict(self.gc.score) if self.gc is not None else None,
+            "state": gc["state"] if gc else None, "over": self.over,
+            "stats": self.stats.result() if self.stats is not None else None,
+            "referee": self.referee.status() if self.referee is not None else None,
+            "faults": [{"time_s": round(t, 2), "robot": rid, "error": err} for t, rid, err, _ in self.world.faults],
+            "event_counts": counts,
+        }
+
     # ---- snapshots (the timeline) -----------------------------------------------------------------
     def snapshot(self) -> dict[str, Any]:
         """Everything needed to continue exactly from now (world, every robot's software, the
@@ -145,6 +302,9 @@ class Game:
 
     # ---- the end ----------------------------------------------------------------------------------
     def close(self) -> None:
+        for listener in (self.stats, self.referee, self.touches):
+            if listener is not None and self.world is not None and listener in self.world.tick_listeners:
+                self.world.tick_listeners.remove(listener)
         if self.gc is not None:
             self.gc.close()
             self.gc = None

@@ -110,7 +110,7 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    percepts: PerceptSource | None = None, field: FieldMap | None = None,
                    seed: int = 0, behaviour: bool = False, network=None,
                    team_number: int | None = None, gc_port: int | None = None,
-                   return_port: int | None = None) -> RobotSoftware:
+                   return_port: int | None = None, behaviour_params=None) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
     on the same blackboard, with the world model on `field` (its pose filter seeded by
@@ -119,7 +119,8 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
     writes gcm.game/gcm.team: from packets on `network` (a runtime.ports.Network, e.g. a
     sim.network.UdpHub's port, with the hub's `gc_port`/`return_port`) for SPL team
     `team_number`, or with no network in UPenn's Webots mode (playing from the start; the
-    buttons change it)."""
+    buttons change it). `behaviour_params`: the behaviour's parameters (an object with `player`,
+    `goalie`, `head` parameter sets, or one of them; None: the configs/behaviour files)."""
     if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
     if perception == "oracle" and percepts is None:
@@ -149,7 +150,7 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
         cognition = Cognition(robot.robot_id, robot, robot, blackboard,
                               percepts=percepts if perception == "oracle" else None, world=world)
     if behaviour:
-        plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
+        plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion, params=behaviour_params,
                                       rng=np.random.default_rng([seed, robot.index, 15])))
     runtime.add(motion)
     return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, gamecontrol,
@@ -167,8 +168,10 @@ class InstalledSoftware:
     """Every robot's software on one world, as the world's controllers."""
 
     def __init__(self, world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None):
+                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
+                 behaviour_params: dict[str, object] | None = None):
         self.world = world
+        self.behaviour_params = dict(behaviour_params or {})  # robot id -> its behaviour's parameters
         self.namespace = namespace
         self.network = network  # a sim.network.UdpHub, polled at the start of every tick, or None
         self.teams = dict(SPL_TEAMS if teams is None else teams)
@@ -211,7 +214,8 @@ class InstalledSoftware:
                                   network=hub.port(rid) if hub is not None else None,
                                   team_number=self.teams[robot.team],
                                   gc_port=hub.gc_port if hub is not None else None,
-                                  return_port=getattr(hub, "return_port", None) if hub is not None else None)
+                                  return_port=getattr(hub, "return_port", None) if hub is not None else None,
+                                  behaviour_params=self.behaviour_params.get(rid))
         if software.cognition is not None or software.gamecontrol is not None:
             software.controller = Loops(self.world, software.runtime.tick, software.cognition,
                                         software.gamecontrol)
@@ -285,11 +289,13 @@ class InstalledSoftware:
 
 def install_software(world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
                      robots: list[str] | None = None, network=None,
-                     teams: dict[str, int] | None = None) -> InstalledSoftware:
+                     teams: dict[str, int] | None = None,
+                     behaviour_params: dict[str, object] | None = None) -> InstalledSoftware:
     """Every robot of `world` (or those named) runs its software from the next tick on; with
     `network` (a sim.network.UdpHub) their GameController receivers listen on it, for the SPL team
-    numbers `teams` ({"blue": 25, "red": 26} when not given)."""
-    return InstalledSoftware(world, namespace, walk_params, robots, network, teams)
+    numbers `teams` ({"blue": 25, "red": 26} when not given); `behaviour_params` maps robot ids
+    to their behaviour's parameters (a team with another parameter set)."""
+    return InstalledSoftware(world, namespace, walk_params, robots, network, teams, behaviour_params)
 
 
 def close_software(software: InstalledSoftware) -> None:
