@@ -17,6 +17,7 @@ def _register(argv: list[str]) -> None:
     from runtime.shm.cli import app as shm_app
     from server.cli_bench import app as bench_app, register_all
     from server.cli_colortable import app as colortable_app
+    from server.cli_game import game, scenario
     from server.cli_run import run
     from server.cli_serve import serve
 
@@ -28,6 +29,8 @@ def _register(argv: list[str]) -> None:
     app.add_typer(colortable_app, name="colortable", help="Train and inspect colortables (sim ground truth -> .raw).")
     app.command("run", help="Run a scene headless and print what happens.")(run)
     app.command("serve", help="Start the dashboard server (simulation, REST API, streams, web app).")(serve)
+    app.command("game", help="Play a refereed 5 v 5 game headless; score and statistics at the end.")(game)
+    app.command("scenario", help="Run placed game situations (sim/scenarios) with a pass/fail verdict.")(scenario)
 
 
 def main() -> None:

@@ -14,14 +14,12 @@ import numpy as np
 from sim.scenarios import ScenarioResult, scenario
 from sim.scenarios.kit import events, inject_fault, placed_game, run_until
 
-BALL_MASS_KG = 0.055
-
-
 def _kick(g, vx: float, vy: float) -> None:
-    """The ball gets this velocity now, as a kick would give it (an impulse on the ball: the
-    referee's touch detector credits the robot standing next to it)."""
-    v = g.world.ball_velocity()
-    g.world.push("ball", (BALL_MASS_KG * (vx - v[0]), BALL_MASS_KG * (vy - v[1]), 0.0))
+    """The ball rolls at this velocity from now, as a kick would send it (set where it lies, rolling
+    without slip: an impulse would make it slide and lose a third of its speed; the referee's touch
+    detector credits the robot standing next to it)."""
+    x, y, _ = g.world.ball_position()
+    g.world.move_ball(float(x), float(y), vx, vy)
 
 
 def _ball_speed(g) -> float:
@@ -51,10 +49,10 @@ def kickoff_shot(seed: int) -> ScenarioResult:
           timeout_s=20.0)
 def goalie_clears(seed: int) -> ScenarioResult:
     rng = np.random.default_rng([seed, 0x676B])
-    y0 = float(rng.uniform(-0.4, 0.4))
+    y0 = float(rng.uniform(-0.3, 0.3))
     with placed_game([("blue", 1, -4.3, 0.0, 0.0)], ball=(-2.0, y0), seed=seed) as g:
         g.run_for(1.0)   # the goalie sees the ball lying first
-        target_y = float(rng.uniform(-0.4, 0.4))
+        target_y = float(rng.uniform(-0.2, 0.2))   # at the goalie: it has to stop it, not to fly
         d = np.array([-4.5 - g.world.ball_position()[0], target_y - g.world.ball_position()[1]])
         v = 1.6 * d / np.linalg.norm(d)
         _kick(g, float(v[0]), float(v[1]))
