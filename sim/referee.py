@@ -135,6 +135,12 @@ class BallTouches:
         self._vel = world.ball_velocity()[:2]
         self.world.tick_listeners.append(self)
 
+    def snapshot(self) -> dict:
+        return {"last": self.last, "count": self.count, "vel": tuple(self._vel)}
+
+    def restore(self, snap: dict) -> None:
+        self.last, self.count, self._vel = snap["last"], snap["count"], tuple(snap["vel"])
+
     def forget(self) -> None:
         """The ball was placed by hand: nobody touched it since."""
         self.last = None
