@@ -224,7 +224,9 @@ class Motion:
         imu = self.body.imu()
         tilt = fall.tilt_rad(imu, math.radians(self.params.fall.body_tilt_deg))
         # standing up from the squat of sit or of a get-up starts tilted: stance checks once it is up
-        rising = self.state == "stance" and self.player.playing and self._stance_from in ("sit", "standup")
+        # (also a walk asked for from sit: it plays the same stand motion first, in its to_stance stage)
+        rising = (self.player.playing and self._stance_from in ("sit", "standup")
+                  and (self.state == "stance" or (self.state == "walk" and self._stage == "to_stance")))
         checking = self.state in FALL_CHECK_STATES and not rising
         if checking and self.fall_check_enabled() and tilt > math.radians(self.params.fall.fall_angle_deg):
             self._enter("falling", {})
@@ -311,6 +313,7 @@ class Motion:
             return
         if previous not in ("stance", "kick"):
             # the walk starts from its stance: get there first
+            self._stance_from = previous
             self.player.play(self._stance_motion())
             self._stage_to("to_stance")
         else:
