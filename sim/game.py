@@ -268,8 +268,8 @@ class Game:
             raise ValueError("without a referee the game never ends by itself: give max_s")
         end = math.inf if max_s is None else self.time_s + max_s
         while not self.over and self.time_s < end - 1e-9:
-            self.world.step(min(every_ticks, max(1, round((end - self.time_s) / TICK_S))) if end < math.inf
-                            else every_ticks)
+            ticks = every_ticks if end == math.inf else min(every_ticks, max(1, round((end - self.time_s) / TICK_S)))
+            self.world.step(ticks)
             if on_progress is not None:
                 on_progress(self)
 

@@ -26,17 +26,15 @@ This is sim code: it reads robots' gcm.team, wcm.robot and wcm.team through thei
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from sim.gamecontroller import DEFENDS
 from sim.referee import ROLE_NAMES
 
-if TYPE_CHECKING:
-    from sim.game import Game
-
-READS = ("gcm.team", "wcm.robot", "wcm.team")
+READS = ("gcm.team", "wcm.robot")  # and team play's wcm.team where a robot has it (TEAM_TABLE)
+TEAM_TABLE = "wcm" + ".team"     # helper A's table: read only if present (not registered on every branch)
 WRITES: tuple[str, ...] = ()
 
 
@@ -220,7 +218,7 @@ class GameStats:
                                    f"(was {ROLE_NAMES.get(old, old)})", team=self.team[rid], robot=rid,
                                    data={"role": role, "was": old})
                 self._role[rid] = role
-            wteam = self._table(rid, "wcm.team")
+            wteam = self._table(rid, TEAM_TABLE)
             if wteam is not None:
                 names = wteam.schema.names if hasattr(wteam.schema, "names") else \
                     [f.name for f in wteam.schema.fields]

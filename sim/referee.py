@@ -49,16 +49,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
 
 from runtime.config import Strict, load_config
 from sim.gamecontroller import DEFENDS, GcError, other
-
-if TYPE_CHECKING:
-    from sim.game import Game
 
 READS: tuple[str, ...] = ()
 WRITES: tuple[str, ...] = ()
@@ -327,6 +324,8 @@ class Referee:
         try:
             if gc.state == "initial" and gc.timeout_run is None and since >= p.start_after_s:
                 gc.set_state("ready")
+            elif gc.state == "ready" and gc.params.ready_to_set == "operator" and since >= gc.params.ready_s:
+                gc.set_state("set")
             elif gc.state == "set" and gc.set_left is None and since >= p.whistle_after_s:
                 gc.set_state("playing")
             elif gc.state == "finished" and gc.first_half and self.halves >= 2 and not gc.break_left:

@@ -19,6 +19,7 @@ from sim.field import load_field
 from sim.robot_config import load_robot_config
 from sim.oracle import load_oracle_params
 from sim.gamecontroller import load_gamecontroller_params
+from sim.referee import load_referee_params
 from sim.scene import load_scene
 
 
@@ -51,6 +52,7 @@ LOADERS = {"configs/walk": load_walk_params, "configs/motion": load_motion_param
            "configs/vision/oracle.toml": load_oracle_params, "configs/world/ball.toml": load_ball_filter_params,
            "configs/world/localization.toml": load_localization_params,
            "configs/gamecontroller/receiver.toml": load_receiver_params,
+           "configs/game/referee.toml": load_referee_params,
            "configs/behaviour/head.toml": load_head_params, "configs/behaviour/goalie.toml": load_goalie_params,
            "configs/behaviour/player.toml": load_player_params}
 
