@@ -119,6 +119,14 @@ def test_opponent_options(tmp_path):
                                            / "goalie.toml").read_text())
     team = load_team_params(tmp_path)
     assert team.goalie is not None and team.player is None
+    from sim.scenarios.kit import placed_scene
+
+    with Game(placed_scene([("red", 1, 4.3, 0.0, 180.0), ("blue", 2, -1.0, 0.0, 0.0)]),
+              opponent=f"params:{tmp_path}") as g:
+        g.run_for(0.5)
+        assert not g.world.faults
+        assert g.software["red1"].behaviour.ctx.params == team          # red plays with the other set
+        assert g.software["blue2"].behaviour.ctx.params is None         # blue with configs/behaviour
     scene = "single"
     with Game(scene, opponent="static", perception="oracle", seed=5) as g:
         assert g.world.scene.scene.seed == 5
