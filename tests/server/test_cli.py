@@ -16,6 +16,7 @@ def touchline(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("args", [
     (), ("run",), ("serve",), ("shm",), ("shm", "ls"), ("shm", "get"), ("shm", "watch"), ("shm", "schema"),
     ("bench",), ("bench", "physics"), ("bench", "render"), ("bench", "stream"), ("bench", "all"),
+    ("game",), ("scenario",), ("bench", "game"),
 ])
 def test_every_subcommand_has_help(args):
     result = touchline(*args, "--help")
