@@ -35,6 +35,10 @@ sentence a spectator understands (Game.emit). What it judges (configs/game/refer
   2013 wording is not in the reference): a goal by the kicking team counts only once the ball has
   left the centre circle and been touched again by anyone, or touched by the other team; otherwise
   it is no goal, and the ball is out over the goal line by the kicking team (a drop-in).
+- Manual placement: at set, a robot in the other half, or of the defending team inside the centre
+  circle, is put by hand at its set position (configs/world/localization.toml kickoff_ours /
+  kickoff_theirs, the positions its world model assumes for a placed robot): held in the air for
+  `placement_lift_s` first, so its foot sensors tell its world model it was lifted and put down.
 - Crashed software (world.faults): the robot is shown crashed and penalised (`crash_penalty`,
   manual: no timer, so it stays off until the end; put off again after half time), the game goes on.
 - Penalised robots: the GameController lifts them off and puts them back (`place_penalised`); the
@@ -51,6 +55,7 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
+import mujoco
 import numpy as np
 from pydantic import Field
 
@@ -102,6 +107,8 @@ class RefereeParams(Strict):
                           "the kick-off (or until the ball is touched)")
     circle_tolerance_m: float = _f(0.05, -0.5, 1.0, "m", "the torso this far inside the circle counts")
     no_direct_goal: bool = Field(True, description="the kicking team cannot score straight from the kick-off")
+    placement_lift_s: float = _f(0.5, 0.0, 5.0, "s", "a robot placed by hand in set is held this long in the air "
+                                 "first (as a referee lifts it: its feet sensors tell its world model)")
     crash_penalty: int = Field(15, ge=1, le=15, description="penalty code for crashed software (15 manual: no "
                                "timer, off until the end)")
 
@@ -220,6 +227,7 @@ class Referee:
         self.anchor: dict[str, tuple[float, float, float, np.ndarray, float]] = {}
         self.in_box_since: dict[str, float] = {}
         self.out: dict[str, Any] | None = None       # the ball went out: {"at", "team", "spot"}
+        self.lifting: dict[str, tuple[float, float, float, float]] = {}  # rid -> (put down at, x, y, yaw)
         self.goal_at: float | None = None
         self.kickoff: dict[str, Any] | None = None   # {"team", "start", "touched", "left_circle", "direct"}
         self.last_message = ""
@@ -252,6 +260,8 @@ class Referee:
 
     # ------------------------------------------------------------------ the tick
     def __call__(self, world) -> None:
+        if self.lifting:
+            self._hold_lifted(world)
         if world.tick % self.params.check_every_ticks:
             return
         t = world.time_s
@@ -361,9 +371,24 @@ class Referee:
             p = table[min(self.number[rid], len(table)) - 1]
             fx, fy = (p.x, p.y) if DEFENDS[team] < 0 else (-p.x, -p.y)
             yaw = p.a_deg if DEFENDS[team] < 0 else p.a_deg + 180.0
-            self.world.place_robot(rid, fx, fy, yaw)
+            self.lifting[rid] = (self.world.time_s + self.params.placement_lift_s, fx, fy, yaw)
+            self._hold_lifted(self.world)
             self._say("placement", f"{rid} put at its set position by hand ({'in the other half' if wrong_half else 'inside the centre circle'})",
                       team=team, robot=rid, at=[round(fx, 2), round(fy, 2)])
+
+    def _hold_lifted(self, world) -> None:
+        """Robots being placed by hand: held 15 cm above their spot (no foot touches the carpet),
+        then put down on it."""
+        t = world.time_s
+        for rid, (until, x, y, yaw) in list(self.lifting.items()):
+            world.place_robot(rid, x, y, yaw)
+            if t >= until:
+                del self.lifting[rid]
+                continue
+            a = world.root_qadr[world.robot_ids.index(rid)]
+            world.data.qpos[a + 2] += 0.15
+            mujoco.mj_forward(world.model, world.data)
+            world._sense()  # the robot's sensors read the lift on its next tick
 
     def _keep_ball_at_centre(self, t: float, bx: float, by: float) -> None:
         if math.hypot(bx, by) < 0.05:
@@ -576,7 +601,8 @@ class Referee:
     def snapshot(self) -> dict[str, Any]:
         import copy
         keep = ("state", "state_since", "half", "over", "decisions", "known_penalties", "own_calls", "crashed",
-                "faults_seen", "lying_since", "anchor", "in_box_since", "out", "goal_at", "kickoff", "last_message")
+                "faults_seen", "lying_since", "anchor", "in_box_since", "out", "goal_at", "kickoff", "last_message",
+                "lifting")
         return copy.deepcopy({k: getattr(self, k) for k in keep})
 
     def restore(self, snap: dict[str, Any]) -> None:

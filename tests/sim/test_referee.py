@@ -155,3 +155,14 @@ def test_the_referee_runs_the_game_from_initial_to_the_end(halves):
         else:
             assert said[1:] == ["end of the game: blue 0 : 0 red"]
         assert g.stats.playing_s == pytest.approx(10.0 * halves, abs=0.2)
+
+
+def test_a_robot_in_the_wrong_half_at_set_is_lifted_and_put_at_its_set_position_and_knows_it():
+    with placed_game([("blue", 2, 1.0, 0.8, 180.0)], state="set", referee={"whistle_after_s": 30.0}) as g:
+        run_until(g, lambda g: not g.referee.lifting and bool(events(g, "placement")), 3.0)
+        g.run_for(1.5)
+        x, y, _ = g.world.torso_pose("blue2")
+        assert abs(x + 0.5) < 0.1 and abs(y) < 0.1            # kickoff_ours of player 2: (-0.5, 0)
+        est = g.software["blue2"].blackboard["wcm.robot"].view("pose")
+        assert abs(float(est[0]) - x) < 0.3 and abs(float(est[1]) - y) < 0.3, (list(est), x, y)
+        assert g.software["blue2"].cognition.world.last_reset.startswith("placed")
