@@ -6,7 +6,7 @@ Real everything: the game scene (both teams from their sidelines in initial), ev
 software, the built-in GameController on real UDP, the referee running the game from initial to
 the end. Two halves of HALF_S with a READY_S ready. Cost (2 cores shared, ~0.3x real time with ten
 robots): the 5 v 5 game took 938 s of wall time (15.6 min, a loaded machine), the one against the
-static team about half of that, so the two games are marked `long` (not in
+static team 561 s (it failed then: 0 : 0 on seed 16 in two 60 s halves), so the two games are marked `long` (not in
 `make test`; run them with `pytest -m long tests/sim/test_game_full.py`).
 """
 import pytest
