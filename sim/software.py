@@ -124,7 +124,8 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
                    seed: int = 0, behaviour: bool = False, network=None,
                    team_number: int | None = None, gc_port: int | None = None,
                    return_port: int | None = None, team_port: int | None = None,
-                   team_host: str | None = None, team_params: TeamParams | None = None) -> RobotSoftware:
+                   team_host: str | None = None, team_params: TeamParams | None = None,
+                   behaviour_params=None) -> RobotSoftware:
     """A robot's software: its main loop with the motion module, the walk plugged into motion;
     with `perception` "vision" or "oracle" (then `percepts` is the source) its cognition loop too,
     on the same blackboard, with the world model on `field` (its pose filter seeded by
@@ -135,7 +136,9 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
     `team_number`, or with no network in UPenn's Webots mode (playing from the start; the
     buttons change it). With `behaviour` and a blackboard, team play (runtime/team) runs in the
     cognition loop after the world model, sending to (`team_host`, `team_port`: the hub's port of
-    the robot's team, by default 10000 + team number) and receiving there."""
+    the robot's team, by default 10000 + team number) and receiving there.
+    `behaviour_params`: the behaviour's parameters (an object with `player`, `goalie`, `head`
+    parameter sets, or one of them; None: the configs/behaviour files)."""
     if perception not in ("off", "vision", "oracle"):
         raise ValueError(f"{robot.robot_id}: perception must be off, vision or oracle, got {perception!r}")
     if perception == "oracle" and percepts is None:
@@ -174,7 +177,7 @@ def build_software(robot: SimRobot, blackboard: Blackboard | None = None,
         # no team play: the player number's role (2 attacker, ...), as behaviour would assume it
         blackboard["gcm.team"].write(role=float(DEFAULT_ROLE.get(robot.number, 0)))
     if behaviour:
-        plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion,
+        plays = runtime.add(Behaviour(robot.robot_id, robot, blackboard, motion, params=behaviour_params,
                                       rng=np.random.default_rng([seed, robot.index, 15])))
     runtime.add(motion)
     return RobotSoftware(runtime, motion, walk, blackboard, cognition, perception, plays, gamecontrol,
@@ -192,8 +195,10 @@ class InstalledSoftware:
     """Every robot's software on one world, as the world's controllers."""
 
     def __init__(self, world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
-                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None):
+                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
+                 behaviour_params: dict[str, object] | None = None):
         self.world = world
+        self.behaviour_params = dict(behaviour_params or {})  # robot id -> its behaviour's parameters
         self.namespace = namespace
         self.network = network  # a sim.network.UdpHub, polled at the start of every tick, or None
         self.teams = dict(SPL_TEAMS if teams is None else teams)
@@ -262,7 +267,8 @@ class InstalledSoftware:
                                   team_port=self.team_ports.get(robot.team),
                                   team_host=(None if hub is None or hub.bind_host in ("0.0.0.0", "")
                                              else hub.bind_host),
-                                  team_params=self.team_params)
+                                  team_params=self.team_params,
+                                  behaviour_params=self.behaviour_params.get(rid))
         if software.cognition is not None or software.gamecontrol is not None:
             software.controller = Loops(self.world, software.runtime.tick, software.cognition,
                                         software.gamecontrol)
@@ -336,11 +342,13 @@ class InstalledSoftware:
 
 def install_software(world: World, namespace: str | None = None, walk_params: WalkParams | None = None,
                      robots: list[str] | None = None, network=None,
-                     teams: dict[str, int] | None = None) -> InstalledSoftware:
+                     teams: dict[str, int] | None = None,
+                     behaviour_params: dict[str, object] | None = None) -> InstalledSoftware:
     """Every robot of `world` (or those named) runs its software from the next tick on; with
     `network` (a sim.network.UdpHub) their GameController receivers listen on it, for the SPL team
-    numbers `teams` ({"blue": 25, "red": 26} when not given)."""
-    return InstalledSoftware(world, namespace, walk_params, robots, network, teams)
+    numbers `teams` ({"blue": 25, "red": 26} when not given); `behaviour_params` maps robot ids
+    to their behaviour's parameters (a team with another parameter set)."""
+    return InstalledSoftware(world, namespace, walk_params, robots, network, teams, behaviour_params)
 
 
 def close_software(software: InstalledSoftware) -> None:
