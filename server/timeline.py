@@ -38,7 +38,7 @@ from sim.world import TICK_S
 
 if TYPE_CHECKING:
     from server.limits import TimelineConfig
-    from server.session import Session
+# `Session` (server/session.py, which makes the timeline) is named in annotations only: no import cycle
 
 READS: tuple[str, ...] = ()
 WRITES: tuple[str, ...] = ()

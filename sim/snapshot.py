@@ -4,7 +4,7 @@ A robot's software is a graph of plain Python objects (motion, walk, the FSMs, f
 generators, numpy arrays) that also points at things that are not its state: the World and its
 MuJoCo model and data, the SimRobot ports, the blackboard's segments, the UDP hub, the field map.
 `GamePickler` pickles the graph with those as *persistent ids* (named references, e.g.
-("robot", "blue1"), ("writer", "blue1", "mcm.walk")), so a snapshot is one bytes object: immutable
+("robot", "blue1"), ("writer", "blue1", <table>)), so a snapshot is one bytes object: immutable
 (restore it as often as you like), compact, and restorable into another Game of the same scene,
 whose objects the names are resolved against (`GameUnpickler`).
 
