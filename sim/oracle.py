@@ -427,6 +427,7 @@ class _Frame:
 GROUND_EPS_M = 1e-4  # points this close to the carpet (or under it) are always ray-cast
 SPHERE_MARGIN_M = 1e-3  # occluder spheres are this much larger than their geoms' bounding spheres
 FEW_RAYS = 16  # up to this many points are ray-cast without the sphere/box test
+RAY_LOOP_MAX = 24  # up to this many rays are cast one by one (mj_ray) rather than by one mj_multiRay
 
 
 class OracleSource:
@@ -562,6 +563,16 @@ class OracleSource:
         dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
         near = dist < 1e-9
         vec = vec / np.where(near, 1.0, dist)[:, None]
+        if n <= RAY_LOOP_MAX:  # mj_multiRay's set-up over all geoms costs as much as ~10 single rays
+            m, data, head = self.world.model, self.world.data, self.head_body
+            origin = np.asarray(origin, float)
+            gid1 = np.empty(1, dtype=np.int32)
+            out = np.empty(n, dtype=bool)
+            for i, (v, d, close) in enumerate(zip(vec, dist.tolist(), near.tolist())):
+                hit = mujoco.mj_ray(m, data, origin, v, OPAQUE, 1, head, gid1)
+                g = int(gid1[0])
+                out[i] = close or g < 0 or hit >= d - 1e-6 or g in targets
+            return out
         gid = np.empty(n, dtype=np.int32)
         hit = np.empty(n, dtype=float)
         mujoco.mj_multiRay(self.world.model, self.world.data, np.asarray(origin, float), vec.reshape(-1), OPAQUE,
