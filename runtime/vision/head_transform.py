@@ -32,6 +32,7 @@ not exist (a ray above the horizon, a point behind the camera).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -195,20 +196,26 @@ class HeadTransform:
         than `max_range_m` from the camera's foot point is cut at that horizontal distance."""
         w, h = self.size_px(scale)
         cx, cy = self.centre_px(scale)
-        names = ("TL", "TR", "BL", "BR", "C")
-        px = np.array([-0.5, w - 0.5, -0.5, w - 0.5, cx])
-        py = np.array([-0.5, -0.5, h - 0.5, h - 0.5, cy])
-        c = self.camera_in_ground[:3, 3]
-        d = self.rays(px, py, scale)
-        # the rays' ground points, as `project` (which would compute the rays again) finds them
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (0.0 - c[2]) / d[:, 2]
-        t = np.where(t > 0, t, np.nan)
-        gx, gy = c[0] + t * d[:, 0], c[1] + t * d[:, 1]
-        horizontal = np.hypot(d[:, 0], d[:, 1])
-        far = ~np.isfinite(gx) | (np.hypot(gx - c[0], gy - c[1]) > max_range_m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = max_range_m / horizontal
-        gx = np.where(far, c[0] + k * d[:, 0], gx)
-        gy = np.where(far, c[1] + k * d[:, 1], gy)
-        return {name: np.array([gx[i], gy[i]]) for i, name in enumerate(names)}
+        f = self.focal_px(scale)
+        m = self.camera_in_ground
+        (r00, r01, r02, c0), (r10, r11, r12, c1), (r20, r21, r22, c2) = m[:3].tolist()
+        out = {}
+        # five rays once per frame: plain floats (numpy on 5-element arrays costs more than the arithmetic)
+        for name, px, py in (("TL", -0.5, -0.5), ("TR", w - 0.5, -0.5), ("BL", -0.5, h - 0.5),
+                             ("BR", w - 0.5, h - 0.5), ("C", cx, cy)):
+            u, v = cx - px, cy - py
+            d0, d1, d2 = r00 * f + r01 * u + r02 * v, r10 * f + r11 * u + r12 * v, r20 * f + r21 * u + r22 * v
+            norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            d0, d1, d2 = d0 / norm, d1 / norm, d2 / norm
+            t = -c2 / d2 if d2 != 0.0 else math.nan
+            if t > 0:  # the ray meets the ground in front of the camera
+                gx, gy = c0 + t * d0, c1 + t * d1
+                far = not math.isfinite(gx) or math.hypot(gx - c0, gy - c1) > max_range_m
+            else:
+                far = True
+            if far:  # cut at max_range_m horizontally
+                horizontal = math.hypot(d0, d1)
+                k = max_range_m / horizontal if horizontal > 0.0 else math.inf
+                gx, gy = c0 + k * d0, c1 + k * d1
+            out[name] = np.array([gx, gy])
+        return out
