@@ -55,6 +55,34 @@ def _sole_in_torso(joints_rad: np.ndarray, side: str) -> tuple[np.ndarray, np.nd
     return foot, K.sole_corners(side) @ foot[:3, :3].T + foot[:3, 3]
 
 
+# the sole corners (foot frame) per leg as plain floats, for _lowest_sole
+_SOLE = {side: [tuple(c) for c in K.sole_corners(side).tolist()] for side in "LR"}
+
+
+def _lowest_sole(q, side: str, up: tuple[float, float, float]) -> float:
+    """Height along `up` (the ground's up direction in the torso frame) of one sole's lowest corner,
+    in the torso frame: K.forward_leg's chain on plain floats, carried as the row vector up · R
+    (per frame, the 3x3 products of the chain cost more than the few numbers wanted)."""
+    q0, q1, q2, q3, q4, q5 = (q[j] for j in LEG_JOINTS[side])
+    w0, w1, w2 = up
+    z = (K.HIP_OFFSET_Y_M if side == "L" else -K.HIP_OFFSET_Y_M) * w1 - K.HIP_OFFSET_Z_M * w2
+    t = K._HYP_TILT_RAD[side]
+    for axis, a in (("x", t), ("z", K._HYP_SIGN[side] * q0), ("x", -t), ("x", q1), ("y", q2),
+                    ("thigh", 0.0), ("y", q3), ("tibia", 0.0), ("y", q4), ("x", q5), ("foot", 0.0)):
+        if axis == "x":  # w · Rx(a)
+            c, s = math.cos(a), math.sin(a)
+            w1, w2 = w1 * c + w2 * s, -w1 * s + w2 * c
+        elif axis == "y":  # w · Ry(a)
+            c, s = math.cos(a), math.sin(a)
+            w0, w2 = w0 * c - w2 * s, w0 * s + w2 * c
+        elif axis == "z":  # w · Rz(a)
+            c, s = math.cos(a), math.sin(a)
+            w0, w1 = w0 * c + w1 * s, -w0 * s + w1 * c
+        else:  # a link along the current frame's -z
+            z -= {"thigh": K.THIGH_LENGTH_M, "tibia": K.TIBIA_LENGTH_M, "foot": K.FOOT_HEIGHT_M}[axis] * w2
+    return z + min(w0 * x + w1 * y + w2 * zc for x, y, zc in _SOLE[side])
+
+
 def _yaw_removed(rot: np.ndarray) -> np.ndarray:
     """Ry(pitch)·Rx(roll) of a rotation R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
     roll = np.arctan2(rot[2, 1], rot[2, 2])
@@ -82,6 +110,17 @@ class HeadTransform:
         if q.shape != (22,):
             raise ValueError(f"HeadTransform needs the 22 joint angles, got shape {q.shape}")
         yaw, pitch = (q[HEAD_YAW], q[HEAD_PITCH]) if head_angles_rad is None else map(float, head_angles_rad)
+        if tilt == "imu" and imu_angle_rad is not None:  # the cognition loop's case, on plain floats
+            roll, body_pitch = (float(a) for a in imu_angle_rad)
+            rot = K.rot_y(body_pitch) @ K.rot_x(roll)
+            cp = math.cos(body_pitch)
+            up = (-math.sin(body_pitch), cp * math.sin(roll), cp * math.cos(roll))  # rot's last row
+            ql = q.tolist()
+            lowest = {side: _lowest_sole(ql, side, up) for side in "LR"}
+            support = min(lowest, key=lowest.get)
+            torso = K.transform(rot, (0.0, 0.0, -lowest[support]))
+            cam = torso @ K.head_in_torso(yaw, pitch + head_pitch_bias_rad) @ np.asarray(camera.pose_in_head, float)
+            return cls(camera, torso, cam, support)
         feet = {side: _sole_in_torso(q, side) for side in "LR"}
         if tilt == "imu":
             if imu_angle_rad is None:
