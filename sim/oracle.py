@@ -293,7 +293,8 @@ class _Frame:
     so a ray that meets no sphere meets no geom before its point, and the ray cast would say "seen"."""
 
     __slots__ = ("src", "camera", "O", "A", "f", "W", "H", "cos", "sin", "tx", "ty", "C", "R2",
-                 "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q")
+                 "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q",
+                 "_wT", "_w2", "_box_R2", "_box_lo", "_box_hi")
 
     def __init__(self, src: "OracleSource", camera: str):
         self.src, self.camera = src, camera
@@ -313,6 +314,12 @@ class _Frame:
         self._q = self.A.T.tolist()  # rows: forward, left, up (plain floats for single points)
         self._ht = None
         self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = src._occluders(self)
+        if self.C is not None:  # per frame: what every candidates() call of the frame needs
+            w = self.C - self.O
+            self._wT, self._w2 = w.T.copy(), np.einsum("ij,ij->i", w, w)
+            if self.box_geom:
+                self._box_R2 = self.box_rot.transpose(1, 0, 2).reshape(3, -1)
+                self._box_lo, self._box_hi = -self.box_half - self.box_o, self.box_half - self.box_o
 
     @property
     def ht(self) -> HeadTransform:
@@ -378,23 +385,26 @@ class _Frame:
         v = points - self.O
         if len(self.C):  # other robots: spheres
             length2 = np.einsum("ij,ij->i", v, v)
-            w = self.C - self.O
-            proj = v @ w.T  # (n, m)
+            proj = v @ self._wT  # (n, m)
             s = np.clip(proj / np.maximum(length2, 1e-300)[:, None], 0.0, 1.0)  # nearest point on the segment
-            d2 = np.einsum("ij,ij->i", w, w)[None, :] - 2.0 * s * proj + s * s * length2[:, None]
+            d2 = self._w2 - 2.0 * s * proj + s * s * length2[:, None]
             r2 = self.R2 if margin == 0.0 else (np.sqrt(self.R2) + margin) ** 2
-            cand |= (d2 <= r2[None, :]).any(axis=1)
-        keep = [k for k, g in enumerate(self.box_geom) if g not in targets]  # a target hit first is seen
-        if keep:  # single geoms: their boxes (slab test of the segment camera -> point, t in 0..1)
-            rot, o, half = self.box_rot[keep], self.box_o[keep], self.box_half[keep] + margin
-            vl = np.einsum("nj,mji->nmi", v, rot)  # (n, m, 3) in each box's frame
+            cand |= (d2 <= r2).any(axis=1)
+        if self.box_geom:  # single geoms: their boxes (slab test of the segment camera -> point, t in 0..1)
+            keep = None if not targets else [k for k, g in enumerate(self.box_geom) if g not in targets]
+            m = len(self.box_geom)
+            vl = (v @ self._box_R2).reshape(n, m, 3)  # each box's frame, one product for all boxes
+            lo, hi = (self._box_lo, self._box_hi) if margin == 0.0 else (self._box_lo - margin, self._box_hi + margin)
+            if keep is not None:  # a target hit first is seen: not an occluder
+                if not keep:
+                    return cand
+                vl, lo, hi = vl[:, keep], lo[keep], hi[keep]
             with np.errstate(divide="ignore", invalid="ignore"):
                 inv = 1.0 / vl
-                t1, t2 = (-half - o)[None] * inv, (half - o)[None] * inv
-                t_enter = np.fmax.reduce(np.fmin(t1, t2), axis=-1)
-                t_leave = np.fmin.reduce(np.fmax(t1, t2), axis=-1)
-                hit = (t_leave >= np.maximum(t_enter, 0.0)) & (t_enter <= 1.0)
-                hit |= np.isnan(t_enter) | np.isnan(t_leave)
+                t1, t2 = lo * inv, hi * inv
+                t_enter = np.fmin(t1, t2).max(axis=-1)  # NaN (0 * inf) propagates: such a ray is a candidate
+                t_leave = np.fmax(t1, t2).min(axis=-1)
+                hit = ~((t_leave < np.maximum(t_enter, 0.0)) | (t_enter > 1.0))
             cand |= hit.any(axis=1)
         return cand
 
@@ -426,7 +436,7 @@ class _Frame:
 
 GROUND_EPS_M = 1e-4  # points this close to the carpet (or under it) are always ray-cast
 SPHERE_MARGIN_M = 1e-3  # occluder spheres are this much larger than their geoms' bounding spheres
-FEW_RAYS = 16  # up to this many points are ray-cast without the sphere/box test
+FEW_RAYS = 24  # up to this many points are ray-cast (one by one) without the sphere/box test, which costs more
 RAY_LOOP_MAX = 24  # up to this many rays are cast one by one (mj_ray) rather than by one mj_multiRay
 
 
