@@ -294,7 +294,7 @@ class _Frame:
 
     __slots__ = ("src", "camera", "O", "A", "f", "W", "H", "cos", "sin", "tx", "ty", "C", "R2",
                  "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q",
-                 "_wT", "_w2", "_box_R2", "_box_lo", "_box_hi")
+                 "_wT", "_w2", "_box_R2", "_box_lo", "_box_hi", "_occ_ready")
 
     def __init__(self, src: "OracleSource", camera: str):
         self.src, self.camera = src, camera
@@ -313,7 +313,11 @@ class _Frame:
         self.f, self.W, self.H = float(info.focal_px), float(info.width), float(info.height)
         self._q = self.A.T.tolist()  # rows: forward, left, up (plain floats for single points)
         self._ht = None
-        self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = src._occluders(self)
+        self._occ_ready = False  # the occluders are gathered on the first candidates() call (many frames need none)
+
+    def _gather_occluders(self) -> None:
+        self._occ_ready = True
+        self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = self.src._occluders(self)
         if self.C is not None:  # per frame: what every candidates() call of the frame needs
             w = self.C - self.O
             self._wT, self._w2 = w.T.copy(), np.einsum("ij,ij->i", w, w)
@@ -379,6 +383,8 @@ class _Frame:
         of the point (the triangle camera, point ± h lies within h of the segment)."""
         n = len(points)
         cand = points[:, 2] <= GROUND_EPS_M + margin
+        if not self._occ_ready:
+            self._gather_occluders()
         if self.C is None:
             cand[:] = True
             return cand
