@@ -430,6 +430,8 @@ class _Frame:
 
     def seen(self, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
         """(n,) world points in the image and not occluded."""
+        if len(points) <= FEW_RAYS:
+            return np.array(self._seen_few(points.tolist(), targets), dtype=bool)
         px, py = self.pix(points)
         ok = self.inside(px, py)
         if ok.any():
@@ -437,7 +439,43 @@ class _Frame:
         return ok
 
     def share(self, points: np.ndarray, targets: tuple[int, ...]) -> float:
+        if len(points) <= FEW_RAYS:
+            return sum(self._seen_few(points.tolist(), targets)) / len(points)
         return float(self.seen(points, targets).mean())
+
+    def _seen_few(self, points: list, targets: tuple[int, ...]) -> list[bool]:
+        """`seen` for a handful of points (a ball's, a post's, a mark's) on plain floats, one mj_ray
+        per point in the image: as pix/inside/_unblocked_many, without their numpy set-up."""
+        src = self.src
+        m, data, head = src.world.model, src.world.data, src.head_body
+        origin = self.O
+        o0, o1, o2 = origin.tolist()
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._q
+        w, h, f = self.W, self.H, self.f
+        cx, cy = (w - 1) / 2, (h - 1) / 2
+        vec = np.empty(3)
+        gid = np.empty(1, dtype=np.int32)
+        out = []
+        for x, y, z in points:
+            dx, dy, dz = x - o0, y - o1, z - o2
+            forward = dx * a0 + dy * a1 + dz * a2
+            if not forward > 1e-9:
+                out.append(False)
+                continue
+            px = cx - f * (dx * b0 + dy * b1 + dz * b2) / forward
+            py = cy - f * (dx * c0 + dy * c1 + dz * c2) / forward
+            if not (-0.5 <= px <= w - 0.5 and -0.5 <= py <= h - 0.5):
+                out.append(False)
+                continue
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if dist < 1e-9:
+                out.append(True)
+                continue
+            vec[0], vec[1], vec[2] = dx / dist, dy / dist, dz / dist
+            hit = mujoco.mj_ray(m, data, origin, vec, OPAQUE, 1, head, gid)
+            g = int(gid[0])
+            out.append(g < 0 or hit >= dist - 1e-6 or g in targets)
+        return out
 
 
 GROUND_EPS_M = 1e-4  # points this close to the carpet (or under it) are always ray-cast
