@@ -893,6 +893,7 @@ class OracleSource:
             xy = np.concatenate(pts)
             self._samples = np.column_stack([xy, np.full(len(xy), self.line_z)])
             self._spans, self._sample_ts, self._samples_step = spans, params, step
+            self._sample_line = [li for li, (_, k, _) in enumerate(spans) for _ in range(k)]
             self._line_ends = [(np.array([*ln.a, self.line_z]), np.array([*ln.b, self.line_z])) for ln in self.lines]
         return self._samples, self._spans, self._sample_ts
 
@@ -914,21 +915,34 @@ class OracleSource:
                                           samples[:, 1] - fr.ty, p.max_range_m)
         if not seen_all.any():
             return []
+        # the runs of seen samples, line by line (plain lists: a frame sees a few dozen samples)
+        sample_line = self._sample_line
+        runs = []  # [line, first, last] (sample indices within the line)
+        prev = -2
+        for g in np.flatnonzero(seen_all).tolist():
+            li = sample_line[g]
+            if g == prev + 1 and runs[-1][0] == li:
+                runs[-1][2] += 1
+            else:
+                s0 = spans[li][0]
+                runs.append([li, g - s0, g - s0])
+            prev = g
         seg_a, seg_b, t_in, t_out = [], [], [], []
-        for li, (s0, k, length) in enumerate(spans):
-            seen = seen_all[s0:s0 + k]
-            if not seen.any():
-                continue
-            edges = np.diff(np.concatenate(([0], seen.astype(np.int8), [0])))
-            starts, stops = np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()
+        r = 0
+        while r < len(runs):
+            li = runs[r][0]
+            _, k, length = spans[li]
             ts = sample_ts[li]
             # one field line hidden in the middle (a robot) is still one line when the gap is short
-            merged = [[starts[0], stops[0]]]
-            for i, j in zip(starts[1:], stops[1:]):
+            merged = [[runs[r][1], runs[r][2]]]
+            r += 1
+            while r < len(runs) and runs[r][0] == li:
+                i, j = runs[r][1], runs[r][2]
                 if (ts[i] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
                     merged[-1][1] = j
                 else:
                     merged.append([i, j])
+                r += 1
             a, b = self._line_ends[li]
             for i, j in merged:
                 seg_a += [a, a]
