@@ -54,6 +54,7 @@ TABLES = tuple(dict.fromkeys(READS + WRITES))  # what a cognition loop needs on 
 # and so does team play (runtime/team/team.py)
 
 CAMERAS = ("top", "bottom")  # vcm.camera.select 0, 1
+_CLEARED: dict[str, dict[str, Any]] = {}  # table -> its fields at 0 (read only: write_many copies them into shm)
 PerceptSource = Callable[[str], Mapping[str, Mapping[str, Any]]]
 
 
@@ -154,7 +155,13 @@ class Cognition:
         if unknown:
             raise KeyError(f"percept source gave {', '.join(unknown)}; percept tables: {', '.join(PERCEPT_TABLES)}")
         for table in PERCEPT_TABLES:
-            bb[table].write_many(dict(cleared(table), **given.get(table, {})))
+            fields = given.get(table, {})
+            base = _CLEARED.get(table)
+            if base is None:
+                base = _CLEARED[table] = cleared(table)
+            # a source that gives every field (the oracle does) needs no zeros under it
+            bb[table].write_many(fields if len(fields) == len(base) and fields.keys() == base.keys()
+                                 else dict(base, **fields))
         bb["vcm.image"].write_many(dict(meta, width=0, height=0, scaleB=SCALE_B))
         bb["vcm.status"].write(oracle=1, source="oracle", time=meta["time"], frames=meta["count"])
 
