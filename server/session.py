@@ -180,6 +180,11 @@ class Session:
         # the simulated network and the GameController (builtin: ours, per game; external: none here)
         self.gc_options = gamecontroller or GameControllerOptions()
         self.gc_params = load_gamecontroller_params()  # raises ConfigError before any thread starts
+        from sim.referee import load_referee_params
+
+        # the automatic referee judges (goals, ball out, penalties); the operator runs the game's flow
+        # from the GameController panel, as at a real game (headless `touchline game` lets it run it)
+        self.referee_params = load_referee_params().model_copy(update={"flow": "operator"})
         self.hub = None          # sim.network.UdpHub, for the whole session (the port stays the same)
         self.scene_listeners: list[Callable[[], None]] = []  # after a scene load or reset (sim thread)
         self._gc_notes: list[tuple[str, str]] = []  # (level, message) said once the world is loaded
@@ -366,7 +371,8 @@ class Session:
         o = self.gc_options
         self.game = Game(config, self.shm_namespace, hub=self.hub, protocol=o.protocol,
                          gamecontroller=o.mode == "builtin", gc_params=self.gc_params,
-                         on_event=self._game_event, network=self.hub is not None)
+                         on_event=self._game_event, network=self.hub is not None,
+                         referee=self.referee_params)
         world = self.game.world
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
