@@ -293,7 +293,8 @@ class _Frame:
     so a ray that meets no sphere meets no geom before its point, and the ray cast would say "seen"."""
 
     __slots__ = ("src", "camera", "O", "A", "f", "W", "H", "cos", "sin", "tx", "ty", "C", "R2",
-                 "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q")
+                 "box_geom", "box_o", "box_rot", "box_half", "_ht", "_q",
+                 "_wT", "_w2", "_box_R2", "_box_lo", "_box_hi", "_occ_ready")
 
     def __init__(self, src: "OracleSource", camera: str):
         self.src, self.camera = src, camera
@@ -312,7 +313,17 @@ class _Frame:
         self.f, self.W, self.H = float(info.focal_px), float(info.width), float(info.height)
         self._q = self.A.T.tolist()  # rows: forward, left, up (plain floats for single points)
         self._ht = None
-        self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = src._occluders(self)
+        self._occ_ready = False  # the occluders are gathered on the first candidates() call (many frames need none)
+
+    def _gather_occluders(self) -> None:
+        self._occ_ready = True
+        self.C, self.R2, self.box_geom, self.box_o, self.box_rot, self.box_half = self.src._occluders(self)
+        if self.C is not None:  # per frame: what every candidates() call of the frame needs
+            w = self.C - self.O
+            self._wT, self._w2 = w.T.copy(), np.einsum("ij,ij->i", w, w)
+            if self.box_geom:
+                self._box_R2 = self.box_rot.transpose(1, 0, 2).reshape(3, -1)
+                self._box_lo, self._box_hi = -self.box_half - self.box_o, self.box_half - self.box_o
 
     @property
     def ht(self) -> HeadTransform:
@@ -372,29 +383,34 @@ class _Frame:
         of the point (the triangle camera, point ± h lies within h of the segment)."""
         n = len(points)
         cand = points[:, 2] <= GROUND_EPS_M + margin
+        if not self._occ_ready:
+            self._gather_occluders()
         if self.C is None:
             cand[:] = True
             return cand
         v = points - self.O
         if len(self.C):  # other robots: spheres
             length2 = np.einsum("ij,ij->i", v, v)
-            w = self.C - self.O
-            proj = v @ w.T  # (n, m)
+            proj = v @ self._wT  # (n, m)
             s = np.clip(proj / np.maximum(length2, 1e-300)[:, None], 0.0, 1.0)  # nearest point on the segment
-            d2 = np.einsum("ij,ij->i", w, w)[None, :] - 2.0 * s * proj + s * s * length2[:, None]
+            d2 = self._w2 - 2.0 * s * proj + s * s * length2[:, None]
             r2 = self.R2 if margin == 0.0 else (np.sqrt(self.R2) + margin) ** 2
-            cand |= (d2 <= r2[None, :]).any(axis=1)
-        keep = [k for k, g in enumerate(self.box_geom) if g not in targets]  # a target hit first is seen
-        if keep:  # single geoms: their boxes (slab test of the segment camera -> point, t in 0..1)
-            rot, o, half = self.box_rot[keep], self.box_o[keep], self.box_half[keep] + margin
-            vl = np.einsum("nj,mji->nmi", v, rot)  # (n, m, 3) in each box's frame
+            cand |= (d2 <= r2).any(axis=1)
+        if self.box_geom:  # single geoms: their boxes (slab test of the segment camera -> point, t in 0..1)
+            keep = None if not targets else [k for k, g in enumerate(self.box_geom) if g not in targets]
+            m = len(self.box_geom)
+            vl = (v @ self._box_R2).reshape(n, m, 3)  # each box's frame, one product for all boxes
+            lo, hi = (self._box_lo, self._box_hi) if margin == 0.0 else (self._box_lo - margin, self._box_hi + margin)
+            if keep is not None:  # a target hit first is seen: not an occluder
+                if not keep:
+                    return cand
+                vl, lo, hi = vl[:, keep], lo[keep], hi[keep]
             with np.errstate(divide="ignore", invalid="ignore"):
                 inv = 1.0 / vl
-                t1, t2 = (-half - o)[None] * inv, (half - o)[None] * inv
-                t_enter = np.fmax.reduce(np.fmin(t1, t2), axis=-1)
-                t_leave = np.fmin.reduce(np.fmax(t1, t2), axis=-1)
-                hit = (t_leave >= np.maximum(t_enter, 0.0)) & (t_enter <= 1.0)
-                hit |= np.isnan(t_enter) | np.isnan(t_leave)
+                t1, t2 = lo * inv, hi * inv
+                t_enter = np.fmin(t1, t2).max(axis=-1)  # NaN (0 * inf) propagates: such a ray is a candidate
+                t_leave = np.fmax(t1, t2).min(axis=-1)
+                hit = ~((t_leave < np.maximum(t_enter, 0.0)) | (t_enter > 1.0))
             cand |= hit.any(axis=1)
         return cand
 
@@ -414,6 +430,8 @@ class _Frame:
 
     def seen(self, points: np.ndarray, targets: tuple[int, ...]) -> np.ndarray:
         """(n,) world points in the image and not occluded."""
+        if len(points) <= FEW_RAYS:
+            return np.array(self._seen_few(points.tolist(), targets), dtype=bool)
         px, py = self.pix(points)
         ok = self.inside(px, py)
         if ok.any():
@@ -421,12 +439,49 @@ class _Frame:
         return ok
 
     def share(self, points: np.ndarray, targets: tuple[int, ...]) -> float:
+        if len(points) <= FEW_RAYS:
+            return sum(self._seen_few(points.tolist(), targets)) / len(points)
         return float(self.seen(points, targets).mean())
+
+    def _seen_few(self, points: list, targets: tuple[int, ...]) -> list[bool]:
+        """`seen` for a handful of points (a ball's, a post's, a mark's) on plain floats, one mj_ray
+        per point in the image: as pix/inside/_unblocked_many, without their numpy set-up."""
+        src = self.src
+        m, data, head = src.world.model, src.world.data, src.head_body
+        origin = self.O
+        o0, o1, o2 = origin.tolist()
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._q
+        w, h, f = self.W, self.H, self.f
+        cx, cy = (w - 1) / 2, (h - 1) / 2
+        vec = np.empty(3)
+        gid = np.empty(1, dtype=np.int32)
+        out = []
+        for x, y, z in points:
+            dx, dy, dz = x - o0, y - o1, z - o2
+            forward = dx * a0 + dy * a1 + dz * a2
+            if not forward > 1e-9:
+                out.append(False)
+                continue
+            px = cx - f * (dx * b0 + dy * b1 + dz * b2) / forward
+            py = cy - f * (dx * c0 + dy * c1 + dz * c2) / forward
+            if not (-0.5 <= px <= w - 0.5 and -0.5 <= py <= h - 0.5):
+                out.append(False)
+                continue
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if dist < 1e-9:
+                out.append(True)
+                continue
+            vec[0], vec[1], vec[2] = dx / dist, dy / dist, dz / dist
+            hit = mujoco.mj_ray(m, data, origin, vec, OPAQUE, 1, head, gid)
+            g = int(gid[0])
+            out.append(g < 0 or hit >= dist - 1e-6 or g in targets)
+        return out
 
 
 GROUND_EPS_M = 1e-4  # points this close to the carpet (or under it) are always ray-cast
 SPHERE_MARGIN_M = 1e-3  # occluder spheres are this much larger than their geoms' bounding spheres
-FEW_RAYS = 16  # up to this many points are ray-cast without the sphere/box test
+FEW_RAYS = 24  # up to this many points are ray-cast (one by one) without the sphere/box test, which costs more
+RAY_LOOP_MAX = 24  # up to this many rays are cast one by one (mj_ray) rather than by one mj_multiRay
 
 
 class OracleSource:
@@ -562,6 +617,16 @@ class OracleSource:
         dist = np.sqrt(np.einsum("ij,ij->i", vec, vec))
         near = dist < 1e-9
         vec = vec / np.where(near, 1.0, dist)[:, None]
+        if n <= RAY_LOOP_MAX:  # mj_multiRay's set-up over all geoms costs as much as ~10 single rays
+            m, data, head = self.world.model, self.world.data, self.head_body
+            origin = np.asarray(origin, float)
+            gid1 = np.empty(1, dtype=np.int32)
+            out = np.empty(n, dtype=bool)
+            for i, (v, d, close) in enumerate(zip(vec, dist.tolist(), near.tolist())):
+                hit = mujoco.mj_ray(m, data, origin, v, OPAQUE, 1, head, gid1)
+                g = int(gid1[0])
+                out[i] = close or g < 0 or hit >= d - 1e-6 or g in targets
+            return out
         gid = np.empty(n, dtype=np.int32)
         hit = np.empty(n, dtype=float)
         mujoco.mj_multiRay(self.world.model, self.world.data, np.asarray(origin, float), vec.reshape(-1), OPAQUE,
@@ -828,6 +893,7 @@ class OracleSource:
             xy = np.concatenate(pts)
             self._samples = np.column_stack([xy, np.full(len(xy), self.line_z)])
             self._spans, self._sample_ts, self._samples_step = spans, params, step
+            self._sample_line = [li for li, (_, k, _) in enumerate(spans) for _ in range(k)]
             self._line_ends = [(np.array([*ln.a, self.line_z]), np.array([*ln.b, self.line_z])) for ln in self.lines]
         return self._samples, self._spans, self._sample_ts
 
@@ -849,21 +915,34 @@ class OracleSource:
                                           samples[:, 1] - fr.ty, p.max_range_m)
         if not seen_all.any():
             return []
+        # the runs of seen samples, line by line (plain lists: a frame sees a few dozen samples)
+        sample_line = self._sample_line
+        runs = []  # [line, first, last] (sample indices within the line)
+        prev = -2
+        for g in np.flatnonzero(seen_all).tolist():
+            li = sample_line[g]
+            if g == prev + 1 and runs[-1][0] == li:
+                runs[-1][2] += 1
+            else:
+                s0 = spans[li][0]
+                runs.append([li, g - s0, g - s0])
+            prev = g
         seg_a, seg_b, t_in, t_out = [], [], [], []
-        for li, (s0, k, length) in enumerate(spans):
-            seen = seen_all[s0:s0 + k]
-            if not seen.any():
-                continue
-            edges = np.diff(np.concatenate(([0], seen.astype(np.int8), [0])))
-            starts, stops = np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()
+        r = 0
+        while r < len(runs):
+            li = runs[r][0]
+            _, k, length = spans[li]
             ts = sample_ts[li]
             # one field line hidden in the middle (a robot) is still one line when the gap is short
-            merged = [[starts[0], stops[0]]]
-            for i, j in zip(starts[1:], stops[1:]):
+            merged = [[runs[r][1], runs[r][2]]]
+            r += 1
+            while r < len(runs) and runs[r][0] == li:
+                i, j = runs[r][1], runs[r][2]
                 if (ts[i] - ts[merged[-1][1]]) * length <= p.merge_gap_m:
                     merged[-1][1] = j
                 else:
                     merged.append([i, j])
+                r += 1
             a, b = self._line_ends[li]
             for i, j in merged:
                 seg_a += [a, a]

@@ -32,6 +32,7 @@ not exist (a ray above the horizon, a point behind the camera).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -52,6 +53,34 @@ def _sole_in_torso(joints_rad: np.ndarray, side: str) -> tuple[np.ndarray, np.nd
     """(foot pose (4, 4), sole corners (4, 3)) of one leg in the torso frame."""
     foot = K.forward_leg(side, joints_rad[LEG_JOINTS[side]])
     return foot, K.sole_corners(side) @ foot[:3, :3].T + foot[:3, 3]
+
+
+# the sole corners (foot frame) per leg as plain floats, for _lowest_sole
+_SOLE = {side: [tuple(c) for c in K.sole_corners(side).tolist()] for side in "LR"}
+
+
+def _lowest_sole(q, side: str, up: tuple[float, float, float]) -> float:
+    """Height along `up` (the ground's up direction in the torso frame) of one sole's lowest corner,
+    in the torso frame: K.forward_leg's chain on plain floats, carried as the row vector up · R
+    (per frame, the 3x3 products of the chain cost more than the few numbers wanted)."""
+    q0, q1, q2, q3, q4, q5 = (q[j] for j in LEG_JOINTS[side])
+    w0, w1, w2 = up
+    z = (K.HIP_OFFSET_Y_M if side == "L" else -K.HIP_OFFSET_Y_M) * w1 - K.HIP_OFFSET_Z_M * w2
+    t = K._HYP_TILT_RAD[side]
+    for axis, a in (("x", t), ("z", K._HYP_SIGN[side] * q0), ("x", -t), ("x", q1), ("y", q2),
+                    ("thigh", 0.0), ("y", q3), ("tibia", 0.0), ("y", q4), ("x", q5), ("foot", 0.0)):
+        if axis == "x":  # w · Rx(a)
+            c, s = math.cos(a), math.sin(a)
+            w1, w2 = w1 * c + w2 * s, -w1 * s + w2 * c
+        elif axis == "y":  # w · Ry(a)
+            c, s = math.cos(a), math.sin(a)
+            w0, w2 = w0 * c - w2 * s, w0 * s + w2 * c
+        elif axis == "z":  # w · Rz(a)
+            c, s = math.cos(a), math.sin(a)
+            w0, w1 = w0 * c + w1 * s, -w0 * s + w1 * c
+        else:  # a link along the current frame's -z
+            z -= {"thigh": K.THIGH_LENGTH_M, "tibia": K.TIBIA_LENGTH_M, "foot": K.FOOT_HEIGHT_M}[axis] * w2
+    return z + min(w0 * x + w1 * y + w2 * zc for x, y, zc in _SOLE[side])
 
 
 def _yaw_removed(rot: np.ndarray) -> np.ndarray:
@@ -81,6 +110,17 @@ class HeadTransform:
         if q.shape != (22,):
             raise ValueError(f"HeadTransform needs the 22 joint angles, got shape {q.shape}")
         yaw, pitch = (q[HEAD_YAW], q[HEAD_PITCH]) if head_angles_rad is None else map(float, head_angles_rad)
+        if tilt == "imu" and imu_angle_rad is not None:  # the cognition loop's case, on plain floats
+            roll, body_pitch = (float(a) for a in imu_angle_rad)
+            rot = K.rot_y(body_pitch) @ K.rot_x(roll)
+            cp = math.cos(body_pitch)
+            up = (-math.sin(body_pitch), cp * math.sin(roll), cp * math.cos(roll))  # rot's last row
+            ql = q.tolist()
+            lowest = {side: _lowest_sole(ql, side, up) for side in "LR"}
+            support = min(lowest, key=lowest.get)
+            torso = K.transform(rot, (0.0, 0.0, -lowest[support]))
+            cam = torso @ K.head_in_torso(yaw, pitch + head_pitch_bias_rad) @ np.asarray(camera.pose_in_head, float)
+            return cls(camera, torso, cam, support)
         feet = {side: _sole_in_torso(q, side) for side in "LR"}
         if tilt == "imu":
             if imu_angle_rad is None:
@@ -195,20 +235,26 @@ class HeadTransform:
         than `max_range_m` from the camera's foot point is cut at that horizontal distance."""
         w, h = self.size_px(scale)
         cx, cy = self.centre_px(scale)
-        names = ("TL", "TR", "BL", "BR", "C")
-        px = np.array([-0.5, w - 0.5, -0.5, w - 0.5, cx])
-        py = np.array([-0.5, -0.5, h - 0.5, h - 0.5, cy])
-        c = self.camera_in_ground[:3, 3]
-        d = self.rays(px, py, scale)
-        # the rays' ground points, as `project` (which would compute the rays again) finds them
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (0.0 - c[2]) / d[:, 2]
-        t = np.where(t > 0, t, np.nan)
-        gx, gy = c[0] + t * d[:, 0], c[1] + t * d[:, 1]
-        horizontal = np.hypot(d[:, 0], d[:, 1])
-        far = ~np.isfinite(gx) | (np.hypot(gx - c[0], gy - c[1]) > max_range_m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = max_range_m / horizontal
-        gx = np.where(far, c[0] + k * d[:, 0], gx)
-        gy = np.where(far, c[1] + k * d[:, 1], gy)
-        return {name: np.array([gx[i], gy[i]]) for i, name in enumerate(names)}
+        f = self.focal_px(scale)
+        m = self.camera_in_ground
+        (r00, r01, r02, c0), (r10, r11, r12, c1), (r20, r21, r22, c2) = m[:3].tolist()
+        out = {}
+        # five rays once per frame: plain floats (numpy on 5-element arrays costs more than the arithmetic)
+        for name, px, py in (("TL", -0.5, -0.5), ("TR", w - 0.5, -0.5), ("BL", -0.5, h - 0.5),
+                             ("BR", w - 0.5, h - 0.5), ("C", cx, cy)):
+            u, v = cx - px, cy - py
+            d0, d1, d2 = r00 * f + r01 * u + r02 * v, r10 * f + r11 * u + r12 * v, r20 * f + r21 * u + r22 * v
+            norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            d0, d1, d2 = d0 / norm, d1 / norm, d2 / norm
+            t = -c2 / d2 if d2 != 0.0 else math.nan
+            if t > 0:  # the ray meets the ground in front of the camera
+                gx, gy = c0 + t * d0, c1 + t * d1
+                far = not math.isfinite(gx) or math.hypot(gx - c0, gy - c1) > max_range_m
+            else:
+                far = True
+            if far:  # cut at max_range_m horizontally
+                horizontal = math.hypot(d0, d1)
+                k = max_range_m / horizontal if horizontal > 0.0 else math.inf
+                gx, gy = c0 + k * d0, c1 + k * d1
+            out[name] = np.array([gx, gy])
+        return out
