@@ -1,4 +1,4 @@
-"""Every registered scenario (sim/scenarios) passes, and the registry behaves: real MuJoCo, the
+"""Every registered scenario (sim/scenarios: game.py and team.py) passes, and the registry behaves: real MuJoCo, the
 robots' whole software (oracle percepts), the built-in GameController on real UDP, the referee."""
 import pytest
 
@@ -13,7 +13,8 @@ NAMES = [s.name for s in list_scenarios()]
 
 def test_the_registry_finds_the_game_scenarios_by_itself():
     assert {"kickoff_shot", "goalie_clears", "penalty_kick", "ball_out_kick_in", "penalty_return",
-            "leaving_field", "illegal_defender", "crash_game_goes_on"} <= set(NAMES)
+            "leaving_field", "illegal_defender", "crash_game_goes_on", "supporter_takes_over",
+            "striker_flipped_back"} <= set(NAMES)
     for s in list_scenarios():
         assert s.description and s.timeout_s > 0
 
