@@ -11,6 +11,9 @@ from sim.game import Game
 from sim.scenarios import ScenarioResult, scenario
 from sim.scene import SceneConfig, load_scene
 
+READS = ("gcm.team", "wcm.team", "wcm.robot")  # the robots' roles, team views and pose estimates (checks)
+WRITES: tuple[str, ...] = ()
+
 
 def team_scene(robots, ball=(0.0, 0.0), network=None, seed: int = 2013) -> SceneConfig:
     """The game scene with these robots ((team, number, (x, y, yaw_deg))) and the ball."""

@@ -85,7 +85,7 @@ def test_push_drag_shows_arrow_and_impulse_and_the_largest_push_is_bounded(page,
     shot(page, "scene3d_push_drag")
     page.mouse.up()
     page.keyboard.up("Shift")
-    assert readout.count() == 0
+    readout.wait_for(state="detached", timeout=5000)  # the release removes it (on the next render)
     page.wait_for_selector("[data-testid=scene3d-note]:has-text('clamped to the limit of 0.45 N·s')", timeout=10_000)
     api(server_url, "/api/sim/step", {"ticks": 3})
     ball = api(server_url, "/api/ball")
