@@ -179,6 +179,8 @@ export default function Scene3D() {
       const start = groundPoint();
       if (target && start) {
         drag = { target, start, plan: null };
+        // the drag's moves and release reach the view even outside it (over another panel or the bar)
+        el.setPointerCapture?.(ev.pointerId);
         viewer.controls.enabled = false;
         setNote(`pushing ${target}: drag the arrow, release to apply`);
       }
@@ -196,6 +198,7 @@ export default function Scene3D() {
     };
     const onUp = (ev: PointerEvent) => {
       pointer(ev);
+      if (el.hasPointerCapture?.(ev.pointerId)) el.releasePointerCapture(ev.pointerId);
       if (drag) {
         const end = groundPoint();
         const d = drag;
