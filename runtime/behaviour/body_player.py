@@ -169,6 +169,9 @@ class Player:
         self.foot = 1.0  # +1 left foot (ball on the left), -1 right
         self._goal_views = None
         self._walk_views = None
+        self._mate_views = None
+        self.aim_side = 0.0  # +1 aim at the attacked goal's post of larger field y, -1 the other, 0 centre
+        self.aim_locked_until = -math.inf  # a sonar-chosen side holds until then
 
     # ---- the world -----------------------------------------------------------------------------
     def role(self) -> int:
@@ -197,6 +200,101 @@ class Player:
             self._goal_views = (w.view("attack_post1"), w.view("attack_post2"))
         a, b = self._goal_views
         return (float(a[0]), float(a[1])), (float(b[0]), float(b[1]))
+
+    def aim_point(self) -> tuple[float, float]:
+        """The shot's target in the field frame: between the goal centre and the post of
+        `aim_side` (a goalie stands in the centre)."""
+        (ax, ay), (bx, by) = self.posts()
+        cx, cy = 0.5 * (ax + bx), 0.5 * (ay + by)
+        if (ay > by) != (self.aim_side > 0.0):
+            ax, ay = bx, by
+        f = self.p.aim.post_frac if self.aim_side != 0.0 else 0.0
+        return cx + f * (ax - cx), cy + f * (ay - cy)
+
+    def aim_offset(self) -> float:
+        """The aim point's bearing from the ball minus the goal centre's (rad)."""
+        if self.aim_side == 0.0:
+            return 0.0
+        bx, by = self.view.ball_field
+        gx, gy = self.view.attack_goal
+        ax, ay = self.aim_point()
+        return wrap(math.atan2(ay - by, ax - bx) - math.atan2(gy - by, gx - bx))
+
+    def aim_bearing(self) -> float:
+        """Bearing of the aim point from the ball, relative to the robot's heading (what
+        wcm.goal.ball_attack_bearing is for the goal centre)."""
+        return wrap(self.view.ball_attack_bearing + self.aim_offset())
+
+    def kick_align(self) -> float:
+        """The largest aim bearing (rad) the kick fires at: the shot passes within aim.tolerance_m
+        of the aim point (far from the goal a few degrees), between the aim's floor and the
+        approach's kick_align_deg."""
+        a, cap = self.p.aim, self.p.approach.kick_align_deg * DEG
+        if self.aim_side == 0.0:
+            return cap
+        bx, by = self.view.ball_field
+        ax, ay = self.aim_point()
+        d = math.hypot(ax - bx, ay - by)
+        return clamp(math.atan2(a.tolerance_m, d), min(a.min_align_deg * DEG, cap), cap)
+
+    def update_aim(self) -> None:
+        """The aim side: the ball's side of the field's long axis (kept inside the centre band);
+        a sonar echo in front while the ball is near moves it to the other post for a while."""
+        v, a = self.view, self.p.aim
+        if a.post_frac <= 0.0 or not self.ball_ok(1.0):
+            return
+        now = self.ctx.clock()
+        by = v.ball_field[1]
+        if now >= self.aim_locked_until:
+            if abs(by) > a.centre_band_m:
+                self.aim_side = 1.0 if by > 0.0 else -1.0
+            elif self.aim_side == 0.0:
+                self.aim_side = 1.0 if v.pose[1] >= by else -1.0
+        hl, hr = self.sonar.hist_left, self.sonar.hist_right
+        if not hl or v.ball_r > 1.0:
+            return
+        dl, dr = hl[0], hr[0]
+        if min(dl, dr) < a.blocked_m and abs(dl - dr) > a.blocked_diff_m:
+            # the echo's side of the heading: take the aim that lies farther the other way
+            keep = self.aim_side
+            self.aim_side = 1.0
+            up = self.aim_bearing()
+            self.aim_side = -1.0
+            down = self.aim_bearing()
+            want = -1.0 if dl < dr else 1.0  # echo left: aim right (the smaller bearing)
+            self.aim_side = 1.0 if (up - down) * want > 0.0 else -1.0
+            if self.aim_side != keep:
+                self.aim_locked_until = now + 3.0
+            elif now >= self.aim_locked_until:
+                self.aim_locked_until = now + 1.0
+
+    def mate_push(self) -> tuple[float, float]:
+        """A velocity (robot frame) away from team-mates nearer than position.mate_keep_m
+        (their shared poses, wcm.team), zero without team play."""
+        pp = self.p.position
+        if self._mate_views is None:
+            bb = self.ctx.blackboard
+            if bb is None or "wcm.team" not in bb:
+                return 0.0, 0.0
+            t = bb["wcm.team"]
+            self._mate_views = (t.view("mate_x"), t.view("mate_y"), t.view("mate_age"))
+        xs, ys, ages = self._mate_views
+        px, py, pa = self.view.pose
+        own = self.view.player - 1
+        fx = fy = 0.0
+        for k in range(len(xs)):
+            age = float(ages[k])
+            if k == own or age < 0.0 or age > pp.mate_age_s:
+                continue
+            dx, dy = px - float(xs[k]), py - float(ys[k])
+            d = math.hypot(dx, dy)
+            if d >= pp.mate_keep_m or d < 1e-3:
+                continue
+            w = pp.mate_push_m_s * (pp.mate_keep_m - d) / (pp.mate_keep_m * d)
+            fx += w * dx
+            fy += w * dy
+        c, s = math.cos(pa), math.sin(pa)
+        return c * fx + s * fy, -s * fx + c * fy
 
     def walk_kicking(self) -> bool:
         """The walk is running walk-kick steps (mcm.walk.kickType >= 0)."""
@@ -292,6 +390,7 @@ class PlayerFsm(Fsm):
 
     def update(self) -> None:
         self.player.tick()
+        self.player.update_aim()
         super().update()
 
 
@@ -445,8 +544,8 @@ class Position(S):
         v, pp, pl = self.v, self.pl.p.position, self.pl
         bx, by = v.ball_field
         if role == ATTACKER:
-            gx, gy = v.attack_goal
-            ga = math.atan2(gy - by, gx - bx)  # ball -> goal
+            gx, gy = pl.aim_point() if pl.aim_side != 0.0 else v.attack_goal
+            ga = math.atan2(gy - by, gx - bx)  # ball -> aim point
             px, py, pa = v.pose
             ra = math.atan2(by - py, bx - px)  # robot -> ball
             if abs(wrap(ga - ra)) < HALF_PI:
@@ -486,8 +585,9 @@ class Position(S):
         # gone before the robot reached it
         rolling = math.hypot(v.ball_vx, v.ball_vy) > pp.approach_ball_speed_m_s
         if seen and v.ball_r < pp.r_close_m and not rolling:
-            if abs(v.ball_attack_bearing) > 90.0 * DEG and role == ATTACKER:
-                return "ballAlign", {**self.ball_values(), "attack_bearing": v.ball_attack_bearing}
+            ab = pl.aim_bearing()
+            if abs(ab) > 90.0 * DEG and role == ATTACKER:
+                return "ballAlign", {**self.ball_values(), "attack_bearing": ab}
             return "approach", self.ball_values()
         c = pl.p.chase
         if role == ATTACKER and seen and v.ball_r > c.enter_r_m and abs(v.ball_a) < c.enter_bearing_deg * DEG:
@@ -504,7 +604,14 @@ class Position(S):
             va = pp.turn_gain * math.atan2(v.ball_y, max(v.ball_x + 0.05, 0.05))
         else:
             va = pp.turn_gain * math.atan2(ry, rx)
-        pl.walk_to(rx, ry, pp.max_speed_m_s, va)
+        if role == ATTACKER:
+            pl.walk_to(rx, ry, pp.max_speed_m_s, va)
+            return None
+        # the others make way: the step toward the spot plus one away from near team-mates
+        r = math.hypot(rx, ry)
+        k = pp.max_speed_m_s / (r + 0.1)
+        mx, my = pl.mate_push()
+        pl.walk(k * rx + mx, k * ry + my, va)
         return None
 
 
@@ -669,7 +776,7 @@ class Orbit(S):
         pl.kick_choice = pl.choose_kick()
         pl.set_head("headKick")
         # +1: step left (the ball-goal line is to the right of the robot's heading), -1 right
-        self.side = -1.0 if self.v.ball_attack_bearing > 0.0 else 1.0
+        self.side = -1.0 if pl.aim_bearing() > 0.0 else 1.0
 
     def update(self, fsm):
         v, o, pl = self.v, self.pl.p.orbit, self.pl
@@ -683,7 +790,7 @@ class Orbit(S):
             return "timeout", {"t": t}
         if v.ball_r > o.r_far_m:
             return "ballFar", self.ball_values()
-        ab = v.ball_attack_bearing
+        ab = pl.aim_bearing()
         th = o.th_align_walk_kick_deg if pl.kick_choice == WALK_KICK else o.th_align_deg
         if abs(ab) < th * DEG:
             return "done", {"attack_bearing": ab, "ball_r": v.ball_r}
@@ -724,7 +831,7 @@ class Approach(S):
             return "ballLost", {"ball_age": v.ball_age}
         if v.ball_r > a.r_far_m:
             return "ballFar", self.ball_values()
-        ab = v.ball_attack_bearing
+        ab = pl.aim_bearing()
         align = a.align_walk_kick_deg if pl.kick_choice == WALK_KICK else a.align_deg
         if abs(ab) > align * DEG and v.ball_r > a.kick_x_m:
             return "ballAlign", {"attack_bearing": ab, "ball_r": v.ball_r}
@@ -733,7 +840,7 @@ class Approach(S):
         if y * pl.foot < -a.y_target_m:
             pl.foot = -pl.foot
         if (x < a.kick_x_m and a.kick_y_min_m < abs(y) < a.kick_y_max_m and y * pl.foot > 0.0
-                and abs(ab) < a.kick_align_deg * DEG):
+                and abs(ab) < pl.kick_align()):
             pl.kick_choice = pl.choose_kick()
             values = {"ball_x": x, "ball_y": y, "attack_bearing": ab, "us": pl.sonar.count()}
             return pl.kick_choice, values
@@ -830,7 +937,7 @@ class Dribble(S):
         if t > d.timeout_s:
             return "timeout", {"t": t}
         y_target = pl.foot * pl.p.approach.y_target_m
-        pl.walk(d.speed_m_s, d.gain_y * (v.ball_y - y_target), d.turn_gain * v.ball_attack_bearing,
+        pl.walk(d.speed_m_s, d.gain_y * (v.ball_y - y_target), d.turn_gain * pl.aim_bearing(),
                 slow_for_sonar=False)
         return None
 

@@ -96,6 +96,10 @@ class PositionParams(Strict):
     sonar_slow_m: float = _f(0.0, 3.0, "m", "a sonar echo nearer than this, and nearer than the ball, slows the robot "
                              "(designed: the filter needs ~1 s of echoes < 0.28 m, the walk ~1 s to stop)")
     sonar_slow_min: float = _f(0.0, 1.0, "", "slowest speed factor, at the sonar's near threshold")
+    mate_keep_m: float = _f(0.0, 3.0, "m", "a player other than the attacker steps away from a team-mate "
+                            "(wcm.team poses) nearer than this (designed: team-mates walked into each other)")
+    mate_push_m_s: float = _f(0.0, 0.3, "m/s", "the step-away speed at zero distance (linear to 0 at mate_keep_m)")
+    mate_age_s: float = _f(0.0, 60.0, "s", "team-mate poses older than this are ignored")
 
 
 class SearchParams(Strict):
@@ -237,6 +241,24 @@ class SonarParams(Strict):
     max_count: float = _f(1.0, 100.0, "", "counts are clamped to [0, this] (UPenn 10)")
 
 
+class AimParams(Strict):
+    """Where the attacker shoots (designed; UPenn 2013 aims at the goal centre). A goalie stands
+    in the goal centre, so the aim is a point between the centre and a post; the side is the
+    ball's (the shorter shot past the goalie), and a sonar echo in front of the robot while it
+    lines up (a robot between the ball and the goal) sends the aim to the other post."""
+
+    post_frac: float = _f(0.0, 0.95, "", "aim this fraction of the way from the goal centre to a post "
+                          "(0: the centre, as UPenn)")
+    centre_band_m: float = _f(0.0, 3.0, "m", "a ball within this of the field's long axis keeps the side chosen "
+                              "(hysteresis); farther out the aim is the ball's side")
+    blocked_m: float = _f(0.0, 2.55, "m", "a sonar echo nearer than this (one side at least blocked_diff_m "
+                          "nearer than the other) moves the aim to the other post")
+    blocked_diff_m: float = _f(0.0, 2.55, "m", "see blocked_m")
+    tolerance_m: float = _f(0.01, 5.0, "m", "the kick fires when the shot's line passes within this of the aim "
+                            "point at the goal (the approach's kick_align_deg caps the angle, min_align_deg floors it)")
+    min_align_deg: float = _f(0.0, 90.0, "deg", "see tolerance_m")
+
+
 class PlayerParams(Strict):
     ready: ReadyParams
     start: StartParams
@@ -252,6 +274,7 @@ class PlayerParams(Strict):
     dribble: DribbleParams
     unpenalized: UnpenalizedParams
     sonar: SonarParams
+    aim: AimParams
 
 
 def load_player_params(path: str | os.PathLike[str] = DEFAULT_FILE) -> PlayerParams:

@@ -263,3 +263,50 @@ def test_sonar_filter_follows_upenn_and_writes_mcm_us():
         assert list(us["free"]) == [0.0, 1.0]
     finally:
         bb.close()
+
+
+def test_the_aim_is_beside_the_goalie_on_the_balls_side_and_a_sonar_echo_moves_it():
+    # robot at (1.5, 0.8) facing +x, ball 0.3 m ahead at (1.8, 0.8): the posts at y +-0.7
+    fsm, ctx, clock = machine(pose=(1.5, 0.8, 0.0), ball_field=(1.8, 0.8), ball_x=0.3, ball_r=0.3,
+                              ball_attack_bearing=math.atan2(-0.8, 4.5 - 1.8))
+    pl = fsm.player
+    pl._goal_views = ((4.5, 0.7), (4.5, -0.7))
+    fsm.set_state("bodyPosition")
+    fsm.update()
+    f = PARAMS.aim.post_frac
+    assert pl.aim_side == 1.0 and pl.aim_point() == pytest.approx((4.5, 0.7 * f))
+    assert pl.aim_bearing() == pytest.approx(math.atan2(0.7 * f - 0.8, 4.5 - 1.8), abs=1e-9)
+    # far from the goal the kick needs a tighter alignment than the approach's 15 deg cap
+    assert math.radians(PARAMS.aim.min_align_deg) <= pl.kick_align() < math.radians(PARAMS.approach.kick_align_deg)
+    # a robot 0.6 m ahead-left (left sonar only): shoot at the other post, and keep it for a while
+    ctx.body.sonar = (0.6, 2.55)
+    for k in range(1, 21):
+        clock.t = 0.01 * k
+        fsm.update()
+    assert pl.aim_side == -1.0 and pl.aim_point() == pytest.approx((4.5, -0.7 * f))
+    ctx.body.sonar = (2.55, 2.55)
+    clock.t = 1.0
+    for _ in range(10):  # the filter reads the sonar on every 10th tick
+        fsm.update()
+    assert pl.aim_side == -1.0
+    clock.t = 4.0  # the lock is over: back to the ball's side
+    fsm.update()
+    assert pl.aim_side == 1.0
+
+
+def test_a_supporter_steps_away_from_a_near_team_mate_the_attacker_does_not():
+    bb = Blackboard("r1", "testmates", ("wcm.team",), reclaim=True)
+    try:
+        # player 4 at (0, 0) facing +x; mate 3 0.3 m to its left (+y), fresh; mate 5 far; mate 2 never heard
+        bb["wcm.team"].write_many({"mate_x": [0.0, 3.0, 0.0, 0.0, 3.0], "mate_y": [0.0, 0.0, 0.3, 0.0, 2.0],
+                                   "mate_age": [0.1, -1.0, 0.2, 0.0, 0.1]})
+        fsm, ctx, clock = machine(player=4, role=3.0, pose=(0.0, 0.0, 0.0), ball_field=(1.0, 0.0))
+        ctx.blackboard = bb
+        mx, my = fsm.player.mate_push()
+        keep, push = PARAMS.position.mate_keep_m, PARAMS.position.mate_push_m_s
+        assert mx == pytest.approx(0.0, abs=1e-9) and my == pytest.approx(-push * (keep - 0.3) / keep)
+        # the mate's data too old: no push
+        bb["wcm.team"].write_many({"mate_age": [0.1, -1.0, PARAMS.position.mate_age_s + 1.0, 0.0, 0.1]})
+        assert fsm.player.mate_push() == (0.0, 0.0)
+    finally:
+        bb.close()
