@@ -267,17 +267,23 @@ def test_sonar_filter_follows_upenn_and_writes_mcm_us():
 
 def test_the_aim_is_beside_the_goalie_on_the_balls_side_and_a_sonar_echo_moves_it():
     # robot at (1.5, 0.8) facing +x, ball 0.3 m ahead at (1.8, 0.8): the posts at y +-0.7
-    fsm, ctx, clock = machine(pose=(1.5, 0.8, 0.0), ball_field=(1.8, 0.8), ball_x=0.3, ball_r=0.3,
-                              ball_attack_bearing=math.atan2(-0.8, 4.5 - 1.8))
+    # the aim is off by default (post_frac 0: the penalty_kick scenario found no shot with it on); on here
+    f = 0.6
+    params = PARAMS.model_copy(update={"aim": PARAMS.aim.model_copy(update={"post_frac": f})})
+    clock = Clock()
+    ctx = SimpleNamespace(view=view(pose=(1.5, 0.8, 0.0), ball_field=(1.8, 0.8), ball_x=0.3, ball_r=0.3,
+                                    ball_attack_bearing=math.atan2(-0.8, 4.5 - 1.8)),
+                          motion=FakeMotion(), body=FakeBody(), blackboard=None, params=params, head=None,
+                          clock=clock, fsm_table=None)
+    fsm = bp.build_player_fsm(ctx)
     pl = fsm.player
     pl._goal_views = ((4.5, 0.7), (4.5, -0.7))
     fsm.set_state("bodyPosition")
     fsm.update()
-    f = PARAMS.aim.post_frac
     assert pl.aim_side == 1.0 and pl.aim_point() == pytest.approx((4.5, 0.7 * f))
     assert pl.aim_bearing() == pytest.approx(math.atan2(0.7 * f - 0.8, 4.5 - 1.8), abs=1e-9)
     # far from the goal the kick needs a tighter alignment than the approach's 15 deg cap
-    assert math.radians(PARAMS.aim.min_align_deg) <= pl.kick_align() < math.radians(PARAMS.approach.kick_align_deg)
+    assert math.radians(params.aim.min_align_deg) <= pl.kick_align() < math.radians(params.approach.kick_align_deg)
     # a robot 0.6 m ahead-left (left sonar only): shoot at the other post, and keep it for a while
     ctx.body.sonar = (0.6, 2.55)
     for k in range(1, 21):
