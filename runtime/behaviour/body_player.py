@@ -42,7 +42,7 @@ from runtime.behaviour.params import PlayerParams, load_player_params
 from runtime.behaviour.sonar import SonarFilter
 from runtime.fsm import Fsm, State
 
-READS = ("wcm.robot", "wcm.ball", "wcm.goal", "gcm.game", "gcm.team", "mcm.motion", "mcm.walk")
+READS = ("wcm.robot", "wcm.ball", "wcm.goal", "gcm.game", "gcm.team", "wcm.team", "mcm.motion", "mcm.walk")
 WRITES = ("mcm.us",)
 
 ATTACKER, DEFENDER, SUPPORTER, DEFENDER2 = 1, 2, 3, 4

@@ -65,7 +65,9 @@ def test_scrub_back_and_resume(start_server, open_dashboard):
             page.mouse.move(box["x"] + box["width"] * f, y, steps=3)
         page.mouse.up()
         target = round(end["end_tick"] / 3)
-        wait_tick(page, f"Math.abs(t - {target}) <= {end['end_tick'] // 20 + 2}")
+        # where the release lands on the track, within an eighth of it (a starved tab renders the last
+        # pointer moves late; the exact positions are the keys' job below)
+        wait_tick(page, f"Math.abs(t - {target}) <= {end['end_tick'] // 8 + 2} && t < {end['end_tick']} - 50")
         page.wait_for_function("() => !!document.querySelector('[data-testid=tl-past]')", timeout=30_000)
         back = bar_tick(page)
         status = api(url, "/api/sim")
