@@ -437,6 +437,11 @@ class TableWriter:
             raise KeyError(f"table {self.schema.key} has no field {name!r}; "
                            f"fields: {', '.join(self.schema.field_names)}") from None
 
+    def numeric_views(self) -> dict[str, np.ndarray]:
+        """Views of every numeric (non-string) field, by name: what a hot path reads each tick
+        without a copy (read them before anything else writes in the same thread)."""
+        return {f.name: self._views[f.name] for f in self.schema.fields if not f.dtype.startswith("|S")}
+
     def read(self) -> dict[str, Any]:
         """Copies of all fields (the writer's own data needs no seqlock)."""
         return self._decode(bytearray(self._data))

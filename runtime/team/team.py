@@ -138,8 +138,7 @@ class Team:
             bb = self.blackboard
             if table not in bb:
                 return None
-            w = bb[table]
-            views = {f.name: w.view(f.name) for f in w.schema.fields if not f.dtype.startswith("|S")}
+            views = bb[table].numeric_views()
             self._views[table] = views
         return views
 

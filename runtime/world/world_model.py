@@ -177,8 +177,7 @@ class WorldModel:
             bb = self.blackboard
             if table not in bb:
                 return None
-            writer = bb[table]
-            views = {f.name: writer.view(f.name) for f in writer.schema.fields if not f.dtype.startswith("|S")}
+            views = bb[table].numeric_views()
             self._views[table] = views
         return views
 
