@@ -1,0 +1,67 @@
+"""Connecting to Ray: a private local instance by default, an existing cluster by address.
+
+    with ray_session(address=None, workers=2) as info:   # local: Ray started with 2 CPUs
+        ...ray.remote tasks...
+    info.address, info.workers, info.local
+
+The address is `ray://host:port` (Ray Client), `host:port` (a cluster's GCS, from `ray start
+--head`) or None / "local". Without an address, `RAY_ADDRESS` is used when it is set. A local
+instance is always a new one (`address="local"`), never a cluster someone else started on the
+machine, and it is shut down on leaving. Workers find this repository's packages through
+PYTHONPATH (the package is installed editable in the venv too; the path also covers a plain
+checkout). Ray's own dashboard is off (it would need a port and a few hundred MB)."""
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@dataclass(frozen=True)
+class RayInfo:
+    address: str       # "local" or the address connected to
+    workers: int       # CPUs the cluster offers (tasks that can run at once, one CPU each)
+    local: bool
+
+
+def default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def resolve_address(address: str | None) -> str | None:
+    """The address to connect to: the argument, else RAY_ADDRESS, else None (a local instance)."""
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address in (None, "", "local"):
+        return None
+    return address
+
+
+@contextmanager
+def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[RayInfo]:
+    """Ray for the length of the block; `workers` only applies to a local instance."""
+    import ray
+
+    target = resolve_address(address)
+    env = {"env_vars": {"PYTHONPATH": os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p)}}
+    if ray.is_initialized():
+        ray.shutdown()
+    if target is None:
+        n = int(workers) if workers else default_workers()
+        if n < 1:
+            raise ValueError(f"workers must be at least 1, got {n}")
+        ray.init(address="local", num_cpus=n, include_dashboard=False, log_to_driver=False,
+                 runtime_env=env, logging_level="WARNING", configure_logging=True)
+    else:
+        try:
+            ray.init(address=target, runtime_env=env, log_to_driver=False, logging_level="WARNING")
+        except (ConnectionError, RuntimeError, ValueError) as err:
+            raise ConnectionError(f"cannot connect to the Ray cluster at {target!r}: {err}") from None
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        yield RayInfo(address=target or "local", workers=cpus, local=target is None)
+    finally:
+        ray.shutdown()
