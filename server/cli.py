@@ -15,6 +15,7 @@ app = typer.Typer(
 
 def _register(argv: list[str]) -> None:
     from runtime.shm.cli import app as shm_app
+    from server.cli_batch import app as batch_app
     from server.cli_bench import app as bench_app, register_all
     from server.cli_colortable import app as colortable_app
     from server.cli_game import game, scenario
@@ -27,6 +28,8 @@ def _register(argv: list[str]) -> None:
 
     app.add_typer(shm_app, name="shm", help="Inspect the shared-memory blackboard of running robots.")
     app.add_typer(bench_app, name="bench", help="Run a benchmark from tests/bench and print its figures.")
+    app.add_typer(batch_app, name="batch", help="Run many seeded games, scenarios or benchmarks at once on Ray "
+                  "(local, or a cluster by --address); compare two batches.")
     app.add_typer(colortable_app, name="colortable", help="Train and inspect colortables (sim ground truth -> .raw).")
     app.add_typer(log_app, name="log", help="Look into MCAP recordings: info, export a channel, cut a time range, "
                   "run the vision on logged frames, replay them into a live robot (camsim).")

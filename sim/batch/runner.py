@@ -1,0 +1,291 @@
+"""Running a batch of tasks on Ray, with a results file that is always a valid resume point.
+
+    batch = new_batch("games", tasks, argv=sys.argv, name=None, out_dir="batches")
+    with ray_session(address, workers) as info:
+        run_batch(batch, info, on_update=progress)      # -> the batch, state "done"
+    batch.path                                            # batches/<id>.json (+ <id>.csv)
+
+The file format is /work/batch-formats.md ("touchline-batch/1"): the tasks, one result per
+finished task, and a summary (sim/batch/results.py). It is written atomically (temp file + rename)
+when the batch starts and after every task that finishes, so a crash or Ctrl-C at any moment
+leaves a file that `resume` can continue.
+
+Scheduling. Each task is one Ray task (`num_cpus=1`: one per CPU the cluster offers, each in its
+own worker process, so MuJoCo, shared memory and the UDP hub are per process; a game's shm
+namespace is private to its pid). Ray's own retries are off (`max_retries=0`); we keep at most
+`workers` tasks in flight and retry a task once ourselves:
+- a task that raises (a bad parameter, a bug) or whose worker process dies (WorkerCrashedError)
+  is retried once; after the second failure it is reported "failed" with both errors;
+- a task still running `timeout_s` after it was handed out is cancelled with
+  `ray.cancel(force=True)` (its worker process is killed) and retried once; then "timeout".
+  With at most `workers` in flight a task starts when it is handed out (plus a worker's start-up
+  on its first task, about a second), so the limit is measured from then.
+The other tasks go on in either case.
+
+Resume. `resume_batch(path)` loads a results file; `run_batch` then skips every task that has an
+"ok" result and runs the rest (pending ones and those that failed or timed out: a resume usually
+follows a fix or a bigger time limit, so failures get a fresh pair of attempts). Tasks are matched
+by their stable id (sim/batch/tasks.py), so new tasks can be added to a resumed batch.
+
+Ctrl-C (KeyboardInterrupt) cancels the tasks in flight, marks the batch "interrupted", writes the
+file and re-raises. A result depends only on its task (sim/batch/tasks.py): the worker that ran
+it is recorded ("host:pid") but never used.
+
+This is sim code, not robot software: it writes no blackboard table.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from sim.batch.tasks import Task, run_task, worker_id
+
+READS: tuple[str, ...] = ()
+WRITES: tuple[str, ...] = ()
+
+FORMAT = "touchline-batch/1"
+STATES = ("running", "done", "interrupted", "failed")
+ATTEMPTS = 2          # the first try and one retry
+POLL_S = 0.2          # how often the driver looks at the tasks in flight (timeouts, progress)
+
+
+def utc_now() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def execute(task_dict: dict[str, Any]) -> dict[str, Any]:
+    """Run one task in this process: the result entry of the batch file without `attempts`.
+    An exception in the task is a "failed" entry with its error (the runner decides on the retry)."""
+    task = Task.from_dict(task_dict)
+    started = utc_now()
+    t0 = time.perf_counter()
+    entry: dict[str, Any] = {"task": task.id, "status": "ok", "error": None}
+    try:
+        out = run_task(task)
+        entry["metrics"], entry["result"] = out["metrics"], out["result"]
+    except Exception as err:  # noqa: BLE001 - any failure of a task is its result, the batch goes on
+        import traceback
+
+        entry.update(status="failed", error=f"{type(err).__name__}: {err}".splitlines()[0][:500],
+                     metrics={}, result={"traceback": traceback.format_exc(limit=8)})
+    entry.update(wall_s=round(time.perf_counter() - t0, 3), worker=worker_id(), started=started,
+                 finished=utc_now())
+    return entry
+
+
+_remote = None
+
+
+def remote_execute():
+    """`execute` as a Ray remote function: one CPU, no Ray retries (ours are counted in the file)."""
+    global _remote
+    if _remote is None:
+        import ray
+
+        _remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+    return _remote
+
+
+@dataclass
+class Batch:
+    id: str
+    kind: str
+    path: Path
+    tasks: list[Task]
+    argv: list[str] = field(default_factory=list)
+    created: str = field(default_factory=utc_now)
+    updated: str = field(default_factory=utc_now)
+    address: str = "local"
+    workers: int = 1
+    state: str = "running"
+    results: dict[str, dict[str, Any]] = field(default_factory=dict)   # task id -> result entry
+    running: set[str] = field(default_factory=set)
+
+    @property
+    def csv_path(self) -> Path:
+        return self.path.with_suffix(".csv")
+
+    def pending(self) -> list[Task]:
+        return [t for t in self.tasks if self.results.get(t.id, {}).get("status") != "ok"]
+
+    def to_dict(self) -> dict[str, Any]:
+        from sim.batch.results import summarize
+
+        ids = {t.id for t in self.tasks}
+        results = [self.results[t.id] for t in self.tasks if t.id in self.results]
+        return {"format": FORMAT, "id": self.id, "kind": self.kind, "created": self.created,
+                "updated": self.updated, "argv": list(self.argv), "address": self.address,
+                "workers": self.workers, "state": self.state, "tasks": [t.to_dict() for t in self.tasks],
+                "results": results,
+                "summary": summarize(self.tasks, results, running=len(self.running & ids))}
+
+    def save(self) -> None:
+        from runtime.config import write_atomic
+
+        self.updated = utc_now()
+        data = self.to_dict()
+        write_atomic(self.path, json.dumps(data, indent=1, default=float) + "\n", keep_backup=False)
+        write_atomic(self.csv_path, results_csv(data), keep_backup=False)
+
+
+def results_csv(data: dict[str, Any]) -> str:
+    """One row per task (finished or not): id, kind, name, seed, status, attempts, wall_s, worker,
+    then every metric any task has (sorted by name; empty where a task has none)."""
+    results = {r["task"]: r for r in data["results"]}
+    metric_names = sorted({k for r in data["results"] for k in (r.get("metrics") or {})})
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["task", "kind", "name", "seed", "status", "attempts", "wall_s", "worker", *metric_names])
+    for t in data["tasks"]:
+        r = results.get(t["id"], {})
+        m = r.get("metrics") or {}
+        w.writerow([t["id"], t["kind"], t["name"], t["seed"], r.get("status", "pending"), r.get("attempts", ""),
+                    r.get("wall_s", ""), r.get("worker", ""), *(m.get(k, "") for k in metric_names)])
+    return buf.getvalue()
+
+
+def batch_id(kind: str, name: str | None = None) -> str:
+    if name:
+        bad = set(name) - set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
+        if bad or name.startswith("."):
+            raise ValueError(f"--name {name!r}: letters, digits, '-', '_' and '.' only (it names the file)")
+        return name
+    return f"{kind}-{datetime.now(timezone.utc).strftime('%Y%m%d-%H%M%S')}"
+
+
+def new_batch(kind: str, tasks: list[Task], *, out_dir: str | Path, name: str | None = None,
+              argv: list[str] | None = None) -> Batch:
+    ids = [t.id for t in tasks]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise ValueError(f"the batch has the same task twice: {', '.join(dup[:5])} (same kind, seed and parameters)")
+    bid = batch_id(kind, name)
+    path = Path(out_dir) / f"{bid}.json"
+    if path.exists():
+        raise ValueError(f"{path} exists already: give another --name, or --resume {path}")
+    return Batch(bid, kind, path, list(tasks), argv=list(argv or []))
+
+
+def load_batch(path: str | Path) -> Batch:
+    """A batch from its results file (to resume it, or to show it)."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{p}: no such batch file") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{p}: not a JSON file ({err})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"{p}: not a batch file (format {data.get('format') if isinstance(data, dict) else None!r}, "
+                         f"want {FORMAT!r})")
+    tasks = [Task.from_dict(t) for t in data["tasks"]]
+    return Batch(data["id"], data["kind"], p, tasks, argv=data.get("argv", []), created=data["created"],
+                 updated=data["updated"], address=data.get("address", "local"), workers=data.get("workers", 1),
+                 state=data.get("state", "running"), results={r["task"]: r for r in data.get("results", [])})
+
+
+def extend(batch: Batch, tasks: list[Task]) -> int:
+    """Add the tasks the batch does not have yet (by id); how many were added."""
+    have = {t.id for t in batch.tasks}
+    new = [t for t in tasks if t.id not in have]
+    batch.tasks.extend(new)
+    return len(new)
+
+
+@dataclass
+class _Flight:
+    task: Task
+    ref: Any
+    since: float
+    attempt: int
+    errors: list[str]
+
+
+def run_batch(batch: Batch, info, *, workers: int | None = None,
+              on_update: Callable[[Batch, dict[str, Any] | None], None] | None = None) -> Batch:
+    """Run the batch's unfinished tasks on the connected Ray (`info` from ray_session); at most
+    `workers` (default: the cluster's CPUs) at once. `on_update(batch, entry)` after every change
+    (entry: the result that just finished, or None)."""
+    import ray
+    from ray.exceptions import GetTimeoutError, RayError
+
+    cap = max(1, min(int(workers or info.workers), info.workers))
+    batch.address, batch.workers, batch.state = info.address, cap, "running"
+    fn = remote_execute()
+    queue: list[tuple[Task, int, list[str]]] = [(t, 1, []) for t in batch.pending()]
+    flights: dict[Any, _Flight] = {}
+    notify = on_update or (lambda b, e: None)
+
+    def finish(task: Task, entry: dict[str, Any], attempt: int, errors: list[str]) -> None:
+        if entry["status"] != "ok":
+            errors = errors + [f"attempt {attempt}: {entry['error']}"]
+            if attempt < ATTEMPTS:
+                queue.insert(0, (task, attempt + 1, errors))  # the retry goes first: it is the oldest task
+                return
+            entry["error"] = "; ".join(errors)
+        entry["attempts"] = attempt
+        batch.results[task.id] = entry
+        batch.save()
+        notify(batch, entry)
+
+    def lost(task: Task, status: str, error: str, since: float) -> dict[str, Any]:
+        now = utc_now()
+        return {"task": task.id, "status": status, "error": error, "metrics": {}, "result": {},
+                "wall_s": round(time.monotonic() - since, 3), "worker": None, "started": None, "finished": now}
+
+    batch.save()
+    notify(batch, None)
+    try:
+        while queue or flights:
+            while queue and len(flights) < cap:
+                task, attempt, errors = queue.pop(0)
+                batch.results.pop(task.id, None)  # a failed result being retried on resume
+                ref = fn.remote(task.to_dict())
+                flights[ref] = _Flight(task, ref, time.monotonic(), attempt, errors)
+                batch.running.add(task.id)
+                notify(batch, None)
+            ready, _ = ray.wait(list(flights), num_returns=1, timeout=POLL_S)
+            for ref in ready:
+                f = flights.pop(ref)
+                batch.running.discard(f.task.id)
+                try:
+                    entry = ray.get(ref, timeout=30)
+                except (RayError, GetTimeoutError) as err:  # the worker died (crash, OOM kill, node lost)
+                    entry = lost(f.task, "failed", f"{type(err).__name__}: {str(err).splitlines()[0][:300]}",
+                                 f.since)
+                finish(f.task, entry, f.attempt, f.errors)
+            now = time.monotonic()
+            for ref, f in list(flights.items()):
+                if now - f.since > f.task.timeout_s:
+                    ray.cancel(ref, force=True)  # kills its worker process; the others go on
+                    flights.pop(ref)
+                    batch.running.discard(f.task.id)
+                    entry = lost(f.task, "timeout", f"timeout: still running after {f.task.timeout_s:g} s "
+                                 f"(cancelled)", f.since)
+                    finish(f.task, entry, f.attempt, f.errors)
+    except KeyboardInterrupt:
+        for ref in flights:
+            ray.cancel(ref, force=True)
+        batch.running.clear()
+        batch.state = "interrupted"
+        batch.save()
+        notify(batch, None)
+        raise
+    batch.running.clear()
+    batch.state = "done"
+    batch.save()
+    notify(batch, None)
+    return batch
+
+
+def run_serial(tasks: list[Task]) -> list[dict[str, Any]]:
+    """The same tasks one after another in this process (no Ray): the reference a batch is
+    compared with, and the benchmark's serial leg."""
+    return [execute(t.to_dict()) for t in tasks]
