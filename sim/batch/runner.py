@@ -232,18 +232,18 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
             entry["error"] = "; ".join(errors)
         entry["attempts"] = attempt
         batch.results[task.id] = entry
-        batch.save()
-        notify(batch, entry)
+        finished.append(entry)
 
     def lost(task: Task, status: str, error: str, since: float) -> dict[str, Any]:
         now = utc_now()
         return {"task": task.id, "status": status, "error": error, "metrics": {}, "result": {},
                 "wall_s": round(time.monotonic() - since, 3), "worker": None, "started": None, "finished": now}
 
+    finished: list[dict[str, Any]] = []
     batch.save()
     notify(batch, None)
     try:
-        while queue or flights:
+        while True:
             while queue and len(flights) < cap:
                 task, attempt, errors = queue.pop(0)
                 batch.results.pop(task.id, None)  # a failed result being retried on resume
@@ -251,6 +251,13 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                 flights[ref] = _Flight(task, ref, time.monotonic(), attempt, errors)
                 batch.running.add(task.id)
                 notify(batch, None)
+            if finished:  # one write per round, after the freed workers got their next tasks ("running" is right)
+                batch.save()
+                for entry in finished:
+                    notify(batch, entry)
+                finished.clear()
+            if not flights:
+                break
             ready, _ = ray.wait(list(flights), num_returns=1, timeout=POLL_S)
             for ref in ready:
                 f = flights.pop(ref)
@@ -260,6 +267,8 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                 except (RayError, GetTimeoutError) as err:  # the worker died (crash, OOM kill, node lost)
                     entry = lost(f.task, "failed", f"{type(err).__name__}: {str(err).splitlines()[0][:300]}",
                                  f.since)
+                # from hand-out to the result in the driver: the task's own wall_s plus Ray's overhead
+                entry["dispatch_s"] = round(time.monotonic() - f.since, 3)
                 finish(f.task, entry, f.attempt, f.errors)
             now = time.monotonic()
             for ref, f in list(flights.items()):
@@ -271,6 +280,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                                  f"(cancelled)", f.since)
                     finish(f.task, entry, f.attempt, f.errors)
     except KeyboardInterrupt:
+        finished.clear()  # their results are in batch.results: the save below keeps them
         for ref in flights:
             ray.cancel(ref, force=True)
         batch.running.clear()
