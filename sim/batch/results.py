@@ -160,9 +160,10 @@ def aggregate(results: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def summarize(tasks, results: list[dict[str, Any]], running: int = 0) -> dict[str, Any]:
-    """The batch file's summary: counts, every metric aggregated, the win rate; per task name
-    ("groups") when the batch has more than one (e.g. each scenario's pass rate)."""
-    names = {t.name for t in tasks}
+    """The batch file's summary: counts, every metric aggregated, the win rate; per task label
+    ("groups", Task.label) when the batch has more than one (each scenario's pass rate, each walk
+    preset's figures)."""
+    names = {t.label for t in tasks}
     done = [r for r in results if r.get("status") == "ok"]
     metrics = aggregate(results)
     out: dict[str, Any] = {"total": len(tasks), "done": len(done),
@@ -171,7 +172,7 @@ def summarize(tasks, results: list[dict[str, Any]], running: int = 0) -> dict[st
                            "running": running, "metrics": metrics,
                            "win_rate": metrics["win"]["mean"] if "win" in metrics else None}
     if len(names) > 1:
-        by_task = {t.id: t.name for t in tasks}
+        by_task = {t.id: t.label for t in tasks}
         out["groups"] = {n: aggregate([r for r in results if by_task.get(r["task"]) == n]) for n in sorted(names)}
     return out
 
@@ -267,7 +268,7 @@ def summary_table(data: dict[str, Any], title: str | None = None):
               f"({s.get('timeouts', 0)} timeouts), state {data['state']}")
     for col in ("metric", "mean", "95 % CI", "n", "kind"):
         t.add_column(col, justify="left" if col in ("metric", "kind") else "right")
-    groups = s.get("groups") or {"": s["metrics"]}
+    groups = {"": s["metrics"], **(s.get("groups") or {})}  # all tasks, then per scenario / preset
     for group, metrics in groups.items():
         for name, m in metrics.items():
             label = f"{group}.{name}" if group else name

@@ -76,6 +76,13 @@ class Task:
     def id(self) -> str:
         return task_id(self.kind, self.name, self.seed, self.params)
 
+    @property
+    def label(self) -> str:
+        """What the batch summary groups by: the scenario or bench name, and for a bench run with a
+        parameter file its preset (walk[default], walk[tuned-3])."""
+        preset = self.params.get("params") if self.kind == "bench" else None
+        return f"{self.name}[{Path(str(preset)).name}]" if preset else self.name
+
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "kind": self.kind, "name": self.name, "seed": self.seed,
                 "params": dict(self.params), "timeout_s": self.timeout_s}
