@@ -240,6 +240,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                 "wall_s": round(time.monotonic() - since, 3), "worker": None, "started": None, "finished": now}
 
     finished: list[dict[str, Any]] = []
+    cancelled: list[Any] = []
     batch.save()
     notify(batch, None)
     try:
@@ -274,6 +275,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
             for ref, f in list(flights.items()):
                 if now - f.since > f.task.timeout_s:
                     ray.cancel(ref, force=True)  # kills its worker process; the others go on
+                    cancelled.append(ref)
                     flights.pop(ref)
                     batch.running.discard(f.task.id)
                     entry = lost(f.task, "timeout", f"timeout: still running after {f.task.timeout_s:g} s "
@@ -284,15 +286,31 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
         for ref in flights:
             ray.cancel(ref, force=True)
         batch.running.clear()
+        _reclaim(info, [*cancelled, *flights])
         batch.state = "interrupted"
         batch.save()
         notify(batch, None)
         raise
     batch.running.clear()
+    _reclaim(info, cancelled)
     batch.state = "done"
     batch.save()
     notify(batch, None)
     return batch
+
+
+def _reclaim(info, cancelled: list[Any]) -> None:
+    """The blackboard segments of killed tasks, on a local Ray (a cluster node's are reclaimed by
+    the next task that runs there). A cancelled task's ref resolves once its worker is dead."""
+    if not cancelled or not info.local:
+        return
+    import ray
+
+    from sim.batch.tasks import reclaim_private_segments
+
+    ray.wait(cancelled, num_returns=len(cancelled), timeout=10.0)
+    time.sleep(0.2)
+    reclaim_private_segments()
 
 
 def run_serial(tasks: list[Task]) -> list[dict[str, Any]]:

@@ -28,7 +28,8 @@ Kinds:
   pairs (`walk fwd=0.21 m/s falls_random=0` -> fwd, falls_random; `kicks_ok=17/20` -> 0.85), plus
   faults (robots whose software raised).
 - probe: a test and cluster check, not offered by the CLI: params {"sleep_s", "raise", "exit",
-  "count_file"} sleep, raise, kill the worker process (os._exit) and append a line to a file.
+  "count_file", "segments"} sleep, raise, kill the worker process (os._exit), append a line to a
+  file, hold a blackboard segment in a private namespace while it runs.
 
 This is sim code, not robot software: it writes no blackboard table.
 """
@@ -165,8 +166,25 @@ def worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
+def reclaim_private_segments() -> list[str]:
+    """Unlink the blackboard segments of games whose process died: a task killed at its time limit
+    (or by Ctrl-C) cannot clean up, and its private namespace (sim.software: private<pid>-<n>)
+    is never opened again, so nothing else would reclaim it. Only dead owners' segments go."""
+    from runtime.shm.segment import list_segments, remove_if_stale
+
+    removed = []
+    for info in list_segments():
+        if info.namespace.startswith("private") and not info.alive:
+            with contextlib.suppress(FileNotFoundError, PermissionError):
+                if remove_if_stale(info.path):
+                    removed.append(info.name)
+    return removed
+
+
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task here; {"metrics": {...}, "result": {...}}. Raises if the task cannot run."""
+    if task.kind != "probe":
+        reclaim_private_segments()  # what an earlier task on this machine left when it was killed
     runner = {"game": _run_game, "scenario": _run_scenario, "bench": _run_bench, "probe": _run_probe}[task.kind]
     return runner(task)
 
@@ -303,6 +321,11 @@ def _run_bench(task: Task) -> dict[str, Any]:
 
 def _run_probe(task: Task) -> dict[str, Any]:
     p = task.params
+    board = None
+    if p.get("segments"):  # a blackboard in a game-like private namespace, left behind if killed
+        from runtime.shm import Blackboard
+
+        board = Blackboard("blue1", f"private{os.getpid()}-probe", tables=["gcm.game"])
     if p.get("count_file"):
         with open(p["count_file"], "a") as f:
             f.write(f"{task.id} {worker_id()} {time.time():.6f}\n")
@@ -312,4 +335,6 @@ def _run_probe(task: Task) -> dict[str, Any]:
         os._exit(int(p["exit"]))  # a crashed worker process, as a segfault in MuJoCo would leave it
     if p.get("raise"):
         raise RuntimeError(str(p["raise"]))
+    if board is not None:
+        board.close()
     return {"metrics": {"value": task.seed * 2 + 1}, "result": {"seed": task.seed}}

@@ -6,6 +6,7 @@ import os
 
 import pytest
 
+from runtime.shm.segment import list_segments
 from sim.batch.cluster import ray_session
 from sim.batch.runner import extend, load_batch, new_batch, run_batch, run_serial
 from sim.batch.tasks import game_task, probe_task
@@ -55,7 +56,7 @@ def test_a_crash_is_retried_reported_and_the_others_finish(ray2, tmp_path):
     raising = probe_task(1, count_file=str(count), **{"raise": "boom in the task"})
     dying = probe_task(2, count_file=str(count), exit=3)
     # the limit counts from dispatch and so holds the start of a fresh worker (the killed one is replaced)
-    slow = probe_task(3, timeout_s=6.0, count_file=str(count), sleep_s=60.0)
+    slow = probe_task(3, timeout_s=6.0, count_file=str(count), sleep_s=60.0, segments=True)
     fine = [probe_task(s, count_file=str(count)) for s in (4, 5)]
     batch = run_batch(new_batch("bench", [raising, dying, slow, *fine], out_dir=tmp_path), ray2, workers=2)
     r = batch.results
@@ -68,6 +69,8 @@ def test_a_crash_is_retried_reported_and_the_others_finish(ray2, tmp_path):
     assert "attempt 1" in r[dying.id]["error"] and "attempt 2" in r[dying.id]["error"]
     assert r[slow.id]["status"] == "timeout" and r[slow.id]["attempts"] == 2 and len(runs[slow.id]) == 2
     assert "timeout" in r[slow.id]["error"]
+    # the killed task's blackboard segments were reclaimed (its process could not unlink them)
+    assert not [s for s in list_segments() if s.namespace.endswith("-probe")]
     for t in fine:
         assert r[t.id]["status"] == "ok" and r[t.id]["metrics"] == {"value": 2 * t.seed + 1}
     data = json.loads(batch.path.read_text())
