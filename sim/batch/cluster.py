@@ -9,7 +9,14 @@ The address is `ray://host:port` (Ray Client), `host:port` (a cluster's GCS, fro
 instance is always a new one (`address="local"`), never a cluster someone else started on the
 machine, and it is shut down on leaving. Workers find this repository's packages through
 PYTHONPATH (the package is installed editable in the venv too; the path also covers a plain
-checkout). Ray's own dashboard is off (it would need a port and a few hundred MB)."""
+checkout): on a cluster every node needs this checkout (and its venv) at the same path. Ray's own
+dashboard is off (it would need a port and a few hundred MB).
+
+Both address forms are tested against a real head on the loopback (tests/sim/test_batch_cli.py):
+`ray start --head --node-ip-address 127.0.0.1 --port P --ray-client-server-port C ...`, then
+`--address 127.0.0.1:P` or `--address ray://127.0.0.1:C`. A head started without
+`--node-ip-address` took the machine's outward address (its client server bound there) and a
+ray://127.0.0.1 client timed out after 30 s: give the head the address its clients use."""
 from __future__ import annotations
 
 import os
