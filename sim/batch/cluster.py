@@ -47,6 +47,26 @@ def resolve_address(address: str | None) -> str | None:
     return address
 
 
+def check_address(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on an address Ray would retry for minutes: not host:port / ray://host:port, or
+    nothing listening there. "auto" (a cluster started on this machine) is left to Ray."""
+    import socket
+
+    if address == "auto":
+        return
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"Ray address {address!r}: write host:port (a head's GCS, as `ray start --head` prints "
+                         f"it) or ray://host:port (Ray Client), port 1..65535, or local")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as err:
+        raise ConnectionError(f"cannot reach the Ray cluster at {address!r}: {err.strerror or err} (is its head "
+                              f"running? `ray start --head` prints the address)") from None
+
+
 @contextmanager
 def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[RayInfo]:
     """Ray for the length of the block; `workers` only applies to a local instance."""
@@ -63,6 +83,7 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
         ray.init(address="local", num_cpus=n, include_dashboard=False, log_to_driver=False,
                  runtime_env=env, logging_level="WARNING", configure_logging=True)
     else:
+        check_address(target)
         try:
             ray.init(address=target, runtime_env=env, log_to_driver=False, logging_level="WARNING")
         except (ConnectionError, RuntimeError, ValueError) as err:

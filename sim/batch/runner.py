@@ -28,7 +28,8 @@ follows a fix or a bigger time limit, so failures get a fresh pair of attempts).
 by their stable id (sim/batch/tasks.py), so new tasks can be added to a resumed batch.
 
 Ctrl-C (KeyboardInterrupt) cancels the tasks in flight, marks the batch "interrupted", writes the
-file and re-raises. A result depends only on its task (sim/batch/tasks.py): the worker that ran
+file and re-raises; an error of the driver itself (the cluster lost) leaves state "failed". Both
+files resume. A result depends only on its task (sim/batch/tasks.py): the worker that ran
 it is recorded ("host:pid") but never used.
 
 This is sim code, not robot software: it writes no blackboard table.
@@ -290,6 +291,12 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
         batch.state = "interrupted"
         batch.save()
         notify(batch, None)
+        raise
+    except Exception:
+        # the driver itself broke (e.g. the connection to the cluster): the file says so and resumes
+        batch.running.clear()
+        batch.state = "failed"
+        batch.save()
         raise
     batch.running.clear()
     _reclaim(info, cancelled)

@@ -37,6 +37,8 @@ QUICK = ["--minutes", "0.17", "--halves", "1", "--ready-s", "5", "--opponent", "
     (["bench", "walk", "--set", "sekonds=3"], "bench walk has no option 'sekonds'"),
     (["bench", "walk", "--set", "seconds=fast"], "seconds must be a float"),
     (["show", "/nonexistent/batch.json"], "no such batch file"),
+    (["games", "--n", "1", "--address", "head.example"], "Ray address 'head.example': write host:port"),
+    (["games", "--n", "1", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster at '127.0.0.1:1'"),
 ])
 def test_bad_input_one_clear_message_exit_2(args, message, tmp_path):
     result = CliRunner().invoke(app, [*args, *(["--out", str(tmp_path)] if args[0] in ("games",) else [])])
