@@ -16,13 +16,17 @@ namespace is private to its pid). Ray's own retries are off (`max_retries=0`); w
 `workers` tasks in flight and retry a task once ourselves:
 - a task that raises (a bad parameter, a bug) or whose worker process dies (WorkerCrashedError)
   is retried once; after the second failure it is reported "failed" with both errors;
-- a task still running `timeout_s` after it was handed out is cancelled with
+- a task still running `timeout_s` after it started in its worker is cancelled with
   `ray.cancel(force=True)` (its worker process is killed) and retried once; then "timeout".
-  With at most `workers` in flight a task starts when it is handed out (plus a worker's start-up
-  on its first task, about a second), so the limit is measured from then.
-The other tasks go on in either case.
+  The task is a Ray streaming generator that first yields a start mark, so the limit counts
+  from the real start, not from the queue or a fresh worker's start-up (a task that has not
+  started START_ALLOWANCE_S after its limit would have run out is over time as well). Ray Client
+  (ray://) cannot stream: there the limit counts from the hand-out.
+The other tasks go on in either case. Each result also gets `dispatch_s` (hand-out to result,
+measured by the driver) and `queue_s` (hand-out to the start mark): Ray's overhead per task is
+dispatch_s - wall_s.
 
-Resume. `resume_batch(path)` loads a results file; `run_batch` then skips every task that has an
+Resume. `load_batch(path)` loads a results file; `run_batch` then skips every task that has an
 "ok" result and runs the rest (pending ones and those that failed or timed out: a resume usually
 follows a fix or a bigger time limit, so failures get a fresh pair of attempts). Tasks are matched
 by their stable id (sim/batch/tasks.py), so new tasks can be added to a resumed batch.
@@ -38,6 +42,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import time
 from collections.abc import Callable
@@ -55,6 +60,7 @@ FORMAT = "touchline-batch/1"
 STATES = ("running", "done", "interrupted", "failed")
 ATTEMPTS = 2          # the first try and one retry
 POLL_S = 0.2          # how often the driver looks at the tasks in flight (timeouts, progress)
+START_ALLOWANCE_S = 120.0  # a task not started this long after its time limit is over time too
 
 
 def utc_now() -> str:
@@ -81,17 +87,28 @@ def execute(task_dict: dict[str, Any]) -> dict[str, Any]:
     return entry
 
 
-_remote = None
+_remote: dict[bool, Any] = {}
 
 
-def remote_execute():
-    """`execute` as a Ray remote function: one CPU, no Ray retries (ours are counted in the file)."""
-    global _remote
-    if _remote is None:
+def remote_execute(streaming: bool = True):
+    """`execute` as a Ray remote function: one CPU, no Ray retries (ours are counted in the file).
+    Streaming: a generator that yields a start mark first (Ray Client cannot stream: there the
+    plain function, and a time limit counted from the hand-out)."""
+    if streaming not in _remote:
         import ray
 
-        _remote = ray.remote(num_cpus=1, max_retries=0)(execute)
-    return _remote
+        if streaming:
+            _remote[True] = ray.remote(num_cpus=1, max_retries=0, num_returns="streaming")(execute_streaming)
+        else:
+            _remote[False] = ray.remote(num_cpus=1, max_retries=0)(execute)
+    return _remote[streaming]
+
+
+def execute_streaming(task_dict: dict[str, Any]):
+    """`execute` as a generator: first a start mark, so the driver knows when the task really
+    began in its worker (after any queueing and the worker's start-up), then the result entry."""
+    yield {"start_mark": True, "worker": worker_id()}
+    yield execute(task_dict)
 
 
 @dataclass
@@ -203,10 +220,18 @@ def extend(batch: Batch, tasks: list[Task]) -> int:
 @dataclass
 class _Flight:
     task: Task
-    ref: Any
-    since: float
+    ref: Any               # the task's ObjectRefGenerator: a start mark, then the result
+    since: float           # handed to Ray (monotonic)
     attempt: int
     errors: list[str]
+    key: int = 0
+    started: float | None = None   # the start mark arrived (monotonic)
+    worker: str | None = None      # host:pid, from the start mark
+
+    def over_time(self, now: float) -> bool:
+        if self.started is None:  # not started yet: queued or its worker starting; bounded all the same
+            return now - self.since > self.task.timeout_s + START_ALLOWANCE_S
+        return now - self.started > self.task.timeout_s
 
 
 def run_batch(batch: Batch, info, *, workers: int | None = None,
@@ -219,9 +244,11 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
 
     cap = max(1, min(int(workers or info.workers), info.workers))
     batch.address, batch.workers, batch.state = info.address, cap, "running"
-    fn = remote_execute()
+    streaming = not str(info.address).startswith("ray://")  # Ray Client has no streaming generators
+    fn = remote_execute(streaming)
     queue: list[tuple[Task, int, list[str]]] = [(t, 1, []) for t in batch.pending()]
-    flights: dict[Any, _Flight] = {}
+    flights: dict[int, _Flight] = {}
+    keys = itertools.count()
     notify = on_update or (lambda b, e: None)
 
     def finish(task: Task, entry: dict[str, Any], attempt: int, errors: list[str]) -> None:
@@ -235,10 +262,10 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
         batch.results[task.id] = entry
         finished.append(entry)
 
-    def lost(task: Task, status: str, error: str, since: float) -> dict[str, Any]:
-        now = utc_now()
-        return {"task": task.id, "status": status, "error": error, "metrics": {}, "result": {},
-                "wall_s": round(time.monotonic() - since, 3), "worker": None, "started": None, "finished": now}
+    def lost(f: _Flight, status: str, error: str) -> dict[str, Any]:
+        return {"task": f.task.id, "status": status, "error": error, "metrics": {}, "result": {},
+                "wall_s": round(time.monotonic() - (f.started or f.since), 3), "worker": f.worker,
+                "started": None, "finished": utc_now()}
 
     finished: list[dict[str, Any]] = []
     cancelled: list[Any] = []
@@ -249,8 +276,11 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
             while queue and len(flights) < cap:
                 task, attempt, errors = queue.pop(0)
                 batch.results.pop(task.id, None)  # a failed result being retried on resume
-                ref = fn.remote(task.to_dict())
-                flights[ref] = _Flight(task, ref, time.monotonic(), attempt, errors)
+                key = next(keys)
+                f = _Flight(task, fn.remote(task.to_dict()), time.monotonic(), attempt, errors, key=key)
+                if not streaming:
+                    f.started = f.since  # no start mark: the limit counts from the hand-out
+                flights[key] = f
                 batch.running.add(task.id)
                 notify(batch, None)
             if finished:  # one write per round, after the freed workers got their next tasks ("running" is right)
@@ -260,34 +290,46 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                 finished.clear()
             if not flights:
                 break
-            ready, _ = ray.wait(list(flights), num_returns=1, timeout=POLL_S)
-            for ref in ready:
-                f = flights.pop(ref)
-                batch.running.discard(f.task.id)
+            # a generator comes back from ray.wait as itself; a Ray Client ref as a new object of the same id
+            ident = (lambda r: id(r)) if streaming else (lambda r: r.hex())
+            by_ref = {ident(f.ref): f for f in flights.values()}
+            ready, _ = ray.wait([f.ref for f in flights.values()], num_returns=1, timeout=POLL_S)
+            for gen in ready:
+                f = by_ref[ident(gen)]
                 try:
-                    entry = ray.get(ref, timeout=30)
-                except (RayError, GetTimeoutError) as err:  # the worker died (crash, OOM kill, node lost)
-                    entry = lost(f.task, "failed", f"{type(err).__name__}: {str(err).splitlines()[0][:300]}",
-                                 f.since)
-                # from hand-out to the result in the driver: the task's own wall_s plus Ray's overhead
+                    item = ray.get(next(gen) if streaming else gen, timeout=30)
+                    if streaming and isinstance(item, dict) and item.get("start_mark"):
+                        f.started, f.worker = time.monotonic(), item.get("worker")
+                        continue
+                    entry = item
+                except (RayError, GetTimeoutError, StopIteration) as err:  # the worker died (crash, OOM, node lost)
+                    text = str(err).splitlines()[0][:300] if str(err) else "the task ended without a result"
+                    entry = lost(f, "failed", f"{type(err).__name__}: {text}")
+                flights.pop(f.key)
+                batch.running.discard(f.task.id)
+                # from hand-out to the result in the driver, and to its start in the worker: the task's own
+                # wall_s plus Ray's overhead (scheduling, a worker's start-up, the round trip)
                 entry["dispatch_s"] = round(time.monotonic() - f.since, 3)
+                entry["queue_s"] = round(f.started - f.since, 3) if f.started is not None and streaming else None
                 finish(f.task, entry, f.attempt, f.errors)
             now = time.monotonic()
-            for ref, f in list(flights.items()):
-                if now - f.since > f.task.timeout_s:
-                    ray.cancel(ref, force=True)  # kills its worker process; the others go on
-                    cancelled.append(ref)
-                    flights.pop(ref)
+            for key, f in list(flights.items()):
+                if f.over_time(now):
+                    ray.cancel(f.ref, force=True)  # kills its worker process; the others go on
+                    cancelled.append(f.ref)
+                    flights.pop(key)
                     batch.running.discard(f.task.id)
-                    entry = lost(f.task, "timeout", f"timeout: still running after {f.task.timeout_s:g} s "
-                                 f"(cancelled)", f.since)
+                    entry = lost(f, "timeout", f"timeout: still running after {f.task.timeout_s:g} s "
+                                 f"(cancelled)" if f.started is not None else
+                                 f"timeout: not started within {f.task.timeout_s + START_ALLOWANCE_S:g} s "
+                                 f"(cancelled)")
                     finish(f.task, entry, f.attempt, f.errors)
     except KeyboardInterrupt:
         finished.clear()  # their results are in batch.results: the save below keeps them
-        for ref in flights:
-            ray.cancel(ref, force=True)
+        for f in flights.values():
+            ray.cancel(f.ref, force=True)
         batch.running.clear()
-        _reclaim(info, [*cancelled, *flights])
+        _reclaim(info, [*cancelled, *(f.ref for f in flights.values())])
         batch.state = "interrupted"
         batch.save()
         notify(batch, None)

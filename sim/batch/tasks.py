@@ -31,7 +31,8 @@ Kinds:
   "count_file", "segments"} sleep, raise, kill the worker process (os._exit), append a line to a
   file, hold a blackboard segment in a private namespace while it runs.
 
-This is sim code, not robot software: it writes no blackboard table.
+This is sim code, not robot software; the only table it touches is the probe's gcm.game segment
+(created empty in a private namespace, to show that a killed task's segments are reclaimed).
 """
 from __future__ import annotations
 
@@ -52,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 READS: tuple[str, ...] = ()
-WRITES: tuple[str, ...] = ()
+WRITES: tuple[str, ...] = ("gcm.game",)  # the probe's segment only
 
 REPO = Path(__file__).resolve().parents[2]
 BENCH_DIR = REPO / "tests" / "bench"

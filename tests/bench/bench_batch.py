@@ -15,6 +15,7 @@ Figures:
   driver (`dispatch_s`, measured by the driver) minus the task's own wall time measured inside
   the worker (`wall_s`), averaged over the tasks: scheduling, the round trip of the task and
   result, and on a worker's first task its start-up (importing MuJoCo and the runtime). The
+  (`queue_s`, hand-out to the task's start mark in its worker, is printed beside it). The
   remaining gap to a perfect speed-up is two processes sharing the machine's cores (memory
   bandwidth, other load), not Ray.
 - speedup_cpu: the serial leg's CPU time over the busiest worker's CPU time (the sum of its
@@ -78,6 +79,8 @@ def run(games: int = 8, workers: int = 2, seed: int = 1, minutes: float = 0.17, 
     overhead = sum(overheads) / len(overheads) if overheads else float("nan")
     warm = sorted(overheads)[:max(1, len(overheads) - workers)]  # without each worker's first task (start-up)
     warm_overhead = sum(warm) / len(warm) if warm else float("nan")
+    queues = [r["queue_s"] for r in results if r.get("queue_s") is not None]
+    queue = sum(queues) / len(queues) if queues else float("nan")
     task_cpu = sum(r["metrics"].get("cpu_s", 0.0) for r in results)
     workers_used = len({r["worker"] for r in results})
     # the speed-up with a core to each worker: the serial CPU time over the busiest worker's CPU time
@@ -90,7 +93,8 @@ def run(games: int = 8, workers: int = 2, seed: int = 1, minutes: float = 0.17, 
     print(f"batch ray: {ray_s:.1f} s wall after {init_s:.1f} s to start Ray ({workers} workers, {workers_used} worker "
           f"processes used); tasks' CPU {task_cpu:.1f} s, driver CPU {driver_cpu:.2f} s; per task overhead "
           f"mean {overhead:.2f} s, min {min(overheads):.2f} s, max {max(overheads):.2f} s; without the {workers} slowest "
-          f"(a worker's first task pays its start-up) {warm_overhead:.2f} s")
+          f"(a worker's first task pays its start-up) {warm_overhead:.2f} s; hand-out to start in the worker "
+          f"{queue:.2f} s on average")
     print(f"batch results: the Ray batch's games are {'the same as' if same else 'NOT the same as'} the serial ones, "
           f"seed for seed")
     print(f"batch speedup {speedup:.2f} >= {SPEEDUP_BAR}: {'PASS' if speedup >= SPEEDUP_BAR else 'FAIL'} "

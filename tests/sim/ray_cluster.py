@@ -59,14 +59,16 @@ def local_cluster(tmp: Path, cpus: int = 2, ready_timeout_s: float = 60.0, env: 
                             env=dict(os.environ, **(env or {})))
     try:
         deadline = time.monotonic() + ready_timeout_s
-        while time.monotonic() < deadline:
-            if proc.poll() is not None:
-                raise RuntimeError(f"ray start exited with {proc.returncode}: {(tmp / 'ray-start.log').read_text()[-2000:]}")
-            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", gcs), timeout=0.5):
-                break
-            time.sleep(0.2)
-        else:
-            raise RuntimeError(f"ray start: no GCS on port {gcs} within {ready_timeout_s} s")
+        for port, what in ((gcs, "GCS"), (client, "Ray Client server")):  # the client server comes up last
+            while time.monotonic() < deadline:
+                if proc.poll() is not None:
+                    raise RuntimeError(f"ray start exited with {proc.returncode}: "
+                                       f"{(tmp / 'ray-start.log').read_text()[-2000:]}")
+                with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                    break
+                time.sleep(0.2)
+            else:
+                raise RuntimeError(f"ray start: no {what} on port {port} within {ready_timeout_s} s")
         yield Cluster(f"127.0.0.1:{gcs}", f"ray://127.0.0.1:{client}", temp_dir, proc)
     finally:
         with contextlib.suppress(ProcessLookupError):

@@ -55,8 +55,8 @@ def test_a_crash_is_retried_reported_and_the_others_finish(ray2, tmp_path):
     count = tmp_path / "runs.txt"
     raising = probe_task(1, count_file=str(count), **{"raise": "boom in the task"})
     dying = probe_task(2, count_file=str(count), exit=3)
-    # the limit counts from dispatch and so holds the start of a fresh worker (the killed one is replaced)
-    slow = probe_task(3, timeout_s=6.0, count_file=str(count), sleep_s=60.0, segments=True)
+    # the limit counts from the task's start in its worker (not a fresh worker's start-up after a kill)
+    slow = probe_task(3, timeout_s=3.0, count_file=str(count), sleep_s=60.0, segments=True)
     fine = [probe_task(s, count_file=str(count)) for s in (4, 5)]
     batch = run_batch(new_batch("bench", [raising, dying, slow, *fine], out_dir=tmp_path), ray2, workers=2)
     r = batch.results
@@ -73,6 +73,7 @@ def test_a_crash_is_retried_reported_and_the_others_finish(ray2, tmp_path):
     assert not [s for s in list_segments() if s.namespace.endswith("-probe")]
     for t in fine:
         assert r[t.id]["status"] == "ok" and r[t.id]["metrics"] == {"value": 2 * t.seed + 1}
+        assert 0 <= r[t.id]["queue_s"] <= r[t.id]["dispatch_s"]
     data = json.loads(batch.path.read_text())
     assert data["summary"]["failed"] == 3 and data["summary"]["timeouts"] == 1 and data["summary"]["done"] == 2
     csv_rows = batch.csv_path.read_text().splitlines()

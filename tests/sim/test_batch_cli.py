@@ -60,42 +60,65 @@ def _cli(*args, env=None, **kw):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kw)
 
 
-def test_batch_on_a_real_cluster_by_address_interrupted_and_resumed(tmp_path):
-    with local_cluster(tmp_path, cpus=2) as cluster:
-        env = {"RAY_TMPDIR": str(cluster.temp_dir)}
-        # 1. the GCS address form, as `ray start --head` prints it
-        p = _cli("games", "--seeds", "1-2", "--max-s", "1", *QUICK, "--address", cluster.address,
-                 "--out", str(tmp_path), "--name", "gcs", env=env)
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    with local_cluster(tmp_path_factory.mktemp("ray"), cpus=2) as c:
+        yield c
+
+
+def test_batch_on_a_real_cluster_by_address_interrupted_and_resumed(cluster, tmp_path):
+    env = {"RAY_TMPDIR": str(cluster.temp_dir)}
+    # 1. the GCS address form, as `ray start --head` prints it
+    p = _cli("games", "--seeds", "1-2", "--max-s", "1", *QUICK, "--address", cluster.address,
+             "--out", str(tmp_path), "--name", "gcs", env=env)
+    out, _ = p.communicate(timeout=240)
+    assert p.returncode == 0, out
+    data = json.loads((tmp_path / "gcs.json").read_text())
+    assert data["state"] == "done" and data["address"] == cluster.address and data["workers"] == 2
+    assert [r["status"] for r in data["results"]] == ["ok", "ok"]
+    assert all(r["metrics"]["sim_s"] == 1.0 for r in data["results"])
+
+    # 2. stopped with Ctrl-C after the first finished game
+    path = tmp_path / "stopped.json"
+    p = _cli("games", "--seeds", "1-4", "--max-s", "3", *QUICK, "--address", cluster.address,
+             "--workers", "1", "--out", str(tmp_path), "--name", "stopped", env=env)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and p.poll() is None:
+        if path.exists() and json.loads(path.read_text())["results"]:
+            break
+        time.sleep(0.2)
+    assert p.poll() is None, p.communicate()[0]
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=120)
+    assert p.returncode == 130, out
+    stopped = json.loads(path.read_text())
+    assert stopped["state"] == "interrupted" and 1 <= len(stopped["results"]) < 4
+    assert "touchline batch resume" in out
+
+    # 3. resume: only the unfinished games run
+    p = _cli("resume", str(path), "--address", cluster.address, env=env)
+    out, _ = p.communicate(timeout=300)
+    assert p.returncode == 0, out
+    done = json.loads(path.read_text())
+    assert done["state"] == "done" and len(done["results"]) == 4
+    after = {r["task"]: r for r in done["results"]}
+    for r in stopped["results"]:
+        assert after[r["task"]]["started"] == r["started"] and after[r["task"]]["worker"] == r["worker"]
+
+
+def test_batch_on_a_real_cluster_by_ray_client(cluster, tmp_path):
+    """Ray Client (ray://). Its per-connection server is forked by the head's client proxy, and on
+    this loaded machine that fork now and then dies at birth ("Initialization failure from server
+    ... ZombieProcess"; Ray's doing, before any of ours runs): that one failure gets one more try."""
+    env = {"RAY_TMPDIR": str(cluster.temp_dir)}
+    for attempt in (1, 2):
+        p = _cli("games", "--seeds", "1-2", "--max-s", "1", *QUICK, "--address", cluster.client_address,
+                 "--out", str(tmp_path), "--name", f"client{attempt}", env=env)
         out, _ = p.communicate(timeout=240)
-        assert p.returncode == 0, out
-        data = json.loads((tmp_path / "gcs.json").read_text())
-        assert data["state"] == "done" and data["address"] == cluster.address and data["workers"] == 2
-        assert [r["status"] for r in data["results"]] == ["ok", "ok"]
-        assert all(r["metrics"]["sim_s"] == 1.0 for r in data["results"])
-
-        # 2. Ray Client (ray://), stopped with Ctrl-C after the first finished game
-        path = tmp_path / "client.json"
-        p = _cli("games", "--seeds", "1-4", "--max-s", "3", *QUICK, "--address", cluster.client_address,
-                 "--workers", "1", "--out", str(tmp_path), "--name", "client", env=env)
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and p.poll() is None:
-            if path.exists() and json.loads(path.read_text())["results"]:
-                break
-            time.sleep(0.2)
-        assert p.poll() is None, p.communicate()[0]
-        p.send_signal(signal.SIGINT)
-        out, _ = p.communicate(timeout=120)
-        assert p.returncode == 130, out
-        stopped = json.loads(path.read_text())
-        assert stopped["state"] == "interrupted" and 1 <= len(stopped["results"]) < 4
-        assert "touchline batch resume" in out
-
-        # 3. resume (the GCS form again): only the unfinished games run
-        p = _cli("resume", str(path), "--address", cluster.address, env=env)
-        out, _ = p.communicate(timeout=300)
-        assert p.returncode == 0, out
-        done = json.loads(path.read_text())
-        assert done["state"] == "done" and len(done["results"]) == 4
-        after = {r["task"]: r for r in done["results"]}
-        for r in stopped["results"]:
-            assert after[r["task"]]["started"] == r["started"] and after[r["task"]]["worker"] == r["worker"]
+        if p.returncode == 2 and "Initialization failure from server" in out and attempt == 1:
+            continue
+        break
+    assert p.returncode == 0, out
+    data = json.loads((tmp_path / f"client{attempt}.json").read_text())
+    assert data["state"] == "done" and data["address"] == cluster.client_address
+    assert [r["status"] for r in data["results"]] == ["ok", "ok"]
