@@ -67,9 +67,16 @@ def check_address(address: str, timeout_s: float = 5.0) -> None:
                               f"running? `ray start --head` prints the address)") from None
 
 
+# Ray starts its workers at nice 15 so the raylet and the driver stay responsive; a batch's workers
+# are the work itself, and at 15 a machine shared with anything at nice 0 starves them (measured:
+# two nice-15 workers got less CPU together than one serial run beside the same load)
+WORKER_NICENESS = 0
+
+
 @contextmanager
 def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[RayInfo]:
-    """Ray for the length of the block; `workers` only applies to a local instance."""
+    """Ray for the length of the block; `workers` only applies to a local instance, whose workers
+    run at WORKER_NICENESS (a cluster's are as its head was started)."""
     import ray
 
     target = resolve_address(address)
@@ -80,6 +87,8 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
         n = int(workers) if workers else default_workers()
         if n < 1:
             raise ValueError(f"workers must be at least 1, got {n}")
+        # the raylet reads it from its environment when ray.init starts it
+        os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
         ray.init(address="local", num_cpus=n, include_dashboard=False, log_to_driver=False,
                  runtime_env=env, logging_level="WARNING", configure_logging=True)
     else:
