@@ -21,6 +21,7 @@ def _register(argv: list[str]) -> None:
     from server.cli_log import app as log_app, record
     from server.cli_run import run
     from server.cli_serve import serve
+    from server.cli_tune import app as tune_app
 
     if argv[1:2] == ["bench"]:
         register_all()  # imports the benchmarks and MuJoCo: only when they are asked for
@@ -30,6 +31,8 @@ def _register(argv: list[str]) -> None:
     app.add_typer(colortable_app, name="colortable", help="Train and inspect colortables (sim ground truth -> .raw).")
     app.add_typer(log_app, name="log", help="Look into MCAP recordings: info, export a channel, cut a time range, "
                   "run the vision on logged frames, replay them into a live robot (camsim).")
+    app.add_typer(tune_app, name="tune", help="Search walk or behaviour parameters with Optuna on Ray "
+                  "(trials pruned early); save the best as a preset.")
     app.command("record", help="Run a scene or a game headless and record it to an MCAP file.")(record)
     app.command("run", help="Run a scene headless and print what happens.")(run)
     app.command("serve", help="Start the dashboard server (simulation, REST API, streams, web app).")(serve)

@@ -200,7 +200,8 @@ class Game:
                  referee=None, stats: bool = True, opponent: str = "ours", halves: int = 2,
                  half_s: float | None = None, ready_s: float | None = None,
                  half_time_s: float | None = None, perception: str | None = None, seed: int | None = None,
-                 network: bool = True, message_budget: int | None = None):
+                 network: bool = True, message_budget: int | None = None,
+                 behaviour: str | Path | TeamBehaviour | None = None):
         """`hub`: an existing UdpHub to use (the dashboard keeps one for its whole session: the ports
         stay the same across scene loads); without one the game opens its own on free ports
         (so many headless games can run side by side) and closes it at the end. `network=False`:
@@ -209,7 +210,9 @@ class Game:
         Game options: `referee` (None: on when a GameController runs; False: off; a RefereeParams),
         `stats`, `opponent` ("ours", "static", "params:<path>"), `halves`, `half_s`, `ready_s`,
         `half_time_s`, `message_budget` (team messages per team and game, 0 none), `perception` and
-        `seed` override the scene's and the GameController's."""
+        `seed` override the scene's and the GameController's. `behaviour`: the blue team's behaviour
+        parameters (a TeamBehaviour, or a path as in "params:<path>"; None: configs/behaviour), the
+        tuner's trials (sim/batch/tune.py)."""
         if not network and (hub is not None or gamecontroller):
             raise ValueError("Game(network=False) has no UDP hub: pass no hub and gamecontroller=False "
                              "(a built-in GameController needs the network)")
@@ -220,6 +223,7 @@ class Game:
         if halves not in (1, 2):
             raise ValueError(f"halves must be 1 or 2, got {halves!r}")
         kind, team_params = parse_opponent(opponent)
+        blue_params = load_team_behaviour(behaviour) if isinstance(behaviour, (str, Path)) else behaviour
         config = scene if isinstance(scene, SceneConfig) else load_scene(scene)
         config = game_scene(config, opponent=kind, perception=perception, seed=seed)
         self.opponent = opponent
@@ -249,10 +253,11 @@ class Game:
             self.world = World(config)
             teams = {"blue": self.world.scene.teams.blue, "red": self.world.scene.teams.red}
             self.teams = teams
-            red_params = {p.robot_id: team_params for p in self.world.placements if p.team == "red"} \
-                if team_params is not None else None
+            by_team = {"red": team_params, "blue": blue_params}
+            team_of = {p.robot_id: by_team[p.team] for p in self.world.placements
+                       if by_team.get(p.team) is not None}
             self.software = install_software(self.world, namespace, network=self.hub, teams=teams,
-                                             behaviour_params=red_params)
+                                             behaviour_params=team_of or None)
             if gamecontroller:
                 self.gc = BuiltinGameController(
                     teams=teams, protocol=protocol, send=self._gc_send, world=self.world, params=gc_params,

@@ -94,13 +94,15 @@ KICK_CLEAR_M = 0.005  # the ball at least this clear of the standing foot
 FRONT_KICK_HALF_BAND_M = 0.02  # front kicks: ball centre within this of the sole's centre line
 SIDE_KICK_X_MARGIN_M = 0.02  # side kicks: ball centre this far inside the toe of the swept sole
 
-SETUP = {"robot": "nao", "params": "default"}  # set by run(): robot config and walk preset
+SETUP = {"robot": "nao", "params": "default"}  # set by run(): robot config and walk preset (a name, or a WalkParams: the tuner's trials)
 
 # options that make the whole bench run in a few seconds (the fault-injection test uses them)
 QUICK = {"seconds": 1.0, "random_s": 2.0, "pushes": False, "kicks": False}
 
 
 def _params() -> WalkParams:
+    if isinstance(SETUP["params"], WalkParams):  # a parameter set in memory (sim/batch/tune.py's trials)
+        return SETUP["params"]
     return load_walk_params(CONFIGS / "walk" / f"{SETUP['params']}.toml")
 
 

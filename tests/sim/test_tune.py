@@ -1,0 +1,254 @@
+"""`touchline tune` (sim/batch/tune.py): a real search on a local Ray with 2 workers, real MuJoCo walks
+(the walk bench's patterns and random commands, seconds long), pruning, the saved preset through the
+walk tuner's loader, the study JSON's format, resuming, and the objective language's messages.
+
+The walk study starts from a deliberately slow preset (velLimitXFwd 0.03 m/s: the walk never asks
+for more, so fwd is tiny) and searches velLimitXFwd and tStep; trial 0 is that preset."""
+from __future__ import annotations
+
+import json
+import statistics
+import tomllib
+from pathlib import Path
+
+import pytest
+import tomlkit
+from typer.testing import CliRunner
+
+from runtime.motion.walk_params import DEFAULT_WALK_CONFIG, load_walk_params
+from sim.batch.tune import (TuneError, TuneStudy, WalkStage, parse_objective, parse_space, parse_stages,
+                            preset_path)
+
+SPACE = "velLimitXFwd=0.02:0.3,tStep=0.28:0.4"
+STAGES = [WalkStage(1.5, 2.0), WalkStage(3.0, 4.0)]  # short stage 1, longer stage 2 (seconds)
+SLOW_FWD = 0.03
+
+
+def _slow_preset(folder: Path) -> Path:
+    doc = tomlkit.parse(DEFAULT_WALK_CONFIG.read_text())
+    doc["limits"]["velLimitXFwd"] = SLOW_FWD
+    p = folder / "slow.toml"
+    p.write_text(tomlkit.dumps(doc))
+    return p
+
+
+@pytest.fixture(scope="module")
+def walk_study(tmp_path_factory):
+    """Run once: 6 trials of search, then (resumed, in the same Ray session) 2 more, the first of them
+    the slow start again, enqueued by hand: asked when 6 trials are finished, it must be pruned."""
+    import optuna
+
+    from sim.batch.cluster import ray_session
+
+    root = tmp_path_factory.mktemp("tune")
+    start = _slow_preset(root)
+    out, presets = root / "batches", root / "presets"
+    presets.mkdir()
+    log: list[str] = []
+    study = TuneStudy.create("walk", "fwd, falls_random==0", 6, start=start, params=SPACE, name="walk-test",
+                             out=out, seed=3, stages=STAGES, presets_dir=presets, prune_startup=2, log=log.append)
+    with ray_session(None, 2) as info:
+        assert info.workers == 2
+        first = study.run()
+        db = optuna.load_study(study_name="walk-test", storage=f"sqlite:///{out / 'walk-test.db'}")
+        db.enqueue_trial(first["trials"][0]["params"], user_attrs={"again": True})
+        resumed = TuneStudy.resume("walk-test", out, n_trials=8, target="walk", log=log.append)
+        resumed.s.force = True  # the first run saved the preset; the resumed run replaces it
+        final = resumed.run()
+    return {"first": first, "final": final, "out": out, "presets": presets, "start": start, "log": log,
+            "optuna": optuna.load_study(study_name="walk-test", storage=f"sqlite:///{out / 'walk-test.db'}")}
+
+
+def test_search_improves_on_a_slow_start(walk_study):
+    trials = walk_study["final"]["trials"]
+    t0 = trials[0]
+    assert t0["start"] and t0["state"] == "complete"
+    assert t0["params"]["velLimitXFwd"] == pytest.approx(SLOW_FWD)
+    assert t0["value"] < 0.06, f"the slow start walked {t0['value']:.3f} m/s"
+    best = walk_study["final"]["best"]
+    assert best["number"] != 0
+    assert best["value"] > t0["value"] + 0.08, (t0["value"], best)
+    assert walk_study["optuna"].trials[best["number"]].user_attrs["feasible"] is True
+
+
+def test_pruning_stops_trials_worse_than_the_median_after_stage_1(walk_study):
+    import optuna
+
+    st = optuna.trial.TrialState
+    trials = walk_study["optuna"].trials
+    pruned = [t for t in trials if t.state == st.PRUNED]
+    again = [t for t in trials if t.user_attrs.get("again")]
+    assert len(again) == 1 and again[0].state == st.PRUNED, "the slow start asked again was not pruned"
+    for t in pruned:
+        assert list(t.intermediate_values) == [0], f"pruned trial {t.number} ran past stage 1"
+        assert t.user_attrs["stages"] == 1 and "stage1_metrics" not in t.user_attrs
+        # the median of stage 1 over the trials complete when it was pruned (Optuna's timestamps)
+        before = [c.intermediate_values[0] for c in trials
+                  if c.state == st.COMPLETE and c.datetime_complete < t.datetime_complete]
+        assert len(before) >= 2
+        assert t.intermediate_values[0] < statistics.median(before), (t.number, t.intermediate_values, before)
+    for t in trials:
+        if t.state == st.COMPLETE:
+            assert sorted(t.intermediate_values) == [0, 1], f"complete trial {t.number} skipped a stage"
+
+
+def test_resume_keeps_finished_trials(walk_study):
+    first, final = walk_study["first"], walk_study["final"]
+    assert len(first["trials"]) == 6 and len(final["trials"]) == 8
+    for a, b in zip(first["trials"], final["trials"]):
+        assert (a["number"], a["state"], a["value"], a["params"]) == (b["number"], b["state"], b["value"], b["params"])
+
+
+def test_saved_preset_loads_in_the_walk_tuner(walk_study):
+    from server.walk_tuner.presets import Presets
+
+    final = walk_study["final"]
+    path = Path(final["preset"])
+    assert path == walk_study["presets"] / "tuned-walk-test.toml"
+    params = load_walk_params(path)  # the schema's validation
+    loaded = Presets(walk_study["presets"]).load("tuned-walk-test")
+    assert "tuned-walk-test" in [p["name"] for p in Presets(walk_study["presets"]).names()]
+    best = final["best"]["params"]
+    assert loaded.limits.velLimitXFwd == pytest.approx(best["velLimitXFwd"], abs=1e-6)
+    assert loaded.timing.tStep == pytest.approx(best["tStep"], abs=1e-6)
+    assert params == loaded
+    # the untuned parameters are the start preset's
+    start = load_walk_params(walk_study["start"])
+    assert loaded.geometry == start.geometry and loaded.support == start.support
+    head = path.read_text().splitlines()[:4]
+    assert head[0].startswith("# Tuned by `touchline tune walk`") and "walk-test" in head[0]
+    assert "fwd, falls_random==0" in head[1] and f"trial {final['best']['number']}" in head[1]
+
+
+def test_existing_preset_needs_force(walk_study, tmp_path):
+    kw = dict(start=walk_study["start"], params=SPACE, out=tmp_path, stages=STAGES, presets_dir=walk_study["presets"],
+              preset="tuned-walk-test", log=lambda s: None)
+    with pytest.raises(TuneError, match="exists: choose another --preset, or --force"):
+        TuneStudy.create("walk", "fwd", 2, name="again", **kw)
+    TuneStudy.create("walk", "fwd", 2, name="again", force=True, **kw)  # no error with force
+    with pytest.raises(TuneError, match="resume it with --resume again"):
+        TuneStudy.create("walk", "fwd", 2, name="again", force=True, **kw)
+
+
+def test_study_json_matches_the_format(walk_study):
+    out = walk_study["out"]
+    d = json.loads((out / "walk-test.study.json").read_text())
+    assert set(d) == {"format", "id", "target", "objective", "direction", "created", "updated", "state", "n_trials",
+                      "start_preset", "trials", "best", "preset", "report"}
+    assert d["format"] == "touchline-study/1" and d["id"] == "walk-test" and d["target"] == "walk"
+    assert d["objective"] == "fwd, falls_random==0" and d["direction"] == "maximize"
+    assert d["state"] == "done" and d["n_trials"] == 8
+    for key in ("created", "updated"):
+        assert len(d[key]) == 20 and d[key].endswith("Z") and d[key][10] == "T"
+    assert d["start_preset"] == str(walk_study["start"])
+    assert [t["number"] for t in d["trials"]] == list(range(8))
+    for t in d["trials"]:
+        assert {"number", "state", "value", "params", "wall_s"} <= set(t)
+        assert t["state"] in ("complete", "pruned", "fail", "running")
+        assert (t["value"] is None) == (t["state"] != "complete")
+        assert set(t["params"]) == {"velLimitXFwd", "tStep"} and t["wall_s"] > 0
+    assert set(d["best"]) == {"number", "value", "params"}
+    assert d["best"]["value"] == max(t["value"] for t in d["trials"] if t["state"] == "complete")
+    assert d["report"] == "walk-test.html" and (out / d["report"]).exists()
+    html = (out / d["report"]).read_text()
+    assert "<svg" in html and "best so far" in html and "Parameter importances" in html
+    assert "velLimitXFwd" in html.split("Parameter importances", 1)[1].split("Best parameters", 1)[0]
+
+
+# ---------------------------------------------------------------- the objective language
+@pytest.mark.parametrize("text, metric, direction, constraints", [
+    ("fwd", "fwd", "maximize", []),
+    ("max:fwd, falls_random==0", "fwd", "maximize", [("falls_random", "==", 0.0)]),
+    ("min:falls_random", "falls_random", "minimize", []),
+    ("-track_min , fwd>=0.1, stuck<=2", "track_min", "minimize", [("fwd", ">=", 0.1), ("stuck", "<=", 2.0)]),
+])
+def test_objective_parses(text, metric, direction, constraints):
+    o = parse_objective(text, "walk")
+    assert (o.metric, o.direction) == (metric, direction)
+    assert [(c.name, c.op, c.bound) for c in o.constraints] == constraints
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "the objective is empty"),
+    ("falls_random==0", "the first term 'falls_random==0' must be the metric to optimise"),
+    ("fwdd", "unknown walk metric 'fwdd'; metrics: fwd, back"),
+    ("fwd, back", "term 2 'back': only the first term is the metric"),
+    ("fwd, falls_random<0", "term 2 'falls_random<0' is not a constraint: use name==value"),
+    ("fwd, falls_random==zero", "'zero' is not a number"),
+    ("fwd, speed>=1", "unknown walk metric 'speed'"),
+    ("fwd,", "term 2 is empty"),
+    ("max fwd", "is not a metric"),
+])
+def test_bad_objectives_say_what_is_wrong(text, message):
+    with pytest.raises(TuneError) as err:
+        parse_objective(text, "walk")
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_objective_values_and_penalty():
+    o = parse_objective("fwd, falls_random==0, stuck<=1", "walk")
+    assert o.evaluate({"fwd": 0.2, "falls_random": 0, "stuck": 1}) == (0.2, True, 0.0)
+    value, feasible, violation = o.evaluate({"fwd": 0.3, "falls_random": 2, "stuck": 0})
+    assert not feasible and violation == 2 and value < 0.0 - 999  # below every feasible trial
+    m = parse_objective("min:falls_random, fwd>=0.1", "walk")
+    assert m.evaluate({"falls_random": 1, "fwd": 0.05})[0] > 1000  # minimised: pushed up
+    assert parse_objective("win_rate, goals_against<=0.5", "behaviour").metric == "win_rate"
+    with pytest.raises(TuneError, match="unknown behaviour metric 'fwd'"):
+        parse_objective("fwd", "behaviour")
+
+
+def test_search_space_messages():
+    from runtime.behaviour.params import PlayerParams, load_player_params
+    from runtime.motion.walk_params import WalkParams
+
+    start = load_walk_params().model_dump()
+    space = parse_space("tStep,geometry.bodyHeight=0.29:0.32", WalkParams, start, "walk")
+    assert [(p.key, p.lo, p.hi) for p in space] == [("timing.tStep", 0.15, 1.0), ("geometry.bodyHeight", 0.29, 0.32)]
+    for spec, message in [("tStepp", "unknown walk parameter 'tStepp'"),
+                          ("tStep=0.1:0.5", "within the schema's 0.15 .. 1"),
+                          ("tStep=0.4:0.5", "the starting value 0.34 (from the start file) is outside 0.4 .. 0.5"),
+                          ("tStep=a:b", "the range must be LO:HI"),
+                          ("tStep,tStep", "given twice"),
+                          ("standImuFeedback", "unknown walk parameter")]:
+        with pytest.raises(TuneError, match=message.replace(".", r"\.").replace("(", r"\(").replace(")", r"\)")):
+            parse_space(spec, WalkParams, start, "walk")
+    player = load_player_params().model_dump()
+    with pytest.raises(TuneError, match="'max_speed_m_s' is ambiguous: write one of ready.max_speed_m_s"):
+        parse_space("max_speed_m_s", PlayerParams, player, "behaviour")
+    assert [p.key for p in parse_space(None, PlayerParams, player, "behaviour")][:2] == ["approach.max_speed_m_s",
+                                                                                         "approach.kick_x_m"]
+    with pytest.raises(TuneError, match="one value per stage"):
+        parse_stages("3,10", "6")
+    with pytest.raises(TuneError, match="bad preset name"):
+        preset_path("walk", "../x", None)
+
+
+def test_cli_bad_input_exits_2_with_one_message(tmp_path):
+    from server.cli import _register, app
+
+    _register(["touchline", "tune"])
+    runner = CliRunner()
+    r = runner.invoke(app, ["tune", "walk", "--objective", "falls_random==0", "--out", str(tmp_path)])
+    assert r.exit_code == 2
+    assert "error: objective 'falls_random==0': the first term" in r.output
+    r = runner.invoke(app, ["tune", "walk", "--resume", "nope", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "--resume nope: no study" in r.output
+    r = runner.invoke(app, ["tune", "behaviour", "--opponent", "sometimes", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "--opponent: opponent must be one of ours, static" in r.output
+    assert not list(tmp_path.iterdir()), "bad input wrote files"
+
+
+def test_walk_stage_needs_random_seconds_for_falls(tmp_path):
+    with pytest.raises(TuneError, match="every stage needs random-command seconds"):
+        TuneStudy.create("walk", "fwd, falls_random==0", 2, out=tmp_path, stages=[WalkStage(1.0, 0.0)],
+                         presets_dir=tmp_path, log=lambda s: None)
+
+
+def test_saved_text_round_trips():
+    from sim.batch.tune import toml_text
+
+    data = load_walk_params().model_dump()
+    text = toml_text(data, ["one", "two"])
+    assert text.startswith("# one\n# two\n")
+    assert tomllib.loads(text) == data
