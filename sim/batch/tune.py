@@ -837,8 +837,12 @@ class TuneStudy:
 
         complete = self.study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
         if len(complete) >= 2:
+            import warnings
+
             try:
-                importances = optuna.importance.get_param_importances(self.study)
+                with warnings.catch_warnings():  # "importances will be equal" on flat studies: the bars show it
+                    warnings.simplefilter("ignore")
+                    importances = optuna.importance.get_param_importances(self.study)
             except (RuntimeError, ValueError, ZeroDivisionError) as err:
                 note = f"parameter importances not available: {err}"
         else:
