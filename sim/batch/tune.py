@@ -148,6 +148,14 @@ class Objective:
     def names(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys((self.metric, *(c.name for c in self.constraints))))
 
+    def max_falls(self) -> int | None:
+        """The most random-walk falls a feasible trial may have (falls_random==v or <=v), or None:
+        beyond it the walk stops early, the trial is infeasible already."""
+        bounds = [c.bound for c in self.constraints if c.name == "falls_random" and c.op in ("==", "<=")]
+        if not bounds or self.metric == "falls_random" or "stuck" in self.names:
+            return None  # falls are what is optimised, or stuck needs the whole walk: measure it all
+        return int(math.floor(min(bounds)))
+
     def evaluate(self, metrics: dict[str, float]) -> tuple[float, bool, float]:
         """(value for Optuna, feasible, total violation) from a trial's metrics."""
         v = float(metrics[self.metric])
@@ -319,9 +327,11 @@ class WalkStage:
     random_s: float    # seconds of walking under random commands (0: none)
 
 
-def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed: int) -> dict:
+def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed: int,
+                    max_falls: int | None = None) -> dict:
     """One stage of a walk trial (in a Ray worker): the bench's patterns and random commands for the
-    metrics in `needs`, with the walk parameters `params_data`. Returns the metrics and the wall time."""
+    metrics in `needs`, with the walk parameters `params_data`; the random walk stops once it fell
+    more than `max_falls` times (the constraint is broken already). Returns the metrics and the wall time."""
     t0 = time.perf_counter()
     if str(BENCH_DIR) not in sys.path:
         sys.path.insert(0, str(BENCH_DIR))
@@ -350,7 +360,7 @@ def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed
     if patterns:
         metrics["falls_pattern"] = float(sum(1 for r in got.values() if r.get("failed")))
     if {"falls_random", "stuck"} & set(needs) and stage["random_s"] > 0:
-        rnd = bench_walk.run_random(stage["random_s"], seed)
+        rnd = bench_walk.run_random(stage["random_s"], seed, stop_after_falls=max_falls)
         metrics["falls_random"] = float(max(rnd["falls_truth"], rnd["falls_motion"]) + (1 if rnd["fault"] else 0))
         metrics["stuck"] = float(rnd["stuck"])
     return {"metrics": metrics, "wall_s": time.perf_counter() - t0, "worker": f"{socket.gethostname()}:{os.getpid()}",
@@ -624,7 +634,8 @@ class TuneStudy:
                 walk_stage_task if self.s.target == "walk" else behaviour_game_task)
         fn = self._task
         if self.s.target == "walk":
-            return fn.remote(info["data"], self.objective.names, self.s.stages[stage], self.s.seed + 1)
+            return fn.remote(info["data"], self.objective.names, self.s.stages[stage], self.s.seed + 1,
+                             self.objective.max_falls())
         return fn.remote(info["data"], self.s.opponent, self.s.seed + 1 + stage, self.s.minutes, self.s.ready_s)
 
     def _finished(self) -> int:

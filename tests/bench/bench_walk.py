@@ -278,9 +278,11 @@ def run_pattern(vel, seconds: float) -> dict:
 
 
 # ---------------------------------------------------------------- random commands
-def run_random(seconds: float, seed: int) -> dict:
+def run_random(seconds: float, seed: int, stop_after_falls: int | None = None) -> dict:
     """Random velocity commands (uniform within the limits), a new one after every 2 s of walking;
-    the state machine gets a fallen robot up and the bench asks it to walk on."""
+    the state machine gets a fallen robot up and the bench asks it to walk on. With
+    `stop_after_falls` the run ends (out["stopped"]) once the robot fell more often than that
+    (the tuner: a trial whose constraint allows no more falls need not walk on)."""
     rng = np.random.default_rng([seed, 0])
     out = {"falls_truth": 0, "falls_motion": 0, "stuck": 0, "walked_s": 0.0, "sim_s": 0.0, "fault": False,
            "near_goal": False}
@@ -294,6 +296,10 @@ def run_random(seconds: float, seed: int) -> dict:
         budget = round((3.0 * seconds + 60.0) / TICK_S)
         for _ in range(budget):
             if out["walked_s"] >= seconds - 1e-9:
+                break
+            if stop_after_falls is not None and \
+                    max(out["falls_truth"], falls_motion_done + s.motion.fall_count) > stop_after_falls:
+                out["stopped"] = True
                 break
             if not s.alive():
                 out["fault"] = True

@@ -193,6 +193,12 @@ def test_objective_values_and_penalty():
     assert not feasible and violation == 2 and value < 0.0 - 999  # below every feasible trial
     m = parse_objective("min:falls_random, fwd>=0.1", "walk")
     assert m.evaluate({"falls_random": 1, "fwd": 0.05})[0] > 1000  # minimised: pushed up
+    # where the random walk may stop at the first fall too many (the constraint is broken already)
+    assert parse_objective("fwd, falls_random==0", "walk").max_falls() == 0
+    assert parse_objective("fwd, falls_random<=2.5, falls_random<=4", "walk").max_falls() == 2
+    assert parse_objective("fwd, falls_random>=1", "walk").max_falls() is None
+    assert parse_objective("min:falls_random, falls_random<=3", "walk").max_falls() is None
+    assert parse_objective("fwd, falls_random==0, stuck<=0", "walk").max_falls() is None
     assert parse_objective("win_rate, goals_against<=0.5", "behaviour").metric == "win_rate"
     with pytest.raises(TuneError, match="unknown behaviour metric 'fwd'"):
         parse_objective("fwd", "behaviour")
