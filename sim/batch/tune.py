@@ -604,8 +604,10 @@ class TuneStudy:
         study.study.set_user_attr("touchline", asdict(settings))
         # trials that were running when the last run stopped: failed, and their parameters asked again
         for t in study.study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+            storage = study.study._storage  # a RUNNING trial's attributes can still be set
+            storage.set_trial_user_attr(t._trial_id, "interrupted", True)
+            storage.set_trial_user_attr(t._trial_id, "error", "interrupted: its parameters are asked again")
             study.study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-            study.study.set_user_attr(f"interrupted_{t.number}", True)
             attrs = {k: v for k, v in t.user_attrs.items() if k == "start"}
             study.study.enqueue_trial(t.params, user_attrs={**attrs, "resumed_from": t.number})
         return study
@@ -642,8 +644,7 @@ class TuneStudy:
         import optuna
         st = optuna.trial.TrialState
         return sum(1 for t in self.study.get_trials(deepcopy=False)
-                   if t.state in (st.COMPLETE, st.PRUNED) or (t.state == st.FAIL
-                                                               and not self.study.user_attrs.get(f"interrupted_{t.number}")))
+                   if t.state in (st.COMPLETE, st.PRUNED) or (t.state == st.FAIL and not t.user_attrs.get("interrupted")))
 
     def run(self, workers: int | None = None) -> dict:
         """Run the remaining trials on the Ray cluster this process is connected to (ray.init done:

@@ -151,7 +151,8 @@ def report_html(study: dict, importances: dict[str, float], note: str, objective
     rows = []
     for t in trials:
         v = t["value"] if t["value"] is not None else (t["intermediate"][-1] if t.get("intermediate") else None)
-        cells = [str(t["number"]), _e(t["state"] + (" (start)" if t.get("start") else "")),
+        state = t["state"] + (" (infeasible)" if t["state"] == "complete" and t.get("feasible") is False else "")
+        cells = [str(t["number"]), _e(state + (" (start)" if t.get("start") else "")),
                  "" if v is None else f"{v:.5g}", "" if t.get("wall_s") is None else f"{t['wall_s']:.1f}"]
         cells += [f"{t['params'][c]:.5g}" if c in t["params"] else "" for c in cols]
         cells += [f"{(t.get('metrics') or {})[c]:.4g}" if c in (t.get("metrics") or {}) else "" for c in mcols]

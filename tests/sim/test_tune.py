@@ -258,3 +258,25 @@ def test_saved_text_round_trips():
     text = toml_text(data, ["one", "two"])
     assert text.startswith("# one\n# two\n")
     assert tomllib.loads(text) == data
+
+
+def test_resume_fails_and_asks_again_the_trials_an_interrupted_run_left_running(tmp_path):
+    """A run killed mid-trial leaves it RUNNING in the SQLite storage: resuming marks it failed (not
+    counted) and enqueues its parameters, so the next ask runs them again."""
+    import optuna
+
+    start = _slow_preset(tmp_path)
+    study = TuneStudy.create("walk", "fwd", 4, start=start, params=SPACE, name="cut", out=tmp_path / "b",
+                             stages=STAGES, presets_dir=tmp_path, log=lambda s: None)
+    trial = study.study.ask()  # trial 0, the start: as a driver that died would leave it
+    study._trial_data(trial)
+    assert study.study.trials[0].state == optuna.trial.TrialState.RUNNING
+    again = TuneStudy.resume("cut", tmp_path / "b", log=lambda s: None)
+    trials = again.study.trials
+    assert trials[0].state == optuna.trial.TrialState.FAIL
+    assert trials[1].state == optuna.trial.TrialState.WAITING and trials[1].params == {} \
+        and again.study.get_trials(states=(optuna.trial.TrialState.WAITING,))[0].system_attrs["fixed_params"] \
+        == trials[0].params
+    assert again._finished() == 0  # the interrupted trial does not count towards --trials
+    assert [(t["state"], t["error"]) for t in again.trials_json()] == [
+        ("fail", "interrupted: its parameters are asked again")]
