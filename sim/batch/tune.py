@@ -692,6 +692,10 @@ class TuneStudy:
             self.state = "interrupted"
             for ref in pending:
                 ray.cancel(ref, force=True)
+            try:
+                self.write_report()  # what was finished so far
+            except Exception as err:  # noqa: BLE001 - an interrupt must still leave the JSON
+                self.log(f"report not written: {err}")
             self.write_json()
             self.log(f"interrupted: resume with `touchline tune {self.s.target} --resume {self.s.id}`")
             raise
