@@ -805,8 +805,8 @@ class TuneStudy:
                 "preset": self.preset, "report": self.report}
 
     def write_json(self) -> None:
-        write_atomic(self.json_path, json.dumps(self.to_json(), indent=1, allow_nan=False, default=float) + "\n",
-                     keep_backup=False)
+        write_atomic(self.json_path, json.dumps(_finite(self.to_json()), indent=1, allow_nan=False, default=float)
+                     + "\n", keep_backup=False)
 
     # ---- the best as a preset
     def save_best(self) -> Path | None:
@@ -866,6 +866,17 @@ class TuneStudy:
         html = report_html(self.to_json(), importances, note, self.objective)
         write_atomic(self.html_path, html, keep_backup=False)
         self.report = self.html_path.name
+
+
+def _finite(x: Any) -> Any:
+    """JSON has no NaN or infinity: such a number becomes null."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    return x
 
 
 def task_error(err: BaseException) -> str:
