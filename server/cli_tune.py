@@ -70,6 +70,9 @@ def walk(
     params: str = typer.Option(None, help="parameters to tune, comma-separated, each NAME or NAME=LO:HI within the "
                                "schema's range (default: tStep,tZmp,bodyHeight,stepHeight,supportX,velLimitXFwd,"
                                "stanceLimitXFwd)"),
+    around: float = typer.Option(None, help="search each parameter without LO:HI only within the start value "
+                                 "± this fraction of its schema range (e.g. 0.15: a local search near a working "
+                                 "preset); default: the whole schema range"),
     stage_s: str = typer.Option("3,10", help="seconds each walk pattern is measured, per stage (comma-separated)"),
     random_s: str = typer.Option("6,30", help="seconds of random commands, per stage"),
     workers: int = typer.Option(None, min=1, help="trials at once (local Ray: its CPUs; default all cores)"),
@@ -91,7 +94,7 @@ def walk(
         if resume:
             return TuneStudy.resume(resume, out, n_trials=trials, target="walk", log=typer.echo)
         return TuneStudy.create("walk", objective, trials or 200, start=start, params=params, name=name, out=out,
-                                seed=seed, stages=parse_stages(stage_s, random_s), preset=preset,
+                                seed=seed, stages=parse_stages(stage_s, random_s), preset=preset, around=around,
                                 presets_dir=presets_dir, force=force, prune=prune, log=typer.echo)
 
     _run(make, workers, address)
@@ -112,6 +115,8 @@ def behaviour(
     params: str = typer.Option(None, help="parameters to tune, comma-separated group.name or NAME=LO:HI (default: "
                                "approach.max_speed_m_s,approach.kick_x_m,approach.align_deg,aim.post_frac,"
                                "aim.tolerance_m)"),
+    around: float = typer.Option(None, help="search each parameter without LO:HI only within the start value "
+                                 "± this fraction of its schema range; default: the whole schema range"),
     workers: int = typer.Option(None, min=1, help="trials at once"),
     address: str = typer.Option(None, help="a Ray cluster (default RAY_ADDRESS, else a local Ray)"),
     name: str = typer.Option(None, help="study id (default behaviour-<UTC time>)"),
@@ -133,6 +138,7 @@ def behaviour(
         return TuneStudy.create("behaviour", objective, trials or 20, start=start, params=params, name=name, out=out,
                                 seed=seed, games_per_trial=games_per_trial, minutes=minutes, ready_s=ready_s,
                                 opponent=opponent, preset=preset, presets_dir=presets_dir, force=force, prune=prune,
+                                around=around,
                                 log=typer.echo)
 
     _run(make, workers, address)

@@ -271,9 +271,14 @@ def _set(data: dict, key: str, value: Any) -> None:
     data[last] = value
 
 
-def parse_space(spec: str | list[str] | None, model: type[BaseModel], start: dict, target: str) -> list[Param]:
+def parse_space(spec: str | list[str] | None, model: type[BaseModel], start: dict, target: str,
+                around: float | None = None) -> list[Param]:
     """`--params "tStep,bodyHeight=0.28:0.32,approach.kick_x_m"`: each name (the short name where it is
-    unique, else group.name) with the schema's range, or a narrower `lo:hi` within it."""
+    unique, else group.name) with the schema's range, or a narrower `lo:hi` within it. With `around`
+    (0 < around <= 1) a name without `lo:hi` gets the start value ± around × its schema range (clipped
+    to the schema): a local search near a preset that works, where the whole range mostly falls."""
+    if around is not None and not 0.0 < around <= 1.0:
+        raise TuneError(f"--around must be within 0 .. 1 (a fraction of each schema range), got {around:g}")
     fields = numeric_fields(model)
     short: dict[str, list[str]] = {}
     for key in fields:
@@ -311,6 +316,9 @@ def parse_space(spec: str | list[str] | None, model: type[BaseModel], start: dic
                                 f"and LO < HI")
             lo, hi = a, b
         v = float(_get(start, key))
+        if not rng and around is not None:
+            width = around * (hi - lo)
+            lo, hi = max(lo, v - width), min(hi, v + width)
         if not lo <= v <= hi:
             raise TuneError(f"--params {item!r}: the starting value {v:g} (from the start file) is outside "
                             f"{lo:g} .. {hi:g}; widen the range so the start is trial 0")
@@ -523,7 +531,7 @@ class TuneStudy:
                seed: int = 0, stages: list[WalkStage] | None = None, games_per_trial: int = 3,
                minutes: float = 1.0, ready_s: float = 10.0, opponent: str = "static", preset: str | None = None,
                presets_dir: str | Path | None = None, force: bool = False, prune: bool = True,
-               prune_startup: int | None = None, argv: list[str] | None = None,
+               prune_startup: int | None = None, argv: list[str] | None = None, around: float | None = None,
                log: Callable[[str], None] = print) -> "TuneStudy":
         """A new study (TuneError for bad input, before anything is written or run)."""
         if target not in TARGETS:
@@ -532,7 +540,7 @@ class TuneStudy:
         if n_trials < 1:
             raise TuneError(f"--trials must be at least 1, got {n_trials}")
         start_path, start_data = _load_start(target, start)
-        space = parse_space(params, _model(target), start_data, target)
+        space = parse_space(params, _model(target), start_data, target, around)
         sid = name or f"{target}-{_dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%d-%H%M%S')}"
         if not NAME_RE.match(sid):
             raise TuneError(f"--name {sid!r}: use 1-64 letters, digits, '_' or '-'")

@@ -211,6 +211,11 @@ def test_search_space_messages():
     start = load_walk_params().model_dump()
     space = parse_space("tStep,geometry.bodyHeight=0.29:0.32", WalkParams, start, "walk")
     assert [(p.key, p.lo, p.hi) for p in space] == [("timing.tStep", 0.15, 1.0), ("geometry.bodyHeight", 0.29, 0.32)]
+    near = parse_space("tStep,bodyHeight=0.29:0.32", WalkParams, start, "walk", around=0.1)
+    assert [(p.lo, p.hi) for p in near] == [(pytest.approx(0.34 - 0.085), pytest.approx(0.34 + 0.085)), (0.29, 0.32)]
+    assert parse_space("bodyHeight", WalkParams, start, "walk", around=0.5)[0].hi == 0.33  # clipped to the schema
+    with pytest.raises(TuneError, match="--around must be within 0 .. 1"):
+        parse_space("tStep", WalkParams, start, "walk", around=1.5)
     for spec, message in [("tStepp", "unknown walk parameter 'tStepp'"),
                           ("tStep=0.1:0.5", "within the schema's 0.15 .. 1"),
                           ("tStep=0.4:0.5", "the starting value 0.34 (from the start file) is outside 0.4 .. 0.5"),
