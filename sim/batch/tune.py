@@ -156,6 +156,15 @@ class Objective:
             return None  # falls are what is optimised, or stuck needs the whole walk: measure it all
         return int(math.floor(min(bounds)))
 
+    def min_track(self) -> float | None:
+        """The smallest track_min a feasible trial may have (track_min>=v or ==v), or None: a pattern
+        tracking below it breaks the constraint, the stage need not walk the others."""
+        bounds = [c.bound for c in self.constraints if c.name == "track_min" and c.op in (">=", "==")]
+        if not bounds or self.metric in ("track_min", "falls_pattern") or "falls_pattern" in self.names \
+                or {"back", "side", "turn"} & set(self.names) - {"track_min"}:
+            return None  # the patterns are what is measured: walk them all
+        return max(bounds)
+
     def evaluate(self, metrics: dict[str, float]) -> tuple[float, bool, float]:
         """(value for Optuna, feasible, total violation) from a trial's metrics."""
         v = float(metrics[self.metric])
@@ -336,10 +345,12 @@ class WalkStage:
 
 
 def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed: int,
-                    max_falls: int | None = None) -> dict:
+                    max_falls: int | None = None, min_track: float | None = None) -> dict:
     """One stage of a walk trial (in a Ray worker): the bench's patterns and random commands for the
-    metrics in `needs`, with the walk parameters `params_data`; the random walk stops once it fell
-    more than `max_falls` times (the constraint is broken already). Returns the metrics and the wall time."""
+    metrics in `needs`, with the walk parameters `params_data`. The constraint is broken already, so
+    the stage cuts short: the random walk once it fell more than `max_falls` times, the patterns once
+    one tracked below `min_track` (the patterns not walked count as failed: tracking and speed 0).
+    Returns the metrics and the wall time."""
     t0 = time.perf_counter()
     if str(BENCH_DIR) not in sys.path:
         sys.path.insert(0, str(BENCH_DIR))
@@ -356,6 +367,9 @@ def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed
     track: dict[str, float] = {}
     for name in patterns:
         vel = PATTERNS[name](lim)
+        if min_track is not None and track and min(track.values()) < min_track:
+            got[name], track[name] = {"failed": "SKIPPED (track_min constraint broken already)"}, 0.0
+            continue
         r = bench_walk.run_pattern(vel, stage["pattern_s"])
         got[name] = r
         track[name] = bench_walk.tracking(r.get("command", vel), r)
@@ -366,7 +380,8 @@ def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed
     if "track_min" in needs:
         metrics["track_min"] = min(track.values())
     if patterns:
-        metrics["falls_pattern"] = float(sum(1 for r in got.values() if r.get("failed")))
+        metrics["falls_pattern"] = float(sum(1 for r in got.values() if r.get("failed")
+                                             and not r["failed"].startswith("SKIPPED")))
     if {"falls_random", "stuck"} & set(needs) and stage["random_s"] > 0:
         rnd = bench_walk.run_random(stage["random_s"], seed, stop_after_falls=max_falls)
         metrics["falls_random"] = float(max(rnd["falls_truth"], rnd["falls_motion"]) + (1 if rnd["fault"] else 0))
@@ -645,7 +660,7 @@ class TuneStudy:
         fn = self._task
         if self.s.target == "walk":
             return fn.remote(info["data"], self.objective.names, self.s.stages[stage], self.s.seed + 1,
-                             self.objective.max_falls())
+                             self.objective.max_falls(), self.objective.min_track())
         return fn.remote(info["data"], self.s.opponent, self.s.seed + 1 + stage, self.s.minutes, self.s.ready_s)
 
     def _finished(self) -> int:

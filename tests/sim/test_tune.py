@@ -199,6 +199,9 @@ def test_objective_values_and_penalty():
     assert parse_objective("fwd, falls_random>=1", "walk").max_falls() is None
     assert parse_objective("min:falls_random, falls_random<=3", "walk").max_falls() is None
     assert parse_objective("fwd, falls_random==0, stuck<=0", "walk").max_falls() is None
+    assert parse_objective("fwd, track_min>=0.6", "walk").min_track() == 0.6
+    assert parse_objective("fwd, track_min>=0.6, side>=0.1", "walk").min_track() is None
+    assert parse_objective("track_min, fwd>=0.1", "walk").min_track() is None
     assert parse_objective("win_rate, goals_against<=0.5", "behaviour").metric == "win_rate"
     with pytest.raises(TuneError, match="unknown behaviour metric 'fwd'"):
         parse_objective("fwd", "behaviour")
