@@ -63,7 +63,7 @@ def _run(make, workers: int | None, address: str | None) -> None:
 @app.command("walk")
 def walk(
     objective: str = typer.Option("fwd, falls_random==0", help=_OBJ_HELP + "; metrics: fwd, back, side, turn, "
-                                  "track_min, falls_pattern, falls_random, stuck"),
+                                  "track_min, odo_err_max, falls_pattern, falls_random, stuck"),
     trials: int = typer.Option(None, min=1, help="number of trials (default 200; with --resume: the new total)"),
     start: str = typer.Option("configs/walk/default.toml", help="the preset the search starts from (trial 0) and "
                               "takes the untuned parameters from"),

@@ -76,6 +76,8 @@ WALK_METRICS = {
     "side": "sideways speed to the left at velLimitY, m/s (0 if it fell)",
     "turn": "left turn rate at velLimitA, deg/s (0 if it fell)",
     "track_min": "smallest tracking ratio achieved/commanded over the bench's 8 patterns (0 where one fell)",
+    "odo_err_max": "largest odometry error over the 8 patterns, % of the distance walked (patterns under 0.5 m "
+                   "not counted; 100 for one that fell)",
     "falls_pattern": "patterns that ended in a fall or a fault (of those the objective measures; at least forward)",
     "falls_random": "falls under random commands (the larger of ground truth and the state machine's count)",
     "stuck": "times the random-command robot had to be put back on its feet by hand",
@@ -102,7 +104,7 @@ PATTERNS = {
     "diag_right": lambda lim: (0.7 * lim.velLimitXFwd, -0.7 * lim.velLimitY, 0.0),
 }
 PATTERNS_OF = {"fwd": ("forward",), "back": ("backward",), "side": ("left",), "turn": ("turn_left",),
-               "track_min": tuple(PATTERNS), "falls_pattern": ("forward",)}
+               "track_min": tuple(PATTERNS), "odo_err_max": tuple(PATTERNS), "falls_pattern": ("forward",)}
 SPEED_OF = {"fwd": ("forward", "vx", True), "back": ("backward", "vx", True), "side": ("left", "vy", False),
             "turn": ("turn_left", "va_deg", False)}
 
@@ -161,7 +163,7 @@ class Objective:
         tracking below it breaks the constraint, the stage need not walk the others."""
         bounds = [c.bound for c in self.constraints if c.name == "track_min" and c.op in (">=", "==")]
         if not bounds or self.metric in ("track_min", "falls_pattern") or "falls_pattern" in self.names \
-                or {"back", "side", "turn"} & set(self.names) - {"track_min"}:
+                or {"back", "side", "turn", "odo_err_max"} & set(self.names):
             return None  # the patterns are what is measured: walk them all
         return max(bounds)
 
@@ -379,6 +381,9 @@ def walk_stage_task(params_data: dict, needs: tuple[str, ...], stage: dict, seed
             metrics[n] = 0.0 if r.get("failed") else float(abs(r[key]) if absolute else r[key])
     if "track_min" in needs:
         metrics["track_min"] = min(track.values())
+    if "odo_err_max" in needs:
+        errs = [100.0 if r.get("failed") else r["odo_err_pct"] for r in got.values()]
+        metrics["odo_err_max"] = max((e for e in errs if math.isfinite(e)), default=0.0)
     if patterns:
         metrics["falls_pattern"] = float(sum(1 for r in got.values() if r.get("failed")
                                              and not r["failed"].startswith("SKIPPED")))
