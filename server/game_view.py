@@ -23,7 +23,9 @@ Message (JSON; floats rounded to mm, 0.1 s for ages):
                                      "fallen", "penalised"}], "confused", "confused_since", "flips",
                           "role_changes", "sent", "received", "dropped", "formula"} | null}],
      "events": [{"seq", "time_s", "kind", "message", "team", "robot", "level"}], "events_total",
-     "event_source": "game" | "session"}
+     "event_source": "game" | "session",
+     "setup": {"scene", "seed", "opponent", "halves", "half_s", "ready_s", "perception", "message_budget",
+               "referee_flow", "origin": {"batch", "task", "kind", "name"} | null} | null}
 
 This is server code: it reads the blackboard tables gcm.team, gcm.game and wcm.team of every robot
 (read-only, through the server's ShmView) and writes none.
@@ -342,10 +344,17 @@ class GameView:
         evs, total, ev_source = self._events(events)
         out = {"time_s": _r(frame.time_s), "tick": frame.tick, "generation": frame.generation,
                "gc_mode": s.gc_options.mode, "scoreboard": board, "team_play": team_play, "robots": robots_out,
-               "events": evs, "events_total": total, "event_source": ev_source}
+               "events": evs, "events_total": total, "event_source": ev_source, "setup": _setup(s.game_setup)}
         self._cache = (stamp, out)
         return out
 
     def close(self) -> None:
         if self._own_shm:
             self.shm.close()
+
+
+def _setup(setup: dict[str, Any] | None) -> dict[str, Any] | None:
+    """How the session made its game (server/session.py `game_setup`), without the raw Game keywords."""
+    if setup is None:
+        return None
+    return {k: v for k, v in setup.items() if k != "options"}

@@ -54,11 +54,17 @@ class RecordingsConfig(Strict):
                      "record button writes there, replay opens from there); relative to the repository")
 
 
+class BatchesConfig(Strict):
+    dir: str = Field("batches", min_length=1, description="folder of the batch runs and tuning studies (`touchline "
+                     "batch` / `touchline tune` write there, the Batches panel lists it); relative to the repository")
+
+
 class DashboardConfig(Strict):
     push: PushLimits
     ball_out: BallOut
     timeline: TimelineConfig = Field(default_factory=TimelineConfig, description="the timeline's snapshots")
     recordings: RecordingsConfig = Field(default_factory=RecordingsConfig, description="MCAP recordings")
+    batches: BatchesConfig = Field(default_factory=BatchesConfig, description="batch runs and tuning studies")
 
 
 def load_dashboard_config(path: str | os.PathLike[str] | None = None) -> DashboardConfig:

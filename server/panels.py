@@ -25,3 +25,5 @@ PANELS = [
 ]
 PANELS.append({"id": "colortable", "title": "Colortable", "description": "train a colortable on frozen frames: classes, "
                "region grow and rectangles, live label preview, undo, save, apply to robots, A/B, quick score"})
+PANELS.append({"id": "batches", "title": "Batches", "description": "batch runs and tuning studies: progress, "
+               "per-task results, mean ± CI and win rate, trials and best parameters; open a task's game"})

@@ -196,6 +196,9 @@ class Session:
         # clock instead of physics; `_live_scene` is what closing it loads again
         self.replay = None
         self._live_scene = scene
+        self._live_game: tuple[dict[str, Any] | None, dict[str, Any] | None] = (None, None)  # its options, origin
+        # how the game now was made: scene, seed, opponent, ... and where it came from (a batch task); /api/game
+        self.game_setup: dict[str, Any] | None = None
         self._replay_wall: float | None = None  # wall time the replay clock last started from
         self._replay_t0 = 0
         from server.fsm_debug import FsmDebug
@@ -316,17 +319,19 @@ class Session:
             was_replay = self.replay is not None
             if not was_replay:
                 self._live_scene = self.scene_name
+                setup = self.game_setup or {}
+                self._live_game = (setup.get("options"), setup.get("origin"))
             self.replay = None
             try:
                 self._load(player.scene)  # a scene that cannot be loaded leaves the current game as it is
             except (ConfigError, FileNotFoundError, KeyError, ValueError) as err:
                 if was_replay:
-                    self._load(self._live_scene)
+                    self._load(self._live_scene, *self._live_game)
                 raise ReplayError(f"{player.name} was recorded on scene {player.scene!r}, which cannot be loaded "
                                   f"here ({str(err).splitlines()[0][:300]})") from None
             have = list(self.world.robot_ids)
             if sorted(have) != sorted(player.robots):
-                self._load(self._live_scene)
+                self._load(self._live_scene, *self._live_game)
                 raise ReplayError(f"{player.name} has robots {', '.join(player.robots)}, but scene {player.scene!r} "
                                   f"here has {', '.join(have)}: it was recorded on another version of the scene")
             self.replay = player
@@ -348,7 +353,7 @@ class Session:
             name = self.replay.name
             self.replay = None
             self.running = False
-            self._load(self._live_scene)
+            self._load(self._live_scene, *self._live_game)
             self.emit("info", f"replay of {name} closed: back to the live scene {self._live_scene!r}")
         self.call(go, timeout_s=120, touches=False)
 
@@ -493,19 +498,41 @@ class Session:
         except BaseException as err:  # noqa: BLE001 - handed to the caller
             fut.set_exception(err)
 
-    def _load(self, scene: str) -> None:
+    def _load(self, scene: str, options: dict[str, Any] | None = None, origin: dict[str, Any] | None = None) -> None:
+        """Load a scene; `options`: Game keywords (seed, opponent, halves, half_s, ready_s, half_time_s,
+        perception, message_budget) for a game made as a batch task made it; `origin` says where from
+        (a batch task): such a game runs its own flow (the referee starts it), as it did in its batch."""
         # check the new scene before dropping the old game, so a bad scene changes nothing; the shm
         # namespace is per game, so the old one must close first
+        from sim.game import game_scene, parse_opponent
         from sim.scene import load_scene
 
+        options = dict(options or {})
         config = load_scene(scene)  # raises ConfigError before we touch the running game
+        kind, _ = parse_opponent(options.get("opponent", "ours"))  # a bad opponent raises here, too
+        game_scene(config, opponent=kind, perception=options.get("perception"), seed=options.get("seed"))
         self._close_world()
         o = self.gc_options
-        self.game = Game(config, self.shm_namespace, hub=self.hub, protocol=o.protocol,
-                         gamecontroller=o.mode == "builtin", gc_params=self.gc_params,
-                         on_event=self._game_event, network=self.hub is not None,
-                         referee=self.referee_params)
+        referee = self.referee_params if origin is None else self.referee_params.model_copy(update={"flow": "auto"})
+        try:
+            self.game = Game(config, self.shm_namespace, hub=self.hub, protocol=o.protocol,
+                             gamecontroller=o.mode == "builtin", gc_params=self.gc_params,
+                             on_event=self._game_event, network=self.hub is not None,
+                             referee=referee, **options)
+        except BaseException:
+            if not options:
+                raise
+            # the old game is closed already: never leave the session without one
+            self.game = None
+            self._load(scene)
+            raise
         world = self.game.world
+        gcp = self.game.gc.params if self.game.gc is not None else self.gc_params
+        self.game_setup = {"scene": world.scene.scene.name, "seed": world.scene.scene.seed,
+                           "opponent": self.game.opponent, "halves": self.game.halves, "half_s": gcp.half_s,
+                           "ready_s": gcp.ready_s, "perception": world.scene.scene.perception,
+                           "message_budget": getattr(gcp, "message_budget", None), "referee_flow": referee.flow,
+                           "options": options or None, "origin": origin}
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
         except BaseException:
@@ -739,6 +766,15 @@ class Session:
 
         def go(world):
             self._load(name)
+        self.call(go, timeout_s=120)
+
+    def load_game(self, scene: str, options: dict[str, Any], origin: dict[str, Any] | None = None) -> None:
+        """Load `scene` as a game with these Game options (a batch task's seed and parameters)."""
+        self._no_replay(f"open a game on scene {scene!r}")
+
+        def go(world):
+            self.running = False
+            self._load(scene, options, origin)
         self.call(go, timeout_s=120)
 
     def status(self) -> dict[str, Any]:

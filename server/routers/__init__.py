@@ -21,3 +21,7 @@ ROUTERS.append(record.router)
 from server.routers import replay  # noqa: E402 - issue 18: recordings replayed in the dashboard
 
 ROUTERS.append(replay.router)
+
+from server.routers import batches  # noqa: E402 - issue 19: the Batches panel
+
+ROUTERS.append(batches.router)

@@ -99,6 +99,26 @@ class GameEventOut(BaseModel):
     level: str
 
 
+class SetupOrigin(BaseModel):
+    batch: str = Field(description="the batch's id (batches folder)")
+    task: str = Field(description="the task's id in it")
+    kind: str = Field(description="the task's kind (game)")
+    name: str | None = None
+
+
+class GameSetup(BaseModel):
+    scene: str
+    seed: int = Field(description="the scene's seed as the game runs it")
+    opponent: str = Field(description="the red team: ours, static or params:<path>")
+    halves: int
+    half_s: float = Field(description="length of a half (s)")
+    ready_s: float = Field(description="ready time (s)")
+    perception: str = Field(description="the scene's perception (oracle, vision, off)")
+    message_budget: int | None = Field(description="team messages per team and game (0: no limit)")
+    referee_flow: str = Field(description="auto: the referee runs the game's flow; operator: the GameController panel")
+    origin: SetupOrigin | None = Field(description="the batch task this game was opened from (Batches panel), or null")
+
+
 class GameState(BaseModel):
     time_s: float | None = Field(description="simulated time (s)")
     tick: int
@@ -111,6 +131,8 @@ class GameState(BaseModel):
     events_total: int
     event_source: Literal["game", "session"] = Field(
         description="game: the Game's events; session: the session log, sorted into kinds")
+    setup: GameSetup | None = Field(None, description="how the game was made: scene, seed, opponent, ... and the "
+                                                      "batch task it was opened from")
 
 
 @router.get("", response_model=GameState, summary="Scoreboard, roles, team-mate views and the newest events")
