@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import time
 from pathlib import Path
 
 from runtime.config import write_atomic
@@ -23,7 +25,12 @@ def game_params(scene: str = "game", opponent: str = "static") -> dict:
             "ready_s": 20.0, "message_budget": 0}
 
 
-def games_batch(scene: str = "game", state: str = "running") -> dict:
+def iso(t: float) -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
+
+
+def games_batch(scene: str = "game", state: str = "running", now: float | None = None) -> dict:
+    now = time.time() if now is None else now
     tasks, results = [], []
     for i, seed in enumerate(SEEDS):
         tid = f"game-s{seed}-{(seed * 2654435761) % (1 << 24):06x}"
@@ -32,16 +39,16 @@ def games_batch(scene: str = "game", state: str = "running") -> dict:
         if seed in SCORES:
             b, r = SCORES[seed]
             results.append({"task": tid, "status": "ok", "attempts": 1, "error": None, "wall_s": 38.0 + 1.7 * i,
-                            "worker": f"box:{4100 + i % 2}", "started": "2026-12-22T14:15:03Z",
-                            "finished": "2026-12-22T14:15:45Z",
+                            "worker": f"box:{4100 + i % 2}", "started": iso(now - 360 + 40 * i),
+                            "finished": iso(now - 320 + 40 * i),
                             "metrics": {"goals_blue": b, "goals_red": r, "win": int(b > r), "goal_diff": b - r,
                                         "falls": round(0.4 + 0.1 * i, 2)},
                             "result": {"scene": scene, "seed": seed, "opponent": "static", "score": {"blue": b, "red": r}}})
         elif seed == 17:
             results.append({"task": tid, "status": "failed", "attempts": 2,
                             "error": "RuntimeError: blue3 stopped: walk IK did not converge", "wall_s": 12.5,
-                            "worker": "box:4101", "started": "2026-12-22T14:16:01Z",
-                            "finished": "2026-12-22T14:16:14Z", "metrics": {}, "result": None})
+                            "worker": "box:4101", "started": iso(now - 60),
+                            "finished": iso(now - 25), "metrics": {}, "result": None})
     wins = [int(b > r) for b, r in SCORES.values()]
     diffs = [b - r for b, r in SCORES.values()]
 
@@ -51,8 +58,8 @@ def games_batch(scene: str = "game", state: str = "running") -> dict:
         sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1))
         h = 2.571 * sd / math.sqrt(n)  # t(0.975, 5)
         return {"mean": round(m, 4), "ci95_low": round(m - h, 4), "ci95_high": round(m + h, 4), "n": n}
-    return {"format": "touchline-batch/1", "id": GAMES_ID, "kind": "games", "created": "2026-12-22T14:15:02Z",
-            "updated": "2026-12-22T14:19:40Z", "argv": ["touchline", "batch", "games", "--n", "8", "--seeds", "11-18"],
+    return {"format": "touchline-batch/1", "id": GAMES_ID, "kind": "games", "created": iso(now - 362),
+            "updated": iso(now - 20), "argv": ["touchline", "batch", "games", "--n", "8", "--seeds", "11-18"],
             "address": "local", "workers": 2, "state": state, "tasks": tasks, "results": results,
             "summary": {"total": 8, "done": 6, "failed": 1, "running": 1 if state == "running" else 0,
                         "metrics": {"goal_diff": summ(diffs), "goals_blue": summ([b for b, _ in SCORES.values()]),
@@ -60,22 +67,24 @@ def games_batch(scene: str = "game", state: str = "running") -> dict:
                         "win_rate": round(sum(wins) / len(wins), 4)}}
 
 
-def scenarios_batch() -> dict:
+def scenarios_batch(now: float | None = None) -> dict:
+    now = time.time() if now is None else now
     tasks = [{"id": f"scenario-kickoff_shot-s{s}", "kind": "scenario", "name": "kickoff_shot", "seed": s, "params": {},
               "timeout_s": 120.0} for s in (1, 2)]
     results = [{"task": tasks[0]["id"], "status": "ok", "attempts": 1, "error": None, "wall_s": 20.0, "worker": "box:1",
                 "metrics": {"passed": 1, "first_shot_s": 7.2}, "result": {"passed": True, "message": "shot after 7.2 s"}},
                {"task": tasks[1]["id"], "status": "timeout", "attempts": 2, "error": "exceeded its 120 s time limit",
                 "wall_s": 120.0, "worker": "box:2", "metrics": {}, "result": None}]
-    return {"format": "touchline-batch/1", "id": SCEN_ID, "kind": "scenarios", "created": "2026-12-22T15:00:00Z",
-            "updated": "2026-12-22T15:02:00Z", "argv": ["touchline", "batch", "scenarios"], "address": "local",
+    return {"format": "touchline-batch/1", "id": SCEN_ID, "kind": "scenarios", "created": iso(now - 7400),
+            "updated": iso(now - 7200), "argv": ["touchline", "batch", "scenarios"], "address": "local",
             "workers": 2, "state": "done", "tasks": tasks, "results": results,
             "summary": {"total": 2, "done": 1, "failed": 1, "running": 0,
                         "metrics": {"passed": {"mean": 1.0, "ci95_low": None, "ci95_high": None, "n": 1}},
                         "win_rate": None}}
 
 
-def study(n: int = 16) -> dict:
+def study(n: int = 16, now: float | None = None) -> dict:
+    now = time.time() if now is None else now
     trials = []
     best = None
     for k in range(n):
@@ -92,7 +101,7 @@ def study(n: int = 16) -> dict:
         if state == "complete" and (best is None or value > best["value"]):
             best = {"number": k, "value": value, "params": params}
     return {"format": "touchline-study/1", "id": STUDY_ID, "target": "walk", "objective": "fwd, falls_random==0",
-            "direction": "maximize", "created": "2026-12-22T14:20:00Z", "updated": "2026-12-22T14:40:00Z",
+            "direction": "maximize", "created": iso(now - 4200), "updated": iso(now - 1500),
             "state": "done", "n_trials": n, "start_preset": "configs/walk/default.toml", "trials": trials,
             "best": best, "preset": f"configs/walk/tuned-{STUDY_ID}.toml", "report": f"{STUDY_ID}.html"}
 
@@ -103,7 +112,8 @@ REPORT_HTML = "<!doctype html><title>study report</title><h1 id=report>walk stud
 def write_all(folder: Path, scene: str = "game", state: str = "running") -> dict[str, dict]:
     """The fixture files in `folder`; returns what was written by id."""
     folder.mkdir(parents=True, exist_ok=True)
-    g, sc, st = games_batch(scene, state), scenarios_batch(), study()
+    now = time.time()
+    g, sc, st = games_batch(scene, state, now), scenarios_batch(now), study(now=now)
     write_atomic(folder / f"{GAMES_ID}.json", json.dumps(g, indent=1), keep_backup=False)
     write_atomic(folder / f"{SCEN_ID}.json", json.dumps(sc, indent=1), keep_backup=False)
     write_atomic(folder / f"{STUDY_ID}.study.json", json.dumps(st, indent=1), keep_backup=False)
@@ -112,4 +122,8 @@ def write_all(folder: Path, scene: str = "game", state: str = "running") -> dict
     whole = json.dumps(games_batch(scene), indent=1)
     (folder / "games-cut.json").write_text(whole[: len(whole) // 2])  # a batch file cut short mid-write
     (folder / "games-old.json").write_text(json.dumps({"format": "touchline-batch/0", "tasks": []}))
+    # each file last written when it says it was (the list is newest first, by the file's time)
+    for name, ago_s in ((f"{GAMES_ID}.json", 20), (f"{SCEN_ID}.json", 7200), (f"{STUDY_ID}.study.json", 1500),
+                        ("games-cut.json", 3 * 3600), ("games-old.json", 3 * 86400)):
+        os.utime(folder / name, (now - ago_s, now - ago_s))
     return {GAMES_ID: g, SCEN_ID: sc, STUDY_ID: st}

@@ -1,11 +1,11 @@
 // The dock: panels from the catalog in a flexlayout layout that is saved to localStorage.
 import { Actions, DockLocation, Layout, Model, TabNode, type IJsonModel } from "flexlayout-react";
-import { useMemo, useRef, useState } from "react";
+import { useEffect, useMemo, useRef, useState } from "react";
 import ControlsBar from "./panels/controls/ControlsBar";
 import TimelineBar from "./panels/timeline/TimelineBar";
 import ReplayBar from "./panels/replay/ReplayBar";
 import { PANELS, PANEL_BY_ID } from "./panels";
-import { useStore } from "./store";
+import { SHOW_PANEL_EVENT, useStore } from "./store";
 
 const LAYOUT_KEY = "touchline.layout.v1";
 
@@ -31,6 +31,7 @@ const DEFAULT_LAYOUT: IJsonModel = {
               { type: "tab", name: "Walk tuner", component: "walk" },
               { type: "tab", name: "Field view", component: "field" },
               { type: "tab", name: "Game", component: "game" },
+              { type: "tab", name: "Batches", component: "batches" },
             ],
           },
         ],
@@ -97,6 +98,16 @@ export default function App() {
     const target = tabset?.getId() ?? model.getRootRow()?.getId();
     if (target) model.doAction(Actions.addTab(json, target, DockLocation.CENTER, -1, true));
   };
+  const addRef = useRef(add);
+  addRef.current = add;
+  useEffect(() => {
+    const show = (e: Event) => {
+      const id = (e as CustomEvent<string>).detail;
+      if (PANEL_BY_ID[id]) addRef.current(id);
+    };
+    window.addEventListener(SHOW_PANEL_EVENT, show);
+    return () => window.removeEventListener(SHOW_PANEL_EVENT, show);
+  }, []);
   const resetLayout = () => {
     localStorage.removeItem(LAYOUT_KEY);
     setModel(Model.fromJson(DEFAULT_LAYOUT));

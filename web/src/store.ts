@@ -43,3 +43,9 @@ export function useConnState(): ConnState {
   }, []);
   return s;
 }
+
+// A panel asks for another to be shown (the Batches panel's Open shows the Game panel): App opens or focuses it.
+export const SHOW_PANEL_EVENT = "touchline:show-panel";
+export function showPanel(id: string) {
+  window.dispatchEvent(new CustomEvent(SHOW_PANEL_EVENT, { detail: id }));
+}

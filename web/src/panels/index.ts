@@ -1,6 +1,7 @@
 // The panel catalog: one entry per folder in panels/. Add a panel here and it appears in the
 // "Add panel" menu; the default layout is in App.tsx.
 import type { ComponentType } from "react";
+import BatchesPanel from "./batches/BatchesPanel";
 import Cameras from "./cameras/Cameras";
 import Colortable from "./colortable/Colortable";
 import Events from "./events/Events";
@@ -31,6 +32,7 @@ export const PANELS: PanelDef[] = [
   { id: "fsm", title: "FSM graph", component: FsmPanel },
   { id: "game", title: "Game", component: GamePanel },
   { id: "colortable", title: "Colortable", component: Colortable },
+  { id: "batches", title: "Batches", component: BatchesPanel },
 ];
 
 export const PANEL_BY_ID = Object.fromEntries(PANELS.map((p) => [p.id, p]));

@@ -9,7 +9,7 @@ import { selectRobot, useStore } from "../../store";
 import { stream } from "../../stream";
 import {
   DEFAULT_GROUPS, EVENT_GROUPS, ROLE_SOURCE_TEXT, SEEK_MISSING_TIP, SEEK_PATH, ageText, clockText, etaText, feed, formatTime,
-  freshness, halfText, kindLook, mateRows, robotFlags, roleColor, roleLetter, secondaryText, seekBody, seekFields, teamOf,
+  freshness, halfText, kindLook, mateRows, robotFlags, roleColor, roleLetter, secondaryText, seekBody, seekFields, setupText, teamOf,
   type EventGroup, type GameEvent, type GameRobot, type GameState, type SeekState, type Team,
 } from "./game";
 import "./game.css";
@@ -75,6 +75,11 @@ export default function GamePanel() {
   const toggle = (g: EventGroup) => setGroups((old) => (old.includes(g) ? old.filter((x) => x !== g) : [...old, g]));
   return (
     <div className="gv" data-testid="game-panel">
+      {setupText(state.setup) && (
+        <div className="gv-setup" data-testid="game-setup" title={`task ${state.setup!.origin!.task}, opened from the Batches panel; the referee runs the game (press play)`}>
+          {setupText(state.setup)}
+        </div>
+      )}
       <Scoreboard state={state} />
       <div className="gv-body">
         <div className="gv-left">

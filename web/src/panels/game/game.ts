@@ -78,7 +78,29 @@ export type GameState = {
   events: GameEvent[];
   events_total: number;
   event_source: "game" | "session";
+  setup?: GameSetup | null;
 };
+
+/** How the session made its game (server/session.py `game_setup`): a batch task's, or a scene loaded by name. */
+export type GameSetup = {
+  scene: string;
+  seed: number;
+  opponent: string;
+  halves: number;
+  half_s: number;
+  ready_s: number;
+  perception: string;
+  message_budget: number | null;
+  referee_flow: string;
+  origin: { batch: string; task: string; kind: string; name: string | null } | null;
+};
+
+/** The line above the scoreboard for a game opened from a batch: "batch X · seed 14 · 1×2:00 · vs static"; null otherwise. */
+export function setupText(s: GameSetup | null | undefined): string | null {
+  if (!s || !s.origin) return null;
+  const half = `${Math.floor(s.half_s / 60)}:${String(Math.round(s.half_s % 60)).padStart(2, "0")}`;
+  return `batch ${s.origin.batch} · seed ${s.seed} · ${s.halves}×${half} · vs ${s.opponent} · ${s.perception}`;
+}
 
 // ---------------------------------------------------------------------------------------- roles
 
