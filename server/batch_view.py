@@ -32,7 +32,8 @@ MAX_ENTRIES = 500             # newest first beyond that
 ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,120}")
 STALE_GRACE_S = 120.0         # a "running" file not rewritten for its longest task time + this: its runner is gone?
 # metrics shown first (and as headline figures), when a batch has them; then the rest by name
-PREFERRED_METRICS = ("win", "goal_diff", "goals_blue", "goals_red", "falls", "fwd", "passed", "score")
+PREFERRED_METRICS = ("win", "goal_diff", "goals_for", "goals_against", "draw", "loss", "shots_for", "falls",
+                     "passed", "fwd", "score")
 
 
 class BatchError(Exception):
@@ -50,7 +51,7 @@ class _Loose(BaseModel):
 
 class TaskIn(_Loose):
     id: str = Field(min_length=1)
-    kind: Literal["game", "scenario", "bench"]
+    kind: str = Field(min_length=1, description="game, scenario, bench (or a kind this dashboard does not open)")
     name: str = ""
     seed: int | None = None
     params: dict[str, Any] = Field(default_factory=dict)
@@ -59,7 +60,7 @@ class TaskIn(_Loose):
 
 class ResultIn(_Loose):
     task: str = Field(min_length=1)
-    status: Literal["ok", "failed", "timeout"]
+    status: str = Field(min_length=1, description="ok, failed or timeout")
     attempts: int = 1
     error: str | None = None
     wall_s: float | None = None
@@ -75,6 +76,7 @@ class MetricSummary(_Loose):
     ci95_low: float | None = None
     ci95_high: float | None = None
     n: int | None = None
+    rate: bool = False  # a proportion (win): its interval is Wilson's, not symmetric
 
 
 class SummaryIn(_Loose):
@@ -107,6 +109,10 @@ class TrialIn(_Loose):
     value: float | None = None
     params: dict[str, Any] = Field(default_factory=dict)
     wall_s: float | None = None
+    intermediate: list[float | None] = Field(default_factory=list)  # beyond the shared format (sim/batch/tune.py)
+    feasible: bool | None = None
+    start: bool = False
+    error: str | None = None
 
 
 class BestIn(_Loose):
@@ -178,10 +184,23 @@ def _read_json(path: Path) -> Any:
     if not text.strip():
         raise ValueError("the file is empty (being written?)")
     try:
-        return json.loads(text)
+        return _clean(json.loads(text))
     except json.JSONDecodeError as err:
         cut = " (cut short: being written?)" if err.pos >= len(text.rstrip()) - 1 else ""
         raise ValueError(f"not JSON at line {err.lineno} column {err.colno}: {err.msg}{cut}") from None
+    except RecursionError:
+        raise ValueError("nested too deeply to be a batch or study file") from None
+
+
+def _clean(v: Any) -> Any:
+    """NaN and infinities (Python's json writes them) as None: the answers are strict JSON."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_clean(x) for x in v]
+    return v
 
 
 def _validation_reason(err: ValidationError) -> str:
@@ -300,13 +319,16 @@ def task_rows(b: BatchIn) -> list[dict[str, Any]]:
 
 
 def _score(r: ResultIn | None) -> str | None:
-    """'blue 2 : 1 red' for a game's result or metrics, else None."""
+    """'2 : 1' (blue : red) of a game's metrics or result, else None."""
     if r is None:
         return None
     m = r.metrics
-    if _finite(m.get("goals_blue")) is not None and _finite(m.get("goals_red")) is not None:
-        return f"{int(m['goals_blue'])} : {int(m['goals_red'])}"
-    score = r.result.get("score") if isinstance(r.result, dict) else None
+    for a, b in (("goals_for", "goals_against"), ("goals_blue", "goals_red")):
+        if _finite(m.get(a)) is not None and _finite(m.get(b)) is not None:
+            return f"{int(m[a])} : {int(m[b])}"
+    res = r.result if isinstance(r.result, dict) else {}
+    game = res.get("game") if isinstance(res.get("game"), dict) else res  # the runner nests Game.result()
+    score = game.get("score")
     if isinstance(score, dict) and {"blue", "red"} <= score.keys():
         return f"{score['blue']} : {score['red']}"
     return None
@@ -330,7 +352,7 @@ def batch_detail(path: Path, now: float) -> dict[str, Any]:
     results = list(latest_results(b).values())
     failures = [{"task": r.task, "status": r.status, "error": r.error, "attempts": r.attempts}
                 for r in results if r.status != "ok"]
-    summary = {"metrics": {k: v.model_dump(include={"mean", "ci95_low", "ci95_high", "n"})
+    summary = {"metrics": {k: v.model_dump(include={"mean", "ci95_low", "ci95_high", "n", "rate"})
                            for k, v in b.summary.metrics.items()},
                "win_rate": b.summary.win_rate, "failures": failures}
     out.update(argv=b.argv, metric_names=metric_names(results), tasks=task_rows(b), summary=summary)
@@ -401,12 +423,19 @@ def study_detail(folder: Path, path: Path, now: float) -> dict[str, Any]:
     rep = report_file(folder, s)
     preset = s.preset
     out.update(start_preset=s.start_preset, n_trials=s.n_trials, counts=trial_counts(s),
-               trials=[t.model_dump(include={"number", "state", "value", "params", "wall_s"})
-                       for t in sorted(s.trials, key=lambda t: t.number)],
+               trials=[_trial_out(t) for t in sorted(s.trials, key=lambda t: t.number)],
                best=s.best.model_dump(include={"number", "value", "params"}) if s.best else None,
                preset=preset, preset_name=Path(preset).stem if preset else None,
                report=s.report, report_url=f"/api/batches/studies/{sid}/report" if rep else None,
                report_missing=bool(s.report) and rep is None)
+    return out
+
+
+def _trial_out(t: TrialIn) -> dict[str, Any]:
+    out = t.model_dump(include={"number", "state", "value", "params", "wall_s", "feasible", "start", "error"})
+    # a pruned trial has no value: its last intermediate one says where it stood when it was stopped
+    last = next((v for v in reversed(t.intermediate) if v is not None), None)
+    out["last_intermediate"] = last
     return out
 
 
@@ -454,7 +483,8 @@ class GameTaskParams(BaseModel):
     scene: str = Field("game", min_length=1, max_length=120, description="scene name in configs/scenes")
     minutes: float | None = Field(None, ge=0.17, le=60.0, description="length of a half (min)")
     halves: int = Field(2, ge=1, le=2)
-    perception: Literal["oracle", "vision"] | None = None
+    # the defaults of sim/batch/tasks.py game_task (and `touchline game`)
+    perception: Literal["oracle", "vision"] = "oracle"
     opponent: str = Field("ours", max_length=400)
     ready_s: float | None = Field(None, ge=5.0, le=600.0)
     message_budget: int | None = Field(None, ge=0, le=65534)
@@ -491,12 +521,13 @@ def game_options(t: TaskIn, root: Path) -> tuple[str, dict[str, Any], list[str]]
     kw: dict[str, Any] = {"seed": t.seed, "opponent": opponent, "halves": p.halves}
     if p.minutes is not None:
         kw["half_s"] = p.minutes * 60.0
-    for key in ("perception", "ready_s", "message_budget"):
+    kw["perception"] = p.perception
+    for key in ("ready_s", "message_budget"):
         if getattr(p, key) is not None:
             kw[key] = getattr(p, key)
     brk = p.half_time_s if p.half_time_s is not None else p.break_s
-    if brk is not None:
-        kw["half_time_s"] = brk
+    # sim/batch/tasks.py plays a game with a 10 s half-time unless its params say otherwise
+    kw["half_time_s"] = brk if brk is not None else 10.0
     known = set(GAME_PARAM_KEYS)
     ignored = sorted(k for k in t.params if k not in known)
     return p.scene, kw, ignored

@@ -66,7 +66,7 @@ def test_batches_panel_lists_expands_and_opens_a_game(start_server, open_dashboa
         # the runner finishes the last task: the list follows without a click (it polls while running)
         done = json.loads((folder / f"{fx.GAMES_ID}.json").read_text())
         last = done["tasks"][-1]["id"]
-        done["results"].append({**done["results"][0], "task": last, "metrics": {"goals_blue": 1, "goals_red": 0, "win": 1}})
+        done["results"].append({**done["results"][0], "task": last, "metrics": {"goals_for": 1, "goals_against": 0, "win": 1}})
         done.update(state="done", summary={**done["summary"], "running": 0})
         write_atomic(folder / f"{fx.GAMES_ID}.json", json.dumps(done), keep_backup=False)
         page.wait_for_function(

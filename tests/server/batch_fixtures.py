@@ -21,8 +21,9 @@ SCORES = {11: (2, 0), 12: (1, 1), 13: (0, 1), 14: (3, 0), 15: (1, 0), 16: (2, 2)
 
 
 def game_params(scene: str = "game", opponent: str = "static") -> dict:
-    return {"minutes": 2.0, "halves": 1, "perception": "oracle", "opponent": opponent, "scene": scene,
-            "ready_s": 20.0, "message_budget": 0}
+    # as sim/batch/tasks.py game_task writes them
+    return {"scene": scene, "minutes": 2.0, "halves": 1, "perception": "oracle", "opponent": opponent,
+            "ready_s": 20.0, "break_s": 10.0}
 
 
 def iso(t: float) -> str:
@@ -41,9 +42,12 @@ def games_batch(scene: str = "game", state: str = "running", now: float | None =
             results.append({"task": tid, "status": "ok", "attempts": 1, "error": None, "wall_s": 38.0 + 1.7 * i,
                             "worker": f"box:{4100 + i % 2}", "started": iso(now - 360 + 40 * i),
                             "finished": iso(now - 320 + 40 * i),
-                            "metrics": {"goals_blue": b, "goals_red": r, "win": int(b > r), "goal_diff": b - r,
-                                        "falls": round(0.4 + 0.1 * i, 2)},
-                            "result": {"scene": scene, "seed": seed, "opponent": "static", "score": {"blue": b, "red": r}}})
+                            "metrics": {"goals_for": b, "goals_against": r, "goal_diff": b - r, "win": int(b > r),
+                                        "draw": int(b == r), "loss": int(b < r), "falls": i % 3, "faults": 0,
+                                        "sim_s": 140.0},
+                            "result": {"game": {"scene": scene, "seed": seed, "opponent": "static",
+                                                "score": {"blue": b, "red": r}},
+                                       "timing": {"wall_s": 38.0 + 1.7 * i}}})
         elif seed == 17:
             results.append({"task": tid, "status": "failed", "attempts": 2,
                             "error": "RuntimeError: blue3 stopped: walk IK did not converge", "wall_s": 12.5,
@@ -51,6 +55,12 @@ def games_batch(scene: str = "game", state: str = "running", now: float | None =
                             "finished": iso(now - 25), "metrics": {}, "result": None})
     wins = [int(b > r) for b, r in SCORES.values()]
     diffs = [b - r for b, r in SCORES.values()]
+
+    def wilson(k, n, z=1.96):  # sim/batch/results.py: a rate's interval
+        p = k / n
+        c = (p + z * z / (2 * n)) / (1 + z * z / n)
+        h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return {"mean": p, "ci95_low": c - h, "ci95_high": c + h, "n": n, "rate": True}
 
     def summ(xs):
         n = len(xs)
@@ -62,8 +72,9 @@ def games_batch(scene: str = "game", state: str = "running", now: float | None =
             "updated": iso(now - 20), "argv": ["touchline", "batch", "games", "--n", "8", "--seeds", "11-18"],
             "address": "local", "workers": 2, "state": state, "tasks": tasks, "results": results,
             "summary": {"total": 8, "done": 6, "failed": 1, "running": 1 if state == "running" else 0,
-                        "metrics": {"goal_diff": summ(diffs), "goals_blue": summ([b for b, _ in SCORES.values()]),
-                                    "win": summ(wins)},
+                        "metrics": {"win": wilson(sum(wins), len(wins)), "goal_diff": summ(diffs),
+                                    "goals_for": summ([b for b, _ in SCORES.values()]),
+                                    "goals_against": summ([r for _, r in SCORES.values()])},
                         "win_rate": round(sum(wins) / len(wins), 4)}}
 
 
@@ -90,14 +101,18 @@ def study(n: int = 16, now: float | None = None) -> dict:
     for k in range(n):
         # climbs with noise; every fourth is pruned, trial 5 failed
         if k == 5:
-            trials.append({"number": k, "state": "fail", "value": None, "params": {"tStep": 0.3}, "wall_s": 3.0})
+            trials.append({"number": k, "state": "fail", "value": None, "params": {"tStep": 0.3}, "wall_s": 3.0,
+                           "intermediate": [], "error": "RuntimeError: the robot fell in its first step"})
             continue
         state = "pruned" if k % 4 == 3 else "complete"
         value = round(0.12 + 0.1 * (1 - math.exp(-k / 5)) + 0.015 * math.sin(k * 2.3), 4)
         params = {"tStep": round(0.24 + 0.004 * k, 4), "stepHeight": round(0.018 + 0.001 * (k % 5), 4),
                   "bodyHeight": 0.31}
-        trials.append({"number": k, "state": state, "value": value if state == "complete" else round(value * 0.6, 4),
-                       "params": params, "wall_s": 11.0 + k % 3})
+        # as sim/batch/tune.py writes them: a pruned trial has no value, its intermediate ones say where it stood
+        trials.append({"number": k, "state": state, "value": value if state == "complete" else None,
+                       "params": params, "wall_s": 11.0 + k % 3,
+                       "intermediate": [round(value * 0.5, 4), round(value * 0.6, 4)] if state == "pruned" else [value],
+                       "metrics": {}, "feasible": k != 9, "start": k == 0, "error": None})
         if state == "complete" and (best is None or value > best["value"]):
             best = {"number": k, "value": value, "params": params}
     return {"format": "touchline-study/1", "id": STUDY_ID, "target": "walk", "objective": "fwd, falls_random==0",

@@ -64,6 +64,7 @@ def test_the_list_shows_batches_and_studies_with_progress_and_unreadable_files(s
     assert g["progress"] == {"total": 8, "done": 6, "failed": 1, "running": 1, "pending": 0}
     rate = next(h for h in g["headline"] if h["name"] == "win rate")
     assert rate["value"] == pytest.approx(3 / 6, abs=1e-3)
+    assert [h["name"] for h in g["headline"]][:2] == ["win rate", "goal_diff"]
     assert out["running"] is True  # the panel polls while so
     st = by[fx.STUDY_ID]
     assert (st["type"], st["kind"], st["state"]) == ("study", "walk", "done")
@@ -89,15 +90,17 @@ def test_a_batch_has_its_tasks_with_results_and_the_summary(served):
     assert len(ok) == 6 and all(r["worker"] and r["wall_s"] > 0 for r in ok)
     r11 = next(r for r in rows if r["seed"] == 11)
     assert r11["score"] == "2 : 0" and r11["metrics"]["win"] == 1 and r11["openable"] is True
+    assert next(r for r in rows if r["seed"] == 13)["score"] == "0 : 1"
     failed = next(r for r in rows if r["seed"] == 17)
     assert failed["status"] == "failed" and failed["attempts"] == 2 and "IK" in failed["error"]
     assert next(r for r in rows if r["seed"] == 18)["status"] == "running/pending"
-    assert b["metric_names"][:2] == ["win", "goal_diff"]
+    assert b["metric_names"][:4] == ["win", "goal_diff", "goals_for", "goals_against"]
+    assert b["summary"]["metrics"]["win"]["rate"] is True
     assert b["summary"]["win_rate"] == written[fx.GAMES_ID]["summary"]["win_rate"]
     assert b["summary"]["metrics"]["goal_diff"]["n"] == 6
     assert [f["task"] for f in b["summary"]["failures"]] == [failed["id"]]
     code, t = get(s, f"/api/batches/{fx.GAMES_ID}/tasks/{r11['id']}")
-    assert code == 200 and t["result"]["result"]["score"] == {"blue": 2, "red": 0}
+    assert code == 200 and t["result"]["result"]["game"]["score"] == {"blue": 2, "red": 0}
     code, sc = get(s, f"/api/batches/{fx.SCEN_ID}")
     assert code == 200 and [r["openable"] for r in sc["tasks"]] == [False, False]
     assert sc["tasks"][1]["status"] == "timeout"
@@ -109,6 +112,9 @@ def test_a_study_has_trials_best_preset_and_report(served):
     assert code == 200
     assert [t["number"] for t in st["trials"]] == list(range(16))
     assert st["counts"] == {"complete": 11, "pruned": 4, "fail": 1, "running": 0}
+    pruned = next(t for t in st["trials"] if t["state"] == "pruned")
+    assert pruned["value"] is None and pruned["last_intermediate"] is not None
+    assert st["trials"][0]["start"] is True and "fell" in st["trials"][5]["error"]
     assert st["best"] == written[fx.STUDY_ID]["best"]
     assert st["preset_name"] == f"tuned-{fx.STUDY_ID}" and st["direction"] == "maximize"
     assert st["report_url"] == f"/api/batches/studies/{fx.STUDY_ID}/report"
@@ -145,6 +151,7 @@ def test_opening_a_game_task_loads_its_seed_and_parameters(served):
     code, out = call(s, "POST", f"/api/batches/{fx.GAMES_ID}/tasks/{task['id']}/open")
     assert code == 200, out
     assert out["scene"] == SCENE and out["seed"] == 14 and out["options"]["half_s"] == 120.0
+    assert out["options"]["half_time_s"] == 10.0 and out["ignored"] == []
     code, g = get(s, "/api/game")
     assert code == 200
     setup = g["setup"]
@@ -200,3 +207,17 @@ def test_a_file_rewritten_while_listed_never_breaks_the_list(tmp_path):
         assert e["state"] == "unreadable" and e["unreadable"].startswith("b.json: ")
     (tmp_path / "b.json").write_text(whole)
     assert list_entries(tmp_path)["entries"][0]["state"] == "running"
+
+
+def test_nan_and_infinity_in_a_file_come_out_as_null(tmp_path):
+    """Python's json writes NaN; the answers are strict JSON (a NaN would make the server fail to answer)."""
+    from server.batch_view import batch_detail, list_entries
+
+    b = fx.games_batch()
+    text = json.dumps(b).replace('"mean": 0.5', '"mean": NaN', 1).replace('"wall_s": 38.0', '"wall_s": Infinity', 1)
+    assert "NaN" in text and "Infinity" in text
+    (tmp_path / "b.json").write_text(text)
+    d = batch_detail(tmp_path / "b.json", 0.0)
+    json.dumps(d, allow_nan=False)
+    json.dumps(list_entries(tmp_path), allow_nan=False)
+    assert d["summary"]["metrics"]["win"]["mean"] is None

@@ -11,7 +11,7 @@ import { api } from "../../api";
 import { showPanel } from "../../store";
 import {
   ago, duration, figureText, gameParamsText, meanCI, metricColumns, num, paramRows, paramsText, pollInterval,
-  progressParts, progressText, splitParams, trialChart, type BatchDetail, type Entry, type Listing, type StudyDetail, type TaskRow,
+  progressParts, progressText, splitParams, trialChart, trialValue, type BatchDetail, type Entry, type Listing, type StudyDetail, type TaskRow,
 } from "./batches";
 import "./batches.css";
 
@@ -365,16 +365,25 @@ function TrialChart({ st }: { st: StudyDetail }) {
         </div>
         <svg width={CHART_W} height={CHART_H} viewBox={`0 0 ${CHART_W} ${CHART_H}`}>
           <rect x={0.5} y={0.5} width={CHART_W - 1} height={CHART_H - 1} className="bt-chart-bg" />
-          {ch.fails.map((x, i) => (
-            <line key={`f${i}`} x1={x} x2={x} y1={CHART_H - 12} y2={CHART_H - 2} className="bt-fail" />
+          {ch.fails.map((f) => (
+            <line key={`f${f.trial.number}`} x1={f.x} x2={f.x} y1={CHART_H - 12} y2={CHART_H - 2}
+                  className={f.trial.state === "running" ? "bt-running" : "bt-fail"}>
+              <title>{`trial #${f.trial.number}: ${f.trial.state}${f.trial.error ? `: ${f.trial.error}` : ""}`}</title>
+            </line>
           ))}
           <path d={ch.bestPath} className="bt-bestline" data-testid="study-bestline" />
-          {ch.points.map((p) => (
-            <circle key={p.trial.number} cx={p.x} cy={p.y} r={p.trial.number === st.best?.number ? 4 : 2.6}
-                    className={`bt-pt ${p.trial.state}${p.trial.number === st.best?.number ? " best" : ""}`} data-testid="study-point">
-              <title>{`trial #${p.trial.number} (${p.trial.state}): ${num(p.trial.value)}`}</title>
-            </circle>
-          ))}
+          {ch.points.map((p) => {
+            const t = p.trial;
+            const best = t.number === st.best?.number;
+            const what = t.state === "pruned" ? `pruned at ${num(trialValue(t))}` : num(t.value);
+            const extra = `${t.start ? ", the start preset" : ""}${t.feasible === false ? ", infeasible (a constraint broken)" : ""}`;
+            return (
+              <circle key={t.number} cx={p.x} cy={p.y} r={best ? 4 : 2.6} data-testid="study-point"
+                      className={`bt-pt ${t.state}${best ? " best" : ""}${t.feasible === false ? " infeasible" : ""}${t.start ? " start" : ""}`}>
+                <title>{`trial #${t.number}: ${what}${extra}`}</title>
+              </circle>
+            );
+          })}
         </svg>
       </div>
       <div className="bt-xaxis muted">

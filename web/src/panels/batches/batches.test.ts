@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
 import {
   POLL_IDLE_MS, POLL_RUNNING_MS, ago, bestSoFar, duration, figureText, gameParamsText, meanCI, metricColumns, num,
-  paramsText, pollInterval, splitParams,
+  paramsText, pollInterval, splitParams, trialValue,
   progressParts, progressText, trialChart, type Listing, type Trial,
 } from "./batches";
 import { setupText, type GameSetup } from "../game/game";
@@ -39,6 +39,8 @@ describe("batches panel", () => {
     expect(meanCI({ mean: 0.5, ci95_low: 0.1, ci95_high: 0.9 })).toBe("0.5 ± 0.4");
     expect(meanCI({ mean: 0.5, ci95_low: 0.2, ci95_high: 0.9 })).toBe("0.5 [0.2, 0.9]");
     expect(meanCI({ mean: 2, ci95_low: null, ci95_high: null })).toBe("2");
+    // a rate (the win rate's Wilson interval is not symmetric): in %
+    expect(meanCI({ mean: 0.5, ci95_low: 0.1876, ci95_high: 0.8124, rate: true })).toBe("50 % [18.8, 81.2]");
     expect(figureText({ name: "win rate", value: 0.5, unit: "%" })).toBe("win rate 50 %");
     expect(figureText({ name: "best", value: 0.2143, trial: 9 })).toBe("best 0.214 (#9)");
     expect(figureText({ name: "goal_diff", value: 0.6667, ci95_low: -0.5, ci95_high: 1.8334 })).toBe("goal_diff 0.667 ± 1.2");
@@ -60,6 +62,17 @@ describe("batches panel", () => {
     expect(bestSoFar([trial(0, null, "fail"), trial(1, 1)], "maximize")).toEqual([null, 1]);
     // unsorted input comes out in trial order
     expect(bestSoFar([trial(2, 3), trial(0, 1), trial(1, 2)], "maximize")).toEqual([1, 2, 3]);
+  });
+
+  it("draws a pruned trial at the last value it reported, a failed one not at all", () => {
+    expect(trialValue({ ...trial(3, null, "pruned"), last_intermediate: 0.12 })).toBe(0.12);
+    expect(trialValue(trial(3, null, "pruned"))).toBeNull();
+    expect(trialValue({ ...trial(5, null, "fail"), last_intermediate: 0.3 })).toBeNull();
+    expect(trialValue(trial(1, 0.4))).toBe(0.4);
+    const c = trialChart([trial(0, 0.1), { ...trial(1, null, "pruned"), last_intermediate: 0.05 }, trial(2, null, "fail")], "maximize", 100, 50);
+    expect(c.points.map((p) => p.trial.number)).toEqual([0, 1]);
+    expect(c.fails.map((f) => f.trial.number)).toEqual([2]);
+    expect(c.yMin).toBe(0.05);
   });
 
   it("draws trials inside the chart, higher values higher up, the best line in steps", () => {

@@ -31,7 +31,13 @@ export type Entry = {
   address?: string | null;
 };
 export type Listing = { folder: string; exists: boolean; running: boolean; entries: Entry[] };
-export type MetricSummary = { mean: number | null; ci95_low: number | null; ci95_high: number | null; n: number | null };
+export type MetricSummary = {
+  mean: number | null;
+  ci95_low: number | null;
+  ci95_high: number | null;
+  n: number | null;
+  rate?: boolean; // a proportion (win): shown in %, its (Wilson) interval as [low, high]
+};
 export type TaskRow = {
   id: string;
   kind: "game" | "scenario" | "bench";
@@ -67,6 +73,10 @@ export type Trial = {
   value: number | null;
   params: Record<string, unknown>;
   wall_s: number | null;
+  last_intermediate?: number | null; // a pruned trial's last reported value
+  feasible?: boolean | null;
+  start?: boolean;
+  error?: string | null;
 };
 export type StudyDetail = Entry & {
   objective: string;
@@ -121,9 +131,15 @@ export function num(v: number | null | undefined, digits = 3): string {
 }
 
 /** "0.667 ± 0.41" when the interval is symmetric (as a t interval is), else "0.7 [0.2, 0.9]". */
-export function meanCI(m: { mean?: number | null; value?: number; ci95_low?: number | null; ci95_high?: number | null }): string {
+export function meanCI(m: { mean?: number | null; value?: number; ci95_low?: number | null; ci95_high?: number | null; rate?: boolean }): string {
   const mean = m.mean ?? m.value ?? null;
   if (mean === null) return "–";
+  if (m.rate) {
+    const pc = (v: number) => num(v * 100, 3);
+    const ci = m.ci95_low !== null && m.ci95_low !== undefined && m.ci95_high !== null && m.ci95_high !== undefined
+      ? ` [${pc(m.ci95_low)}, ${pc(m.ci95_high)}]` : "";
+    return `${pc(mean)} %${ci}`;
+  }
   const lo = m.ci95_low;
   const hi = m.ci95_high;
   if (lo === null || lo === undefined || hi === null || hi === undefined) return num(mean);
@@ -164,7 +180,7 @@ export function ago(iso: string | null | undefined, now: number): string {
 /** The metric columns of the task table: at most `max`, the server's order (preferred ones first); the
  * goals are left out when the score column shows them. */
 export function metricColumns(names: string[], max = 4, scores = false): string[] {
-  const skip = scores ? new Set(["goals_blue", "goals_red"]) : new Set<string>();
+  const skip = scores ? new Set(["goals_for", "goals_against", "goals_blue", "goals_red"]) : new Set<string>();
   return names.filter((n) => !skip.has(n)).slice(0, max);
 }
 
@@ -193,6 +209,12 @@ export function paramsText(p: Record<string, unknown>): string {
   return [gameParamsText(p), ...rest].filter(Boolean).join(" · ");
 }
 
+/** Where a trial is drawn: its value, or for a pruned one the last value it reported; null: not drawn. */
+export function trialValue(t: Trial): number | null {
+  const v = t.value ?? (t.state === "pruned" ? t.last_intermediate ?? null : null);
+  return v !== null && Number.isFinite(v) ? v : null;
+}
+
 /** Best value so far at each trial (complete trials only count), for maximize or minimize. */
 export function bestSoFar(trials: Trial[], direction: "maximize" | "minimize"): (number | null)[] {
   let best: number | null = null;
@@ -209,7 +231,7 @@ export function bestSoFar(trials: Trial[], direction: "maximize" | "minimize"): 
 export type ChartPoint = { x: number; y: number; trial: Trial };
 export type Chart = {
   points: ChartPoint[]; // trials with a value (complete and pruned: a pruned one's last value)
-  fails: number[]; // x of trials without a value (failed, running)
+  fails: { x: number; trial: Trial }[]; // trials without a value (failed, running): ticks at the bottom
   bestPath: string; // SVG path of the best-so-far steps
   yMin: number;
   yMax: number;
@@ -219,7 +241,7 @@ export type Chart = {
 /** The study's trial chart in a w×h box with `pad` px inside: x the trial number, y the value (higher up). */
 export function trialChart(trials: Trial[], direction: "maximize" | "minimize", w: number, h: number, pad = 4): Chart {
   const sorted = [...trials].sort((a, b) => a.number - b.number);
-  const values = sorted.map((t) => t.value).filter((v): v is number => v !== null && Number.isFinite(v));
+  const values = sorted.map(trialValue).filter((v): v is number => v !== null);
   let yMin = values.length ? Math.min(...values) : 0;
   let yMax = values.length ? Math.max(...values) : 1;
   if (yMax - yMin < 1e-12) {
@@ -232,10 +254,11 @@ export function trialChart(trials: Trial[], direction: "maximize" | "minimize", 
   const X = (n: number) => pad + ((n - n0) / span) * (w - 2 * pad);
   const Y = (v: number) => pad + (1 - (v - yMin) / (yMax - yMin)) * (h - 2 * pad);
   const points: ChartPoint[] = [];
-  const fails: number[] = [];
+  const fails: { x: number; trial: Trial }[] = [];
   for (const t of sorted) {
-    if (t.value !== null && Number.isFinite(t.value)) points.push({ x: X(t.number), y: Y(t.value), trial: t });
-    else fails.push(X(t.number));
+    const v = trialValue(t);
+    if (v !== null) points.push({ x: X(t.number), y: Y(v), trial: t });
+    else fails.push({ x: X(t.number), trial: t });
   }
   const best = bestSoFar(sorted, direction);
   let path = "";
