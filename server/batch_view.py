@@ -502,18 +502,24 @@ def game_options(t: TaskIn, root: Path) -> tuple[str, dict[str, Any], list[str]]
         raise BatchError(f"task {t.id}: its params cannot make a game: {_validation_reason(err)}", 422) from None
     from sim.scene import list_scenes
 
-    if p.scene not in list_scenes():
+    def repo_file(raw: str, what: str) -> Path:
+        # files of this repository only: the batch file names them, the server reads them
+        path = Path(raw)
+        full = (path if path.is_absolute() else root / path).resolve()
+        if root.resolve() not in full.parents:
+            raise BatchError(f"task {t.id}: {what} {raw!r} lies outside the repository: refused", 422)
+        if not full.exists():
+            raise BatchError(f"task {t.id}: {what} {raw} does not exist here", 422)
+        return full
+
+    scene = p.scene
+    if scene.endswith(".toml"):
+        scene = str(repo_file(scene, "scene file"))
+    elif scene not in list_scenes():
         raise BatchError(f"task {t.id}: scene {p.scene!r} is not in configs/scenes here ({', '.join(list_scenes())})",
                          422)
     if p.opponent.startswith("params:"):
-        # a parameter file of this repository only: the batch file names it, the server reads it
-        raw = Path(p.opponent[len("params:"):])
-        full = (raw if raw.is_absolute() else root / raw).resolve()
-        if root.resolve() not in full.parents:
-            raise BatchError(f"task {t.id}: opponent {p.opponent!r} lies outside the repository: refused", 422)
-        if not full.exists():
-            raise BatchError(f"task {t.id}: opponent parameters {raw} do not exist here", 422)
-        opponent = f"params:{full}"
+        opponent = f"params:{repo_file(p.opponent[len('params:'):], 'opponent parameters')}"
     elif p.opponent in ("ours", "static"):
         opponent = p.opponent
     else:
@@ -530,4 +536,4 @@ def game_options(t: TaskIn, root: Path) -> tuple[str, dict[str, Any], list[str]]
     kw["half_time_s"] = brk if brk is not None else 10.0
     known = set(GAME_PARAM_KEYS)
     ignored = sorted(k for k in t.params if k not in known)
-    return p.scene, kw, ignored
+    return scene, kw, ignored

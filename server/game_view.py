@@ -357,4 +357,4 @@ def _setup(setup: dict[str, Any] | None) -> dict[str, Any] | None:
     """How the session made its game (server/session.py `game_setup`), without the raw Game keywords."""
     if setup is None:
         return None
-    return {k: v for k, v in setup.items() if k != "options"}
+    return {k: v for k, v in setup.items() if k not in ("options", "source")}

@@ -318,8 +318,8 @@ class Session:
             self.running = False
             was_replay = self.replay is not None
             if not was_replay:
-                self._live_scene = self.scene_name
                 setup = self.game_setup or {}
+                self._live_scene = setup.get("source") or self.scene_name  # a scene file's path, for one
                 self._live_game = (setup.get("options"), setup.get("origin"))
             self.replay = None
             try:
@@ -532,7 +532,7 @@ class Session:
                            "opponent": self.game.opponent, "halves": self.game.halves, "half_s": gcp.half_s,
                            "ready_s": gcp.ready_s, "perception": world.scene.scene.perception,
                            "message_budget": getattr(gcp, "message_budget", None), "referee_flow": referee.flow,
-                           "options": options or None, "origin": origin}
+                           "options": options or None, "origin": origin, "source": scene}
         try:
             self.publisher = ShmPublisher(world, self.shm_namespace)
         except BaseException:

@@ -39,6 +39,8 @@ def served(tmp_path_factory):
     bad["tasks"][0]["params"] = dict(bad["tasks"][0]["params"], scene="no_such_scene")
     bad["tasks"][1]["params"] = dict(bad["tasks"][1]["params"], minutes=-3)
     bad["tasks"][2]["params"] = dict(bad["tasks"][2]["params"], opponent="params:/etc")
+    bad["tasks"][3]["params"] = dict(bad["tasks"][3]["params"], scene="../../etc/x.toml")
+    bad["tasks"][4]["params"] = dict(bad["tasks"][4]["params"], scene="configs/scenes/striker.toml")  # a path: fine
     (folder / "games-bad.json").write_text(json.dumps(bad))
     outside = tmp_path_factory.mktemp("elsewhere") / "secret.json"
     outside.write_text(json.dumps(fx.games_batch(SCENE)))
@@ -178,14 +180,18 @@ def test_tasks_that_cannot_be_opened_say_why(served):
     code, err = call(s, "POST", f"/api/batches/{fx.SCEN_ID}/tasks/{sc['tasks'][0]['id']}/open")
     assert code == 422 and "kickoff_shot" in err["detail"] and "touchline scenario" in err["detail"]
     _, bad = get(s, "/api/batches/games-bad")
-    want = ["no_such_scene", "minutes", "outside the repository"]
-    for row, words in zip(bad["tasks"][:3], want):
+    want = ["no_such_scene", "minutes", "outside the repository", "outside the repository"]
+    for row, words in zip(bad["tasks"][:4], want):
         code, err = call(s, "POST", f"/api/batches/games-bad/tasks/{row['id']}/open")
         assert code == 422 and words in err["detail"], err
     assert call(s, "POST", "/api/batches/games-cut/tasks/x/open")[0] == 422
     # the session still runs its game after the refusals
     code, st = get(s, "/api/sim")
     assert code == 200 and st["robots"]
+    # a scene given as a file of the repository
+    code, out = call(s, "POST", f"/api/batches/games-bad/tasks/{bad['tasks'][4]['id']}/open")
+    assert code == 200 and out["scene"].endswith("configs/scenes/striker.toml"), out
+    assert get(s, "/api/game")[1]["setup"]["scene"] == "striker"
 
 
 def test_a_folder_that_does_not_exist_is_an_empty_list(tmp_path):

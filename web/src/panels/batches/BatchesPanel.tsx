@@ -331,7 +331,9 @@ function StudyView({ id, tick }: { id: string; tick: number }) {
           )}
           <div className="bt-links">
             {st.preset ? (
-              <span data-testid="study-preset" title={`${st.preset}: the walk tuner's presets list has it`}>
+              <span data-testid="study-preset"
+                    title={st.kind === "walk" ? `${st.preset}: in the Walk tuner's presets, to load on a robot`
+                                              : `${st.preset}: a behaviour parameter set (e.g. touchline game --opponent params:${st.preset})`}>
                 preset <b>{st.preset_name}</b>
               </span>
             ) : (
