@@ -43,7 +43,8 @@ def test_batches_panel_lists_expands_and_opens_a_game(start_server, open_dashboa
 
         study.locator("[data-testid=batch-row]").click()
         page.wait_for_selector("[data-testid=study-detail]", timeout=10_000)
-        assert page.locator("[data-testid=study-point]").count() == 15  # 16 trials, one failed without a value
+        # 16 trials: one failed (no value) and one infeasible (its penalty is off the scale) are marks at the bottom
+        assert page.locator("[data-testid=study-point]").count() == 14
         best = written[fx.STUDY_ID]["best"]
         assert f"trial #{best['number']}" in page.inner_text("[data-testid=study-best]")
         assert f"tuned-{fx.STUDY_ID}" in page.inner_text("[data-testid=study-preset]")

@@ -106,6 +106,8 @@ def study(n: int = 16, now: float | None = None) -> dict:
             continue
         state = "pruned" if k % 4 == 3 else "complete"
         value = round(0.12 + 0.1 * (1 - math.exp(-k / 5)) + 0.015 * math.sin(k * 2.3), 4)
+        if k == 9:
+            value = round(value - 1.0, 4)  # infeasible: a fall in the random walk, the constraint's penalty on it
         params = {"tStep": round(0.24 + 0.004 * k, 4), "stepHeight": round(0.018 + 0.001 * (k % 5), 4),
                   "bodyHeight": 0.31}
         # as sim/batch/tune.py writes them: a pruned trial has no value, its intermediate ones say where it stood

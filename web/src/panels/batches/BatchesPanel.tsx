@@ -367,21 +367,27 @@ function TrialChart({ st }: { st: StudyDetail }) {
         </div>
         <svg width={CHART_W} height={CHART_H} viewBox={`0 0 ${CHART_W} ${CHART_H}`}>
           <rect x={0.5} y={0.5} width={CHART_W - 1} height={CHART_H - 1} className="bt-chart-bg" />
-          {ch.fails.map((f) => (
-            <line key={`f${f.trial.number}`} x1={f.x} x2={f.x} y1={CHART_H - 12} y2={CHART_H - 2}
-                  className={f.trial.state === "running" ? "bt-running" : "bt-fail"}>
-              <title>{`trial #${f.trial.number}: ${f.trial.state}${f.trial.error ? `: ${f.trial.error}` : ""}`}</title>
-            </line>
-          ))}
+          {ch.fails.map((f) =>
+            f.trial.feasible === false ? (
+              <path key={`f${f.trial.number}`} d={`M${f.x - 3},${CHART_H - 10}l6,6m0,-6l-6,6`} className="bt-infeasible">
+                <title>{`trial #${f.trial.number}: infeasible (a constraint broken; value with its penalty ${num(f.trial.value)})`}</title>
+              </path>
+            ) : (
+              <line key={`f${f.trial.number}`} x1={f.x} x2={f.x} y1={CHART_H - 12} y2={CHART_H - 2}
+                    className={f.trial.state === "running" ? "bt-running" : "bt-fail"}>
+                <title>{`trial #${f.trial.number}: ${f.trial.state}${f.trial.error ? `: ${f.trial.error}` : ""}`}</title>
+              </line>
+            ),
+          )}
           <path d={ch.bestPath} className="bt-bestline" data-testid="study-bestline" />
           {ch.points.map((p) => {
             const t = p.trial;
             const best = t.number === st.best?.number;
             const what = t.state === "pruned" ? `pruned at ${num(trialValue(t))}` : num(t.value);
-            const extra = `${t.start ? ", the start preset" : ""}${t.feasible === false ? ", infeasible (a constraint broken)" : ""}`;
+            const extra = t.start ? ", the start preset" : "";
             return (
               <circle key={t.number} cx={p.x} cy={p.y} r={best ? 4 : 2.6} data-testid="study-point"
-                      className={`bt-pt ${t.state}${best ? " best" : ""}${t.feasible === false ? " infeasible" : ""}${t.start ? " start" : ""}`}>
+                      className={`bt-pt ${t.state}${best ? " best" : ""}${t.start ? " start" : ""}`}>
                 <title>{`trial #${t.number}: ${what}${extra}`}</title>
               </circle>
             );
@@ -394,7 +400,7 @@ function TrialChart({ st }: { st: StudyDetail }) {
         <span>#{last}</span>
       </div>
       <div className="bt-legend muted">
-        <i className="complete" /> complete <i className="pruned" /> pruned <i className="fail" /> failed <i className="best" /> best so far
+        <i className="complete" /> complete <i className="pruned" /> pruned <i className="fail" /> failed <i className="inf">×</i> infeasible <i className="best" /> best so far
       </div>
     </div>
   );

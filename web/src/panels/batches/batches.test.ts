@@ -73,6 +73,12 @@ describe("batches panel", () => {
     expect(c.points.map((p) => p.trial.number)).toEqual([0, 1]);
     expect(c.fails.map((f) => f.trial.number)).toEqual([2]);
     expect(c.yMin).toBe(0.05);
+    // an infeasible trial's value carries its constraint's penalty: off the scale, never the best
+    const pen = [trial(0, 0.1), { ...trial(1, -1000), feasible: false }, trial(2, 0.2)];
+    const d = trialChart(pen, "maximize", 100, 50);
+    expect(d.yMin).toBe(0.1);
+    expect(d.fails.map((f) => f.trial.number)).toEqual([1]);
+    expect(bestSoFar([{ ...trial(0, 5), feasible: false }, trial(1, 1)], "maximize")).toEqual([null, 1]);
   });
 
   it("draws trials inside the chart, higher values higher up, the best line in steps", () => {

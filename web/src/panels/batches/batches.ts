@@ -211,17 +211,18 @@ export function paramsText(p: Record<string, unknown>): string {
 
 /** Where a trial is drawn: its value, or for a pruned one the last value it reported; null: not drawn. */
 export function trialValue(t: Trial): number | null {
+  if (t.feasible === false) return null; // its value carries the constraint's penalty: off the scale
   const v = t.value ?? (t.state === "pruned" ? t.last_intermediate ?? null : null);
   return v !== null && Number.isFinite(v) ? v : null;
 }
 
-/** Best value so far at each trial (complete trials only count), for maximize or minimize. */
+/** Best value so far at each trial (complete, feasible trials only count), for maximize or minimize. */
 export function bestSoFar(trials: Trial[], direction: "maximize" | "minimize"): (number | null)[] {
   let best: number | null = null;
   return [...trials]
     .sort((a, b) => a.number - b.number)
     .map((t) => {
-      if (t.state === "complete" && t.value !== null && Number.isFinite(t.value)) {
+      if (t.state === "complete" && t.feasible !== false && t.value !== null && Number.isFinite(t.value)) {
         if (best === null || (direction === "maximize" ? t.value > best : t.value < best)) best = t.value;
       }
       return best;
@@ -231,7 +232,7 @@ export function bestSoFar(trials: Trial[], direction: "maximize" | "minimize"): 
 export type ChartPoint = { x: number; y: number; trial: Trial };
 export type Chart = {
   points: ChartPoint[]; // trials with a value (complete and pruned: a pruned one's last value)
-  fails: { x: number; trial: Trial }[]; // trials without a value (failed, running): ticks at the bottom
+  fails: { x: number; trial: Trial }[]; // trials drawn without a value (failed, running, infeasible): at the bottom
   bestPath: string; // SVG path of the best-so-far steps
   yMin: number;
   yMax: number;
