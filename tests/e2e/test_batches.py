@@ -74,7 +74,10 @@ def test_batches_panel_lists_expands_and_opens_a_game(start_server, open_dashboa
             f"() => document.querySelector(\"[data-testid=batch-entry][data-id='{fx.GAMES_ID}']\").innerText.includes('8/8 tasks')",
             timeout=10_000)
         assert games.locator("[data-testid=batch-state]").inner_text() == "done"
-        assert "1 : 0" in page.inner_text("[data-testid=batch-task][data-seed='18']")
+        # the open batch's table is read again after the list (one request later)
+        page.wait_for_function(
+            "() => document.querySelector(\"[data-testid=batch-task][data-seed='18']\").innerText.includes('1 : 0')",
+            timeout=10_000)
 
         page.click("[data-testid=batch-task][data-seed='14'] [data-testid=batch-open]")
         page.wait_for_selector("[data-testid=game-setup]", timeout=30_000)  # the Game panel is shown

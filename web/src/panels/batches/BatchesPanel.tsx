@@ -237,6 +237,7 @@ function BatchView({ id, tick }: { id: string; tick: number }) {
           <thead>
             <tr>
               <th>seed</th>
+              <th />
               {showTask && <th>task</th>}
               <th>status</th>
               {hasScores && <th className="num">score</th>}
@@ -248,13 +249,23 @@ function BatchView({ id, tick }: { id: string; tick: number }) {
               <th className="num">wall</th>
               <th>worker</th>
               <th>error</th>
-              <th />
             </tr>
           </thead>
           <tbody>
             {b.tasks.map((t, i) => (
               <tr key={t.id} data-testid="batch-task" data-seed={t.seed ?? ""} className={`st-${t.status.replace("/", "-")}`}>
                 <td className="num" title={t.id}>{t.seed ?? "–"}</td>
+                <td>
+                  {t.kind === "game" ? (
+                    <button className="bt-open" data-testid="batch-open" disabled={busy !== null}
+                            title={`load this game into the dashboard: seed ${t.seed}, ${gameParamsText(t.params)}`}
+                            onClick={() => openTask(t)}>
+                      {busy === t.id ? "…" : "Open"}
+                    </button>
+                  ) : (
+                    <span className="muted" title={t.open_note ?? ""}>—</span>
+                  )}
+                </td>
                 {showTask && (
                   <td title={`${t.id}\n${JSON.stringify(t.params)}`}>
                     {t.kind === "game" ? paramsText(own[i]) || t.name : `${t.name}${paramsText(own[i]) ? ` · ${paramsText(own[i])}` : ""}`}
@@ -274,17 +285,6 @@ function BatchView({ id, tick }: { id: string; tick: number }) {
                 <td className="muted">{t.worker ?? ""}</td>
                 <td className="bt-err" title={t.error ?? ""}>
                   {t.error ?? ""}
-                </td>
-                <td>
-                  {t.kind === "game" ? (
-                    <button className="bt-open" data-testid="batch-open" disabled={busy !== null}
-                            title={`load this game into the dashboard: seed ${t.seed}, ${gameParamsText(t.params)}`}
-                            onClick={() => openTask(t)}>
-                      {busy === t.id ? "…" : "Open"}
-                    </button>
-                  ) : (
-                    <span className="muted" title={t.open_note ?? ""}>—</span>
-                  )}
                 </td>
               </tr>
             ))}
