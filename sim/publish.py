@@ -35,8 +35,10 @@ class ShmPublisher:
         self.namespace = namespace
         self.boards: list[Blackboard] = []
         try:
+            # process mode: the robots' processes own dcm.actuator and sim/procs/host.py writes dcm.sensor
+            self.tables = SIM_TABLES if world.scene.scene.robots != "process" else ("dcm.gps",)
             for rid in world.robot_ids:
-                self.boards.append(Blackboard(rid, namespace, SIM_TABLES))
+                self.boards.append(Blackboard(rid, namespace, self.tables))
         except BaseException:
             self.close()
             raise
@@ -54,6 +56,9 @@ class ShmPublisher:
             robot = w.robots[rid]
             left_bumper, right_bumper = robot.bumpers()
             charge, battery_current = robot.battery()
+            if "dcm.sensor" not in board:
+                self._gps(rid, board, t, ball)
+                continue
             us = np.full((2, ECHOES), w.robot_config.sonar.max_range_m)
             us[:, 0] = sensed.sonar[k]
             board["dcm.sensor"].write_many({
@@ -76,13 +81,16 @@ class ShmPublisher:
                 "ledFaceLeft": leds["face_left"], "ledFaceRight": leds["face_right"],
                 "ledEarsLeft": leds["ears_left"], "ledEarsRight": leds["ears_right"],
             })
-            pose = w.torso_pose(rid)
-            c, s = np.cos(pose[2]), np.sin(pose[2])
-            rel = ball - np.array([pose[0], pose[1], 0.0])
-            board["dcm.gps"].write_many({
-                "time": t, "pose": pose, "ball": ball,
-                "ballRel": np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]]),
-            })
+            self._gps(rid, board, t, ball)
+
+    def _gps(self, rid: str, board: Blackboard, t: float, ball: np.ndarray) -> None:
+        pose = self.world.torso_pose(rid)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        rel = ball - np.array([pose[0], pose[1], 0.0])
+        board["dcm.gps"].write_many({
+            "time": t, "pose": pose, "ball": ball,
+            "ballRel": np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]]),
+        })
 
     def close(self) -> None:
         if self.publish in self.world.state_listeners:

@@ -38,6 +38,16 @@ class SceneInfo(Strict):
                                    "`perception` overrides it")
     behaviour: bool = Field(False, description=f"every robot runs its {BEHAVIOUR_HELP}; a robot's own "
                             "`behaviour` overrides it")
+    robots: Literal["inprocess", "process"] = Field(
+        "inprocess", description='where the robots\' software runs: "inprocess" (every robot\'s loops ticked in '
+        'the simulator\'s process, the deterministic default) or "process" (one OS process per robot, talking to '
+        'the simulator only through its shared-memory blackboard, sim/procs)')
+    slow_robot: Literal["wait", "skip"] = Field(
+        "wait", description='process mode: a robot that has not answered a tick: "wait" (the simulator waits, '
+        'deterministic) or "skip" (after `robot_deadline_ms` the tick goes on without it; misses are counted)')
+    robot_deadline_ms: float = Field(10.0, ge=0.5, le=1000.0, description="process mode, slow_robot = \"skip\": "
+                                     "how long the simulator waits for a robot's answer to a tick",
+                                     json_schema_extra={"unit": "ms"})
 
     @field_validator("field", "robot")
     @classmethod

@@ -347,7 +347,12 @@ def install_software(world: World, namespace: str | None = None, walk_params: Wa
     """Every robot of `world` (or those named) runs its software from the next tick on; with
     `network` (a sim.network.UdpHub) their GameController receivers listen on it, for the SPL team
     numbers `teams` ({"blue": 25, "red": 26} when not given); `behaviour_params` maps robot ids
-    to their behaviour's parameters (a team with another parameter set)."""
+    to their behaviour's parameters (a team with another parameter set). With the scene's
+    `robots = "process"` each robot's software runs in its own OS process (sim/procs/host.py)."""
+    if world.scene.scene.robots == "process":
+        from sim.procs.host import ProcessSoftware  # spawns processes: only where a scene asks for it
+
+        return ProcessSoftware(world, namespace, walk_params, robots, network, teams, behaviour_params)
     return InstalledSoftware(world, namespace, walk_params, robots, network, teams, behaviour_params)
 
 

@@ -1,0 +1,259 @@
+"""A robot process: one robot's software (both loops) on its blackboard, as on the NAO.
+
+Started by sim/procs/host.py with multiprocessing's spawn (never fork: a fork after the parent
+made a renderer hangs). It reaches the simulated hardware only through shared memory: it reads
+`dcm.sensor` and `dcm.host` (written by the simulator, attached read-only) and writes
+`dcm.actuator` and `dcm.reply` (its own segments, beside its mcm/gcm/vcm/wcm tables). The
+simulator tells it when a tick starts and it says when it is done (link.py).
+
+The robot's Body/Camera ports are `DcmRobot`, a SimRobot whose sensor rows and servo commands
+are loaded from those tables at the start of each tick, so the runtime sees the same numbers,
+bit for bit, as when the simulator's process ticks it.
+
+Exit paths: a `Q` from the simulator, the pipe closing (the simulator died or closed it),
+SIGTERM (the blackboard's handler unlinks our segments), or the parent-death watch: a thread
+polling os.getppid() every 0.1 s that unlinks our segments and the dead simulator's stale ones
+and ends the process (it works also when the robot's software is stuck in a loop).
+SIGINT is ignored: Ctrl-C goes to the whole process group, and the simulator closes its robots.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import threading
+import time
+import traceback
+from collections import deque
+from types import SimpleNamespace
+
+import numpy as np
+
+from runtime.ports import Network
+from runtime.shm import Blackboard, attach, reclaim_stale
+from sim.procs.link import QUIT, REPLY_PAYLOAD_BYTES, TICK, get_payload, put_payload
+from sim.robot import SimRobot
+
+READS = ("dcm.sensor", "dcm.host")
+WRITES = ("dcm.actuator", "dcm.reply")  # and the software's own tables (sim/software.py SOFTWARE_TABLES, ...)
+LINK_TABLES = ("dcm.actuator", "dcm.reply")
+LED_FIELDS = {"chest": "ledChest", "foot_left": "ledFootLeft", "foot_right": "ledFootRight",
+              "face_left": "ledFaceLeft", "face_right": "ledFaceRight",
+              "ears_left": "ledEarsLeft", "ears_right": "ledEarsRight"}
+
+
+class _Servos:
+    """The robot's own row of the servo bank: the same clamping and masking as sim.servo.ServoBank."""
+
+    def __init__(self, index: int):
+        self.index = index
+        self.command = {index: np.zeros(22)}
+        self.stiffness = {index: np.zeros(22)}
+
+    def set_command(self, robot: int, q, mask=None) -> None:
+        if mask is None:
+            self.command[robot][...] = q
+        else:
+            np.copyto(self.command[robot], q, where=mask)
+
+    def set_stiffness(self, robot: int, s, mask=None) -> None:
+        s = np.minimum(np.maximum(s, 0.0), 1.0)
+        if mask is None:
+            self.stiffness[robot][...] = s
+        else:
+            np.copyto(self.stiffness[robot], s, where=mask)
+
+
+class DcmRobot(SimRobot):
+    """Body and Camera ports on the DCM tables (the simulator's SimRobot reads the world's arrays)."""
+
+    def __init__(self, spec: dict):
+        k = spec["index"]
+        self._rows = SimpleNamespace(time_s=0.0, tick=0)
+        self._servos_own = _Servos(k)
+        super().__init__(k, spec["robot_id"], spec["team"], spec["number"], sensors=lambda: self._rows,
+                         servos=self._servos_own, cameras=spec["cameras"], capture=self._no_frames, battery=None)
+
+    def _no_frames(self, camera: str) -> np.ndarray:
+        raise RuntimeError("process mode delivers no camera frames yet (perception \"vision\" runs in-process)")
+
+    def load(self, s: dict, h: dict) -> None:
+        """This tick's readings from dcm.sensor (`s`) and dcm.host (`h`) blocks."""
+        k = self.index
+        r = self._rows
+        r.time_s = float(s["time"])
+        r.tick = int(s["count"])
+        r.q = {k: s["position"]}
+        r.dq = {k: h["velocity"]}
+        r.torque = {k: h["torque"]}
+        r.gyro = {k: s["imuGyr"]}
+        r.acc = {k: s["imuAcc"]}
+        r.angle = {k: s["imuAngle"]}
+        r.sonar = {k: np.array((s["usLeft"][0], s["usRight"][0]))}
+        r.fsr = {k: np.stack((s["fsrLeft"], s["fsrRight"]))}
+        self._servos_own.command[k][...] = h["command"]
+        self._servos_own.stiffness[k][...] = h["stiffness"]
+        self._chest_button = bool(s["button"] != 0.0)
+        self._bumpers = (s["bumperLeft"] != 0.0, s["bumperRight"] != 0.0)
+        self.battery_charge = float(s["batteryCharge"])
+        self.battery_current_a = -float(s["batteryCurrent"])
+
+    def actuator_block(self, tick: int) -> dict:
+        k = self.index
+        out = {"time": self._rows.time_s, "count": float(tick), "command": self._servos_own.command[k],
+               "hardness": self._servos_own.stiffness[k]}
+        for name, fld in LED_FIELDS.items():
+            out[fld] = self.leds[name]
+        return out
+
+
+class ChildNetwork(Network):
+    """The robot's network in its own process: what the simulator's hub delivered (dcm.host payload),
+    in bounded inboxes like the hub's; what it sends goes back in dcm.reply for the hub to send."""
+
+    def __init__(self, ports: list[int], inbox_size: int, gc_port: int):
+        self.boxes = {p: deque(maxlen=inbox_size) for p in ports}
+        self.gc_port = gc_port
+        self.outbox: list[tuple[bytes, tuple]] = []
+        self.dropped = 0
+
+    def deliver(self, items) -> None:
+        for port, data, addr in items:
+            box = self.boxes.get(port)
+            if box is None:
+                continue
+            if len(box) == box.maxlen:
+                self.dropped += 1
+            box.append((data, addr))
+
+    def receive(self, port: int):
+        box = self.boxes.get(port)
+        if box is None:
+            raise ValueError(f"no UDP port {port} on this hub for this robot: robots receive on "
+                             f"{', '.join(map(str, self.boxes)) or '(none)'} (the GameController port is {self.gc_port})")
+        items = list(box)
+        box.clear()
+        return items
+
+    def send(self, data: bytes, address) -> None:
+        self.outbox.append((bytes(data), tuple(address)))
+
+
+class ChildPercepts:
+    """The oracle percepts the simulator computed for this tick's frame (dcm.host payload)."""
+
+    def __init__(self):
+        self.given: tuple[str, dict] | None = None
+
+    def __call__(self, camera: str):
+        if self.given is None or self.given[0] != camera:
+            raise RuntimeError(f"percepts for the {camera} camera were not delivered "
+                               f"(got {self.given[0] if self.given else 'none'}): the lockstep lost a frame")
+        tables, self.given = self.given[1], None
+        return tables
+
+
+def next_camera(cognition, board) -> int:
+    """The camera Cognition._choose_camera will pick at the next frame (without its side effects)."""
+    if cognition is None or cognition.percepts is None:
+        return -1
+    command = int(board["vcm.camera"].read()["command"])
+    if command in (0, 1):
+        return command
+    if cognition.frames_on_camera >= cognition.params.switchFreq:
+        return 1 - cognition.select
+    return cognition.select
+
+
+def _own_paths(boards) -> list[tuple[str, tuple]]:
+    return [(w.path, w._ino) for b in boards for w in list(b._writers.values()) if not w.closed]
+
+
+def _watch_parent(ppid: int, namespace: str, boards) -> None:
+    """Parent-death watch: the simulator is gone (its pipe may not close if it was SIGKILLed while
+    we compute): remove our segments and its stale ones, and end at once."""
+    while True:
+        time.sleep(0.1)
+        if os.getppid() != ppid:
+            for path, ino in _own_paths(boards):
+                try:
+                    st = os.stat(path)
+                    if (st.st_ino, st.st_dev) == ino:
+                        os.unlink(path)
+                except OSError:
+                    pass
+            try:
+                reclaim_stale(namespace)
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+            os._exit(70)
+
+
+def robot_main(spec: dict, conn) -> None:
+    """The robot process's entry point (multiprocessing target)."""
+    from sim.software import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    rid, ns = spec["robot_id"], spec["namespace"]
+    boards: list[Blackboard] = []
+    threading.Thread(target=_watch_parent, args=(spec["parent_pid"], ns, boards), daemon=True,
+                     name="parent-watch").start()
+    try:
+        tables = (SOFTWARE_TABLES if spec["software_board"] else ()) + LINK_TABLES
+        board = Blackboard(rid, ns, tables, reclaim=False)
+        boards.append(board)
+        sensor = attach(rid, "dcm.sensor", ns)
+        host = attach(rid, "dcm.host", ns)
+        robot = DcmRobot(spec)
+        net = ChildNetwork(spec["ports"], spec["inbox_size"], spec["gc_port"] or 0) if spec["network"] else None
+        percepts = ChildPercepts()
+        clock = SimpleNamespace(tick=spec["tick"])
+        robot.load(sensor.read(), host.read())
+        software = build_software(
+            robot, board if spec["software_board"] else None, spec["walk_params"], spec["perception"],
+            percepts if spec["perception"] == "oracle" else None, field=spec["field"], seed=spec["seed"],
+            behaviour=spec["behaviour"], network=net, team_number=spec["team_number"], gc_port=spec["gc_port"],
+            return_port=spec["return_port"], team_port=spec["team_port"], team_host=spec["team_host"],
+            team_params=spec["team_params"], behaviour_params=spec["behaviour_params"])
+        controller = software.controller
+        if software.cognition is not None or software.gamecontrol is not None:
+            controller = Loops(clock, software.runtime.tick, software.cognition, software.gamecontrol)
+        cognition = software.cognition
+        actuator, reply = board["dcm.actuator"], board["dcm.reply"]
+        actuator.write_many(robot.actuator_block(spec["tick"]))
+        conn.send_bytes(b"H" + pickle.dumps({
+            "pid": os.getpid(), "period": cognition.period_ticks if cognition is not None else 0,
+            "oracle": cognition is not None and cognition.percepts is not None,
+            "next_camera": next_camera(cognition, board)}))
+        while True:
+            try:
+                msg = conn.recv_bytes()
+            except (EOFError, OSError):
+                break  # the simulator closed the pipe or died
+            if msg[:1] == QUIT:
+                break
+            _, tick = TICK.unpack(msg)
+            h = host.read()
+            robot.load(sensor.read(), h)
+            payload = get_payload(h)
+            if payload is not None:
+                if net is not None and payload.get("inbox"):
+                    net.deliver(payload["inbox"])
+                if payload.get("percepts") is not None:
+                    percepts.given = payload["percepts"]
+            clock.tick = tick
+            try:
+                controller()
+            except Exception as err:  # noqa: BLE001 - reported to the simulator as the world's fault
+                conn.send_bytes(b"E" + pickle.dumps((tick, f"{type(err).__name__}: {err}", traceback.format_exc())))
+                break
+            actuator.write_many(robot.actuator_block(tick))
+            out = None
+            if net is not None and net.outbox:
+                out, net.outbox = net.outbox, []
+            put_payload(reply, out, REPLY_PAYLOAD_BYTES, f"{rid}'s outbox")
+            reply.write(tick=float(tick), nextCamera=float(next_camera(cognition, board)))
+            conn.send_bytes(TICK.pack(b"D", tick))
+    finally:
+        for b in boards:
+            b.close()

@@ -1,0 +1,455 @@
+"""Process mode, the simulator's side: every robot's software in its own OS process, in lockstep.
+
+    software = install_software(world)    # with [scene] robots = "process" (or ProcessSoftware(world))
+    world.step(100)                       # each tick: sensors out, every robot runs, commands in
+    software.stats()                      # per robot: ticks, misses, pid, CPU seconds, fault
+    software.restart("blue2")             # a new process for a crashed or hung robot
+    software.close()                      # no process and no segment stays behind
+
+Each tick, when the world runs its first robot controller (after the network's poll), the host
+writes every robot's `dcm.sensor` (as sim/publish.py does) and `dcm.host` (servo state, network
+inbox, and on its cognition ticks the oracle percepts of the camera the robot announced), sends
+it `T<tick>` and waits for `D<tick>`; then each robot's controller applies what its process wrote
+in `dcm.actuator` (commands, stiffness, LEDs) and puts the datagrams of its `dcm.reply` on the
+UDP hub, in controller order. The oracle for robot i+1 is computed while robot i already runs,
+so the simulator's serial work overlaps the robots' on the second core.
+
+Slow robots (`policy`): "wait" (default) waits for every robot, so a seed gives the same game as
+in-process mode; "skip" waits at most `deadline_ms` per tick, then the tick goes on with the
+robot's last commands and the miss is counted (`stats()[rid]["misses"]`, `missed_ticks` in
+the fault text when it hangs); the robot's late answer is applied at the tick it arrives.
+
+Faults: an exception in the robot's software (its `E` message), the process dying (pipe EOF,
+exit code) or no answer within `hang_timeout_s` (1 s; the process is killed) make the robot's
+controller raise `RobotProcessFault`, so World records it in `world.faults` like any in-process
+fault (the referee penalises the robot as crashed) and the others play on. `restart(rid)` starts a
+new process. Segments of dead robot processes are reclaimed at once.
+
+Writes: dcm.sensor, dcm.host (per robot, this process owns them). Reads: dcm.actuator, dcm.reply.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import pickle
+import time
+from collections import deque
+from multiprocessing.connection import wait
+
+import numpy as np
+
+from runtime.cognition import CAMERAS
+from runtime.shm import Blackboard, attach, reclaim_stale
+from sim.procs.child import LED_FIELDS, robot_main
+from sim.procs.link import HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
+from sim.robot import motor_current_a
+from sim.software import InstalledSoftware, oracle_source
+from sim.world import World
+
+READS = ("dcm.actuator", "dcm.reply")
+WRITES = ("dcm.sensor", "dcm.host")
+HOST_TABLES = ("dcm.sensor", "dcm.host")
+ECHOES = 10
+
+
+class RobotProcessFault(RuntimeError):
+    """A robot process crashed, hung or its software raised (the world records it as a fault)."""
+
+
+class RobotProcess:
+    """The simulator's handle of one robot process (what `software[rid]` gives in process mode)."""
+
+    blackboard = None  # the robot's tables live in its own process: attach to them read-only
+    behaviour = cognition = gamecontrol = team = None
+
+    def __init__(self, rid: str, index: int, perception: str, board: Blackboard, controller):
+        self.robot_id = rid
+        self.index = index
+        self.perception = perception
+        self.board = board          # the host's dcm.sensor / dcm.host of this robot
+        self.controller = controller
+        self.proc: mp.Process | None = None
+        self.conn = None
+        self.pid = 0
+        self.period = 0
+        self.oracle = False
+        self.next_camera = -1
+        self.busy: int | None = None   # the tick it is working on
+        self.released_at = 0.0
+        self.fresh = False             # a reply not applied yet
+        self.fault: str | None = None
+        self.ticks = 0
+        self.misses = 0
+        self.readers = {}
+        self.pending: dict[int, deque] = {}   # port -> datagrams not yet handed to the process
+
+    @property
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.is_alive()
+
+
+class ProcessSoftware(InstalledSoftware):
+    """Every robot's software in its own process; the world's controllers drive the lockstep."""
+
+    def __init__(self, world: World, namespace: str | None = None, walk_params=None,
+                 robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
+                 behaviour_params: dict[str, object] | None = None, *, policy: str | None = None,
+                 deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0):
+        info = world.scene.scene
+        self.policy = policy or info.slow_robot
+        if self.policy not in ("wait", "skip"):
+            raise ValueError(f"slow-robot policy must be wait or skip, got {self.policy!r}")
+        self.deadline_s = (deadline_ms if deadline_ms is not None else info.robot_deadline_ms) / 1000.0
+        self.hang_timeout_s = hang_timeout_s
+        self.start_timeout_s = start_timeout_s
+        self.world = world
+        self.behaviour_params = dict(behaviour_params or {})
+        self.namespace = namespace
+        self.network = network
+        self.teams = dict(teams) if teams is not None else {"blue": 25, "red": 26}
+        self._robots: dict[str, RobotProcess] = {}
+        self._taken: set[str] = set()
+        self._private_ns = None
+        self.walk_params = walk_params
+        self.ns = namespace or self._private_namespace()
+        from runtime.team.params import load_team_params
+        from runtime.world.field_map import FieldMap
+
+        self.field_map = FieldMap.from_config(world.field)
+        self.team_params = load_team_params()
+        self.team_ports: dict[str, int] = {}
+        self._oracles: dict[str, object] = {}
+        self._done_tick = -1
+        self._ctx = mp.get_context("spawn")
+        self.closed = False
+        if network is not None:
+            world.before_tick.append(self._poll_network)
+        try:
+            if network is not None:
+                self._listen_team_ports(robots)
+            ids = robots if robots is not None else world.robot_ids
+            for rid in ids:
+                perception = world.scene.perception_of(rid)
+                board = Blackboard(rid, self.ns, HOST_TABLES, reclaim=False)
+                p = RobotProcess(rid, world.robot_ids.index(rid), perception, board, None)
+                p.controller = self._controller(rid)
+                self._robots[rid] = p
+                if perception == "oracle":
+                    self._oracles[rid] = oracle_source(world, rid)
+                if network is not None:
+                    network.port(rid)
+                    p.pending = {port: deque(maxlen=network.inbox_size) for port in network._inboxes[rid]}
+                self._write_sensors(p)
+                self._write_host(p, None)
+            for p in self._robots.values():
+                self._spawn(p)
+            for p in self._robots.values():
+                self._hello(p)
+                world.controllers[p.robot_id] = p.controller
+        except BaseException:
+            self.close()
+            raise
+
+    # ---- processes ----------------------------------------------------------------------------------
+
+    def _spec(self, p: RobotProcess) -> dict:
+        w, rid, hub = self.world, p.robot_id, self.network
+        robot = w.robots[rid]
+        return {
+            "robot_id": rid, "index": p.index, "team": robot.team, "number": robot.number,
+            "cameras": {c: robot.info(c) for c in ("top", "bottom")}, "namespace": self.ns,
+            "parent_pid": os.getpid(), "tick": w.tick,
+            # the in-process twin has a blackboard with a namespace or a cognition loop (sim/software.py)
+            "software_board": self.namespace is not None or p.perception != "off",
+            "walk_params": self.walk_params, "perception": p.perception, "field": self.field_map,
+            "seed": w.scene.scene.seed, "behaviour": w.scene.behaviour_of(rid), "network": hub is not None,
+            "ports": list(hub._inboxes[rid]) if hub is not None else [],
+            "inbox_size": hub.inbox_size if hub is not None else 64,
+            "team_number": self.teams[robot.team], "gc_port": hub.gc_port if hub is not None else None,
+            "return_port": getattr(hub, "return_port", None) if hub is not None else None,
+            "team_port": self.team_ports.get(robot.team),
+            "team_host": None if hub is None or hub.bind_host in ("0.0.0.0", "") else hub.bind_host,
+            "team_params": self.team_params, "behaviour_params": self.behaviour_params.get(rid),
+        }
+
+    def _spawn(self, p: RobotProcess) -> None:
+        parent, child = self._ctx.Pipe(duplex=True)
+        proc = self._ctx.Process(target=robot_main, args=(self._spec(p), child), name=f"robot-{p.robot_id}",
+                                 daemon=True)
+        proc.start()
+        child.close()
+        p.proc, p.conn = proc, parent
+        p.busy, p.fault, p.fresh = None, None, False
+
+    def _hello(self, p: RobotProcess) -> None:
+        if not p.conn.poll(self.start_timeout_s):
+            self._kill(p)
+            raise RobotProcessFault(f"{p.robot_id}'s process did not start within {self.start_timeout_s} s")
+        try:
+            msg = p.conn.recv_bytes()
+        except (EOFError, OSError):
+            p.proc.join(5)
+            raise RobotProcessFault(f"{p.robot_id}'s process exited while starting (exit code "
+                                    f"{p.proc.exitcode})") from None
+        if msg[:1] != b"H":
+            tick, err, tb = pickle.loads(msg[1:]) if msg[:1] == b"E" else (0, repr(msg[:20]), "")
+            raise RobotProcessFault(f"{p.robot_id}'s process failed to start: {err}\n{tb}")
+        hello = pickle.loads(msg[1:])
+        p.pid, p.period, p.oracle, p.next_camera = hello["pid"], hello["period"], hello["oracle"], hello["next_camera"]
+        p.readers = {t: attach(p.robot_id, t, self.ns) for t in ("dcm.actuator", "dcm.reply")}
+
+    def _kill(self, p: RobotProcess) -> None:
+        if p.proc is not None and p.proc.is_alive():
+            p.proc.kill()
+        if p.proc is not None:
+            p.proc.join(5)
+        self._drop_link(p)
+
+    def _drop_link(self, p: RobotProcess) -> None:
+        for r in p.readers.values():
+            r.close()
+        p.readers = {}
+        if p.conn is not None:
+            p.conn.close()
+            p.conn = None
+        try:
+            reclaim_stale(self.ns)  # the dead process's segments
+        except OSError:
+            pass
+
+    def _failed(self, p: RobotProcess, why: str) -> None:
+        p.fault = why
+        p.busy = None
+        p.fresh = False
+        self._kill(p)
+
+    # ---- the tick -------------------------------------------------------------------------------------
+
+    def _controller(self, rid: str):
+        def controller() -> None:
+            if self._done_tick != self.world.tick:
+                self._exchange()
+            self._apply(self._robots[rid])
+        controller.robot_process = rid
+        return controller
+
+    def _write_sensors(self, p: RobotProcess) -> None:
+        w, k = self.world, p.index
+        sensed = w.sensors
+        applied_q, applied_s = w.servo.applied()
+        robot = w.robots[p.robot_id]
+        left_bumper, right_bumper = robot.bumpers()
+        charge, battery_current = robot.battery()
+        us = np.full((2, ECHOES), w.robot_config.sonar.max_range_m)
+        us[:, 0] = sensed.sonar[k]
+        p.board["dcm.sensor"].write_many({
+            "time": sensed.time_s, "count": sensed.tick,
+            "position": sensed.q[k], "command": applied_q[k],
+            "imuAngle": sensed.angle[k], "imuAcc": sensed.acc[k], "imuGyr": sensed.gyro[k],
+            "hardness": applied_s[k], "current": motor_current_a(sensed.torque[k]),
+            "button": float(robot.chest_button()),
+            "bumperLeft": left_bumper.astype(float), "bumperRight": right_bumper.astype(float),
+            "fsrLeft": sensed.fsr[k, 0], "fsrRight": sensed.fsr[k, 1],
+            "usLeft": us[0], "usRight": us[1],
+            "batteryCharge": charge, "batteryCurrent": -battery_current,
+        })
+
+    def _write_host(self, p: RobotProcess, payload) -> None:
+        w, k = self.world, p.index
+        host = p.board["dcm.host"]
+        host.write_many({"tick": float(w.tick), "command": w.servo.command[k], "stiffness": w.servo.stiffness[k],
+                         "velocity": w.sensors.dq[k], "torque": w.sensors.torque[k]})
+        put_payload(host, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
+
+    def _gather(self, p: RobotProcess) -> list | None:
+        hub = self.network
+        if hub is None:
+            return None
+        for port, box in p.pending.items():
+            box.extend(hub._take(p.robot_id, port))
+        return None
+
+    def _exchange(self) -> None:
+        """One lockstep tick of every running robot process."""
+        w = self.world
+        tick = w.tick
+        self._done_tick = tick
+        order = [self._robots[rid] for rid, c in w.controllers.items()
+                 if rid in self._robots and c is self._robots[rid].controller]
+        released: dict = {}
+        now = time.monotonic()
+        for p in order:
+            if self.network is not None:
+                self._gather(p)
+            if p.fault is not None:
+                continue
+            if p.busy is not None:
+                self._collect(p, block=False)
+            if p.busy is not None:
+                p.misses += 1
+                if now - p.released_at > self.hang_timeout_s:
+                    self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick {p.busy} "
+                                    f"within {self.hang_timeout_s:g} s ({p.misses} missed ticks)")
+                continue
+            payload = {}
+            if self.network is not None and any(p.pending.values()):
+                payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
+                for box in p.pending.values():
+                    box.clear()
+            if p.oracle and p.period and tick % p.period == 0:
+                if p.next_camera not in (0, 1):
+                    self._failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its frame at tick {tick}")
+                    continue
+                cam = CAMERAS[p.next_camera]
+                payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
+            self._write_sensors(p)
+            self._write_host(p, payload or None)
+            try:
+                p.conn.send_bytes(TICK.pack(b"T", tick))
+            except OSError:
+                self._failed(p, self._death(p))
+                continue
+            p.busy = tick
+            p.released_at = time.monotonic()
+            released[p.conn] = p
+        start = time.monotonic()
+        while released:
+            if self.policy == "skip":
+                left = start + self.deadline_s - time.monotonic()
+            else:
+                left = min(p.released_at for p in released.values()) + self.hang_timeout_s - time.monotonic()
+            ready = wait(list(released), timeout=max(0.0, left)) if left > 0 else []
+            for conn in ready:
+                self._collect(released.pop(conn), block=True)
+            if not ready and left <= 0:
+                for p in list(released.values()):
+                    if self.policy != "skip":  # skip: it answers later (applied then); ticks it misses count
+                        self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick "
+                                        f"{p.busy} within {self.hang_timeout_s:g} s")
+                released.clear()
+
+    def _death(self, p: RobotProcess) -> str:
+        if p.proc is not None:
+            p.proc.join(1.0)
+        code = p.proc.exitcode if p.proc is not None else None
+        how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+        return f"RobotProcessFault: {p.robot_id}'s process died ({how})"
+
+    def _collect(self, p: RobotProcess, block: bool) -> None:
+        """Read the robot's answer if there is one (or, blocking, the one that is ready)."""
+        if p.conn is None:
+            return
+        try:
+            if not block and not p.conn.poll(0):
+                return
+            msg = p.conn.recv_bytes()
+        except (EOFError, OSError):
+            self._failed(p, self._death(p))
+            return
+        kind = msg[:1]
+        if kind == b"D":
+            p.busy = None
+            p.fresh = True
+            p.ticks += 1
+        elif kind == b"E":
+            tick, err, tb = pickle.loads(msg[1:])
+            self._failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})\n{tb}")
+        else:
+            self._failed(p, f"RobotProcessFault: {p.robot_id}'s process sent {msg[:16]!r}")
+
+    def _apply(self, p: RobotProcess) -> None:
+        if p.fault is not None:
+            raise RobotProcessFault(p.fault)
+        if not p.fresh:
+            return
+        p.fresh = False
+        w, k = self.world, p.index
+        act = p.readers["dcm.actuator"].read()
+        w.servo.command[k] = act["command"]
+        w.servo.stiffness[k] = act["hardness"]
+        leds = w.robots[p.robot_id].leds
+        for name, fld in LED_FIELDS.items():
+            leds[name] = act[fld].copy()
+        reply = p.readers["dcm.reply"].read()
+        p.next_camera = int(reply["nextCamera"])
+        out = get_payload(reply)
+        if out and self.network is not None:
+            for data, addr in out:
+                self.network.send(data, addr)
+
+    # ---- the InstalledSoftware interface ----------------------------------------------------------
+
+    def running(self, rid: str) -> bool:
+        return rid in self._robots and self.world.controllers.get(rid) == self._robots[rid].controller
+
+    def restart(self, rid: str, walk_params=None) -> RobotProcess:
+        """A new process for the robot (its software starts fresh), as its controller again."""
+        p = self._robots[rid]
+        self._stop(p)
+        if walk_params is not None:
+            self.walk_params = walk_params
+        if self.network is not None:
+            for box in p.pending.values():
+                box.clear()
+        self._write_sensors(p)
+        self._write_host(p, None)
+        self._spawn(p)
+        self._hello(p)
+        self._taken.discard(rid)
+        self.world.controllers[rid] = p.controller
+        return p
+
+    def stats(self) -> dict[str, dict]:
+        """Per robot: pid, alive, ticks answered, ticks missed, fault (None while healthy)."""
+        return {rid: {"pid": p.pid, "alive": p.alive, "ticks": p.ticks, "misses": p.misses, "fault": p.fault}
+                for rid, p in self._robots.items()}
+
+    def _stop(self, p: RobotProcess) -> None:
+        if p.conn is not None and p.alive:
+            try:
+                p.conn.send_bytes(QUIT)
+            except OSError:
+                pass
+            p.proc.join(2.0)
+        self._kill(p)
+
+    def close(self) -> None:
+        if getattr(self, "closed", True) and not self._robots:
+            return
+        self.closed = True
+        if self._poll_network in self.world.before_tick:
+            self.world.before_tick.remove(self._poll_network)
+        for p in self._robots.values():   # ask all at once, then wait: they quit in parallel
+            if p.conn is not None and p.alive:
+                try:
+                    p.conn.send_bytes(QUIT)
+                except OSError:
+                    pass
+        deadline = time.monotonic() + 3.0
+        for p in self._robots.values():
+            if p.proc is not None:
+                p.proc.join(max(0.0, deadline - time.monotonic()))
+        for rid, p in self._robots.items():
+            self._kill(p)
+            if self.world.controllers.get(rid) == p.controller:
+                del self.world.controllers[rid]
+            p.board.close()
+        self._robots.clear()
+        try:
+            reclaim_stale(self.ns)
+        except OSError:
+            pass
+
+
+def cpu_times(software: ProcessSoftware) -> dict[str, float]:
+    """CPU seconds (user + system) each robot process has used so far (Linux /proc)."""
+    tick_hz = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for rid, p in software._robots.items():
+        try:
+            with open(f"/proc/{p.pid}/stat", "rb") as f:
+                rest = f.read().rsplit(b")", 1)[1].split()
+            out[rid] = (int(rest[11]) + int(rest[12])) / tick_hz
+        except (OSError, IndexError, ValueError):
+            out[rid] = float("nan")
+    return out

@@ -1,0 +1,73 @@
+"""What the simulator and a robot process exchange each tick, besides dcm.sensor and dcm.actuator.
+
+Tables (registered here, so both sides know them):
+- `dcm.host` (written by the simulator, read by the robot): the servo state at the start of the
+  tick (the commands and stiffnesses a placement or reset may have changed), joint velocities and
+  torques, and a payload: the datagrams the simulated network delivered since the robot's last
+  tick and, on its cognition ticks, the oracle percepts of the camera the robot asked for.
+- `dcm.reply` (written by the robot, read by the simulator): the tick it answered, the camera of
+  its next cognition frame and a payload with the datagrams it sent (the simulator puts them on
+  the real UDP hub in robot order, so the hub sees the same datagrams in the same order as in
+  process mode's in-process twin).
+
+The handshake (one `multiprocessing` pipe per robot) carries only short control messages:
+host -> robot `T<tick>` (run this tick) and `Q` (quit); robot -> host `H<pickle>` (hello: ready),
+`D<tick>` (done: dcm.actuator and dcm.reply are written) and `E<pickle>` (its software raised).
+A payload is pickled plain data (bytes, floats, numpy arrays): copied bit for bit.
+"""
+from __future__ import annotations
+
+import pickle
+import struct
+
+from runtime.nao import JOINT_NAMES, NUM_JOINTS
+from runtime.shm import TableSchema, array, buffer, register, scalar
+
+READS: tuple[str, ...] = ()
+WRITES: tuple[str, ...] = ()  # the schemas only; sim/procs/host.py and child.py say who writes what
+
+HOST_PAYLOAD_BYTES = 1 << 16
+REPLY_PAYLOAD_BYTES = 1 << 15
+J = NUM_JOINTS
+JL = tuple(JOINT_NAMES)
+
+
+DCM_HOST = register(TableSchema("dcm", "host", (
+    scalar("tick", "", "the tick this block is for"),
+    array("command", J, "rad", "servo commands at the start of the tick (what joint_commands_rad reads)", labels=JL),
+    array("stiffness", J, "0..1", "servo stiffnesses at the start of the tick", labels=JL),
+    array("velocity", J, "rad/s", "measured joint velocities", labels=JL),
+    array("torque", J, "N*m", "measured joint torques", labels=JL),
+    scalar("payloadBytes", "bytes", "length of the pickled payload (0: none)"),
+    buffer("payload", HOST_PAYLOAD_BYTES, "pickled {inbox: [(port, data, addr)], percepts: (camera, tables)}"),
+), "process mode: the simulator's per-tick block for a robot process beside dcm.sensor (sim/procs)"))
+
+DCM_REPLY = register(TableSchema("dcm", "reply", (
+    scalar("tick", "", "the tick the robot answered"),
+    scalar("nextCamera", "", "camera of the robot's next cognition frame (0 top, 1 bottom, -1 none)"),
+    scalar("payloadBytes", "bytes", "length of the pickled outbox (0: nothing sent)"),
+    buffer("payload", REPLY_PAYLOAD_BYTES, "pickled [(data, (host, port))] the robot sent in the tick"),
+), "process mode: a robot process's answer to a tick beside dcm.actuator (sim/procs)"))
+
+TICK = struct.Struct("<cq")
+QUIT = b"Q"
+
+
+def put_payload(writer, obj, limit: int, what: str) -> None:
+    """Pickle `obj` into a table's payload buffer (None: an empty payload), in one seqlock section."""
+    if obj is None:
+        writer.write(payloadBytes=0.0)
+        return
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    if len(data) > limit:
+        raise ValueError(f"{what}: {len(data)} bytes do not fit the {limit}-byte payload of {writer.schema.key}")
+    view = writer.view("payload")
+    with writer.section():
+        view[:len(data)] = memoryview(data)
+        writer.write(payloadBytes=float(len(data)))
+
+
+def get_payload(block: dict):
+    """The unpickled payload of a table's read() block, or None."""
+    n = int(block["payloadBytes"])
+    return pickle.loads(block["payload"][:n].tobytes()) if n else None
