@@ -53,6 +53,9 @@ def game(
     record: str = typer.Option(None, "--record", help="record the game to this MCAP file (touchline log info FILE; "
                                "opens in Foxglove or Lichtblick)"),
     record_tables: str = typer.Option("all", help="with --record: the blackboard tables, all or a comma list"),
+    robots: str = typer.Option(None, help="inprocess (every robot's software in this process, deterministic) or "
+                               "process (one OS process per robot, through shared memory; the same game for a "
+                               "seed); default: the scene's"),
 ) -> None:
     """A refereed 5 v 5 game headless; the score and statistics at the end."""
     from rich.console import Console
@@ -66,7 +69,7 @@ def game(
     console = Console(stderr=True)
     try:
         g = Game(scene, seed=seed, opponent=opponent, halves=halves, half_s=minutes * 60.0, ready_s=ready_s,
-                 half_time_s=break_s, perception=perception, message_budget=message_budget)
+                 half_time_s=break_s, perception=perception, message_budget=message_budget, robots=robots)
     except (ConfigError, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None
@@ -176,6 +179,11 @@ def print_result(result: dict) -> None:
                   str(v["role_changes"]), "–" if v["loc_error_m"] is None else f"{v['loc_error_m']:.2f}",
                   f"{v['still_max_s']:.0f}")
     console.print(r)
+    procs = result.get("robot_processes")
+    if procs:
+        missed = {rid: v["misses"] for rid, v in procs.items() if v["misses"]}
+        console.print(f"robot processes: {len(procs)}, ticks answered {sum(v['ticks'] for v in procs.values())}, "
+                      + (f"[yellow]missed ticks[/yellow] {missed}" if missed else "no tick missed"))
     for f in result["faults"]:
         console.print(f"[red]FAULT[/red] at {f['time_s']:.2f} s: {f['robot']}'s software stopped: {f['error']}")
     if result.get("rtf_cpu"):

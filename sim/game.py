@@ -160,14 +160,19 @@ def parse_opponent(opponent: str) -> tuple[str, TeamBehaviour | None]:
 
 
 def game_scene(config: SceneConfig, *, opponent: str = "ours", perception: str | None = None,
-               seed: int | None = None) -> SceneConfig:
-    """The scene with the game options applied (a new SceneConfig; the file is not touched)."""
+               seed: int | None = None, robots_mode: str | None = None) -> SceneConfig:
+    """The scene with the game options applied (a new SceneConfig; the file is not touched).
+    `robots_mode`: "inprocess" or "process" overrides the scene's `robots` (sim/procs)."""
     if perception is not None and perception not in ("oracle", "vision"):
         raise ValueError(f"perception must be oracle or vision, got {perception!r}")
+    if robots_mode is not None and robots_mode not in ("inprocess", "process"):
+        raise ValueError(f"robots must be inprocess or process, got {robots_mode!r}")
     info = config.scene
     update: dict[str, Any] = {}
     if seed is not None:
         update["seed"] = int(seed)
+    if robots_mode is not None and robots_mode != info.robots:
+        update["robots"] = robots_mode
     if perception is not None:
         update["perception"] = perception
     robots = list(config.robots)
@@ -200,7 +205,7 @@ class Game:
                  referee=None, stats: bool = True, opponent: str = "ours", halves: int = 2,
                  half_s: float | None = None, ready_s: float | None = None,
                  half_time_s: float | None = None, perception: str | None = None, seed: int | None = None,
-                 network: bool = True, message_budget: int | None = None):
+                 network: bool = True, message_budget: int | None = None, robots: str | None = None):
         """`hub`: an existing UdpHub to use (the dashboard keeps one for its whole session: the ports
         stay the same across scene loads); without one the game opens its own on free ports
         (so many headless games can run side by side) and closes it at the end. `network=False`:
@@ -208,8 +213,9 @@ class Game:
         mode; the dashboard's `--gamecontroller none`), so no built-in GameController either.
         Game options: `referee` (None: on when a GameController runs; False: off; a RefereeParams),
         `stats`, `opponent` ("ours", "static", "params:<path>"), `halves`, `half_s`, `ready_s`,
-        `half_time_s`, `message_budget` (team messages per team and game, 0 none), `perception` and
-        `seed` override the scene's and the GameController's."""
+        `half_time_s`, `message_budget` (team messages per team and game, 0 none), `perception`,
+        `seed` and `robots` ("inprocess" | "process": each robot's software in its own OS process,
+        sim/procs) override the scene's and the GameController's. Process mode has no snapshots."""
         if not network and (hub is not None or gamecontroller):
             raise ValueError("Game(network=False) has no UDP hub: pass no hub and gamecontroller=False "
                              "(a built-in GameController needs the network)")
@@ -221,7 +227,7 @@ class Game:
             raise ValueError(f"halves must be 1 or 2, got {halves!r}")
         kind, team_params = parse_opponent(opponent)
         config = scene if isinstance(scene, SceneConfig) else load_scene(scene)
-        config = game_scene(config, opponent=kind, perception=perception, seed=seed)
+        config = game_scene(config, opponent=kind, perception=perception, seed=seed, robots_mode=robots)
         self.opponent = opponent
         self.halves = halves
         gc_update = {k: v for k, v in (("half_s", half_s), ("ready_s", ready_s), ("half_time_s", half_time_s),
@@ -359,6 +365,8 @@ class Game:
             "event_counts": counts,
             "team_messages": {t["team"]: {"messages": t["messages"], "budget_left": t["message_budget_left"],
                                           "fault": t["message_fault"]} for t in gc["teams"]} if gc else None,
+            # process mode: per robot process its pid, ticks answered, ticks missed (slow_robot "skip"), fault
+            "robot_processes": self.software.stats() if hasattr(self.software, "stats") else None,
         }
 
     # ---- snapshots (the timeline) -----------------------------------------------------------------
@@ -447,6 +455,9 @@ class Game:
         Call it between ticks (not from inside a tick hook)."""
         from sim import snapshot as snap_mod
 
+        if self.world.scene.scene.robots == "process":
+            raise RuntimeError("a game with robot processes (robots = \"process\") has no snapshots: the robots' "
+                               "state is in their own processes; use robots = \"inprocess\" for the timeline")
         anchors = self._anchors()
         shared = {**self._shared(), **anchors}
         sw = self.software

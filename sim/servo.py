@@ -85,6 +85,22 @@ class ServoBank:
         self.q_buffer[0] = slewed
         self.s_buffer[0] = self.stiffness
 
+    # Process mode (sim/procs) splits `advance` so that physics can run while the robots compute this
+    # tick's commands: with a delay of at least one tick, this tick's physics never reads buffer[0].
+    # shift() then push() gives the same buffers as advance().
+    def shift(self) -> None:
+        """The first half of `advance`: age the delay lines (buffer[0] is stale until `push`)."""
+        self.q_buffer[1:] = self.q_buffer[:-1].copy()
+        self.s_buffer[1:] = self.s_buffer[:-1].copy()
+
+    def push(self) -> None:
+        """The second half of `advance`: this tick's (clamped, slew-limited) commands into buffer[0]."""
+        target = np.clip(self.command, JOINT_MIN_RAD, JOINT_MAX_RAD)
+        target[:, JOINT_INDEX["RHipYawPitch"]] = target[:, JOINT_INDEX["LHipYawPitch"]]
+        previous = self.q_buffer[1]
+        self.q_buffer[0] = previous + np.clip(target - previous, -self.max_step, self.max_step)
+        self.s_buffer[0] = self.stiffness
+
     def phases(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """[(substeps, q, stiffness, target velocity)] to apply in order during this tick."""
 

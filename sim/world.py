@@ -82,6 +82,11 @@ class World:
         # arrived (sim/network.py UdpHub.poll), a built-in GameController's packets before that
         self.before_tick: list[Callable[["World"], None]] = []
         self.faults: list[tuple[float, str, str, str]] = []  # (time, robot, error, traceback)
+        # process mode (sim/procs/host.py): an object whose `collect(world)` runs after this tick's physics
+        # and sensing, waits for the robot processes the controllers released and applies their commands;
+        # it returns [(robot, error, traceback)] of those that failed. Used only when the servo delay is >= 1 tick
+        # (then this tick's physics does not read this tick's commands: the robots run during physics)
+        self.overlap = None
         self.reset()
 
     # ---------------------------------------------------------------- building
@@ -409,8 +414,15 @@ class World:
         for _ in range(ticks):
             for hook in self.before_tick:
                 hook(self)
+            overlap = self.overlap
+            if overlap is not None and self.servo.delay_ticks < 1:
+                overlap = None
+            started = self.time_s
             self._run_controllers()
-            self.servo.advance()
+            if overlap is None:
+                self.servo.advance()
+            else:
+                self.servo.shift()
             self._update_torque_limits()
             phases = self.servo.phases()
             for k, (nsub, q, s, dq) in enumerate(phases):
@@ -444,6 +456,11 @@ class World:
                 d.xfrc_applied[:] = 0.0
                 self._push_until_tick = -1
             self._sense()
+            if overlap is not None:
+                for rid, err, trace in overlap.collect(self):
+                    self.controllers.pop(rid, None)
+                    self.faults.append((started, rid, err, trace))
+                self.servo.push()
             self._notify_state()
             for listener in self.tick_listeners:
                 listener(self)

@@ -190,10 +190,31 @@ def _watch_parent(ppid: int, namespace: str, boards) -> None:
 
 
 def robot_main(spec: dict, conn) -> None:
-    """The robot process's entry point (multiprocessing target)."""
+    """The robot process's entry point (multiprocessing target). With TOUCHLINE_PROCS_PROFILE=<dir>
+    each robot process writes a cProfile of its life to <dir>/<robot>.prof (for finding its overheads)."""
+    where = os.environ.get("TOUCHLINE_PROCS_PROFILE")
+    if not where:
+        return _robot_main(spec, conn)
+    import cProfile
+
+    prof = cProfile.Profile()
+    try:
+        prof.runcall(_robot_main, spec, conn)
+    finally:
+        prof.dump_stats(os.path.join(where, f"{spec['robot_id']}.prof"))
+
+
+def _robot_main(spec: dict, conn) -> None:
     from sim.software import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if spec.get("batch", True) and hasattr(os, "SCHED_BATCH"):
+        # no wake-up preemption: the simulator's `T` to robot i must not hand the simulator's core to
+        # robot i (it would run the robots one after another); it goes on to robot i+1's oracle instead
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError:
+            pass
     rid, ns = spec["robot_id"], spec["namespace"]
     boards: list[Blackboard] = []
     threading.Thread(target=_watch_parent, args=(spec["parent_pid"], ns, boards), daemon=True,

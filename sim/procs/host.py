@@ -78,6 +78,7 @@ class RobotProcess:
         self.released_at = 0.0
         self.fresh = False             # a reply not applied yet
         self.fault: str | None = None
+        self.traceback = ""
         self.ticks = 0
         self.misses = 0
         self.readers = {}
@@ -120,6 +121,8 @@ class ProcessSoftware(InstalledSoftware):
         self.team_ports: dict[str, int] = {}
         self._oracles: dict[str, object] = {}
         self._done_tick = -1
+        self._order: list[RobotProcess] = []
+        self._released: dict = {}
         self._ctx = mp.get_context("spawn")
         self.closed = False
         if network is not None:
@@ -146,6 +149,7 @@ class ProcessSoftware(InstalledSoftware):
             for p in self._robots.values():
                 self._hello(p)
                 world.controllers[p.robot_id] = p.controller
+            world.overlap = self
         except BaseException:
             self.close()
             raise
@@ -228,10 +232,26 @@ class ProcessSoftware(InstalledSoftware):
     def _controller(self, rid: str):
         def controller() -> None:
             if self._done_tick != self.world.tick:
-                self._exchange()
-            self._apply(self._robots[rid])
+                self._release()
+                if self.world.overlap is not self or self.world.servo.delay_ticks < 1:
+                    self._wait()
+            if self.world.overlap is not self or self.world.servo.delay_ticks < 1:
+                self._apply(self._robots[rid])
         controller.robot_process = rid
         return controller
+
+    def collect(self, world: World) -> list[tuple[str, str, str]]:
+        """World.overlap: after this tick's physics, wait for the released robots and apply their
+        answers in controller order; [(robot, error, traceback)] of those that failed."""
+        self._wait()
+        failed = []
+        for p in self._order:
+            if p.fault is not None:
+                failed.append((p.robot_id, p.fault, p.traceback or p.fault))
+            else:
+                self._apply(p)
+        self._order = []
+        return failed
 
     def _write_sensors(self, p: RobotProcess) -> None:
         w, k = self.world, p.index
@@ -269,14 +289,14 @@ class ProcessSoftware(InstalledSoftware):
             box.extend(hub._take(p.robot_id, port))
         return None
 
-    def _exchange(self) -> None:
-        """One lockstep tick of every running robot process."""
+    def _release(self) -> None:
+        """Start this tick in every running robot process (the simulator's per-tick blocks first)."""
         w = self.world
         tick = w.tick
         self._done_tick = tick
-        order = [self._robots[rid] for rid, c in w.controllers.items()
-                 if rid in self._robots and c is self._robots[rid].controller]
-        released: dict = {}
+        self._order = order = [self._robots[rid] for rid, c in w.controllers.items()
+                               if rid in self._robots and c is self._robots[rid].controller]
+        released = self._released = {}
         now = time.monotonic()
         for p in order:
             if self.network is not None:
@@ -312,6 +332,11 @@ class ProcessSoftware(InstalledSoftware):
             p.busy = tick
             p.released_at = time.monotonic()
             released[p.conn] = p
+
+    def _wait(self) -> None:
+        """Wait for the released robots' answers: all of them ("wait", up to the hang timeout), or
+        until the deadline ("skip": the late ones answer in a later tick)."""
+        released = self._released
         start = time.monotonic()
         while released:
             if self.policy == "skip":
@@ -353,7 +378,8 @@ class ProcessSoftware(InstalledSoftware):
             p.ticks += 1
         elif kind == b"E":
             tick, err, tb = pickle.loads(msg[1:])
-            self._failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})\n{tb}")
+            p.traceback = tb
+            self._failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})")
         else:
             self._failed(p, f"RobotProcessFault: {p.robot_id}'s process sent {msg[:16]!r}")
 
@@ -417,6 +443,8 @@ class ProcessSoftware(InstalledSoftware):
         if getattr(self, "closed", True) and not self._robots:
             return
         self.closed = True
+        if self.world.overlap is self:
+            self.world.overlap = None
         if self._poll_network in self.world.before_tick:
             self.world.before_tick.remove(self._poll_network)
         for p in self._robots.values():   # ask all at once, then wait: they quit in parallel
