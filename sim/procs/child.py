@@ -215,10 +215,18 @@ def _robot_main(spec: dict, conn) -> None:
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
         except OSError:
             pass
-    rid, ns = spec["robot_id"], spec["namespace"]
     boards: list[Blackboard] = []
-    threading.Thread(target=_watch_parent, args=(spec["parent_pid"], ns, boards), daemon=True,
+    threading.Thread(target=_watch_parent, args=(spec["parent_pid"], spec["namespace"], boards), daemon=True,
                      name="parent-watch").start()
+    try:
+        _serve(spec, conn, boards, SOFTWARE_TABLES, Loops, build_software)
+    finally:
+        for b in boards:
+            b.close()
+
+
+def _serve(spec: dict, conn, boards: list, SOFTWARE_TABLES, Loops, build_software) -> None:
+    rid, ns = spec["robot_id"], spec["namespace"]
     try:
         tables = (SOFTWARE_TABLES if spec["software_board"] else ()) + LINK_TABLES
         board = Blackboard(rid, ns, tables, reclaim=False)
@@ -242,39 +250,39 @@ def _robot_main(spec: dict, conn) -> None:
         cognition = software.cognition
         actuator, reply = board["dcm.actuator"], board["dcm.reply"]
         actuator.write_many(robot.actuator_block(spec["tick"]))
-        conn.send_bytes(b"H" + pickle.dumps({
-            "pid": os.getpid(), "period": cognition.period_ticks if cognition is not None else 0,
-            "oracle": cognition is not None and cognition.percepts is not None,
-            "next_camera": next_camera(cognition, board)}))
-        while True:
-            try:
-                msg = conn.recv_bytes()
-            except (EOFError, OSError):
-                break  # the simulator closed the pipe or died
-            if msg[:1] == QUIT:
-                break
-            _, tick = TICK.unpack(msg)
-            h = host.read()
-            robot.load(sensor.read(), h)
-            payload = get_payload(h)
-            if payload is not None:
-                if net is not None and payload.get("inbox"):
-                    net.deliver(payload["inbox"])
-                if payload.get("percepts") is not None:
-                    percepts.given = payload["percepts"]
-            clock.tick = tick
-            try:
-                controller()
-            except Exception as err:  # noqa: BLE001 - reported to the simulator as the world's fault
-                conn.send_bytes(b"E" + pickle.dumps((tick, f"{type(err).__name__}: {err}", traceback.format_exc())))
-                break
-            actuator.write_many(robot.actuator_block(tick))
-            out = None
-            if net is not None and net.outbox:
-                out, net.outbox = net.outbox, []
-            put_payload(reply, out, REPLY_PAYLOAD_BYTES, f"{rid}'s outbox")
-            reply.write(tick=float(tick), nextCamera=float(next_camera(cognition, board)))
-            conn.send_bytes(TICK.pack(b"D", tick))
-    finally:
-        for b in boards:
-            b.close()
+        hello = {"pid": os.getpid(), "period": cognition.period_ticks if cognition is not None else 0,
+                 "oracle": cognition is not None and cognition.percepts is not None,
+                 "next_camera": next_camera(cognition, board)}
+    except Exception as err:  # noqa: BLE001 - the simulator reports why the robot could not start
+        conn.send_bytes(b"E" + pickle.dumps((spec["tick"], f"{type(err).__name__}: {err}", traceback.format_exc())))
+        return
+    conn.send_bytes(b"H" + pickle.dumps(hello))
+    while True:
+        try:
+            msg = conn.recv_bytes()
+        except (EOFError, OSError):
+            break  # the simulator closed the pipe or died
+        if msg[:1] == QUIT:
+            break
+        _, tick = TICK.unpack(msg)
+        h = host.read()
+        robot.load(sensor.read(), h)
+        payload = get_payload(h)
+        if payload is not None:
+            if net is not None and payload.get("inbox"):
+                net.deliver(payload["inbox"])
+            if payload.get("percepts") is not None:
+                percepts.given = payload["percepts"]
+        clock.tick = tick
+        try:
+            controller()
+        except Exception as err:  # noqa: BLE001 - reported to the simulator as the world's fault
+            conn.send_bytes(b"E" + pickle.dumps((tick, f"{type(err).__name__}: {err}", traceback.format_exc())))
+            break
+        actuator.write_many(robot.actuator_block(tick))
+        out = None
+        if net is not None and net.outbox:
+            out, net.outbox = net.outbox, []
+        put_payload(reply, out, REPLY_PAYLOAD_BYTES, f"{rid}'s outbox")
+        reply.write(tick=float(tick), nextCamera=float(next_camera(cognition, board)))
+        conn.send_bytes(TICK.pack(b"D", tick))

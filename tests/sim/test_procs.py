@@ -1,0 +1,159 @@
+"""Process mode (sim/procs): each robot's software in its own spawned OS process, in lockstep with
+the simulator through its shared-memory blackboard. Real processes, real shm, real UDP (the game's
+hub, the GameController), real signals; nothing of the mechanism is replaced.
+
+Kept short: spawning a robot process costs about a second of CPU on this machine."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from procs_helpers import alive, leftovers, scene
+from runtime.shm import attach
+from sim.game import Game
+from sim.procs.host import ProcessSoftware, RobotProcessFault
+from sim.scene import load_scene
+from sim.software import install_software
+from sim.world import World
+
+PLAYERS = ["blue1", "blue2", "red2"]  # two team-mates (team messages) and an opponent, all on oracle percepts
+
+
+def _game_run(mode: str, ticks: int, ns: str | None = None, stall=None):
+    with Game(scene("game", PLAYERS, mode), ns, seed=11, ready_s=30.0) as g:
+        g.step(5)
+        g.gc.set_state("ready")
+        for t in range(ticks):
+            if stall is not None and t == 40:
+                stall(g)
+            g.step(1)
+        events = [(e.time_s, e.kind, e.message) for e in g.events]
+        sent = {c: t["messages"] for c, t in (g.result()["team_messages"] or {}).items()}
+        return (g.world.data.qpos.copy(), g.world.sensors.q.copy(), g.world.servo.command.copy(), events,
+                g.result()["score"], sent, [f[:3] for f in g.world.faults],
+                g.software.stats() if mode == "process" else None)
+
+
+def test_game_in_process_mode_is_the_same_game_bit_for_bit():
+    """Oracle percepts, behaviour, team messages over the hub and the GameController: the same seed
+    gives the same poses, sensor readings, commands, events and messages in both modes."""
+    a = _game_run("inprocess", 150)
+    b = _game_run("process", 150)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
+    assert a[3] == b[3] and a[4] == b[4]
+    assert a[5] == b[5] and a[5]["blue"] > 0, "the team-mates sent team messages, the same number in both modes"
+    assert a[6] == b[6] == []
+    stats = b[7]
+    assert all(s["ticks"] == 155 and s["misses"] == 0 for s in stats.values()), stats
+
+
+def test_wait_policy_waits_for_a_stalled_robot_and_stays_deterministic():
+    """A robot process stopped (SIGSTOP) for 0.3 s under "wait": the simulator waits for it; the game
+    is still the in-process game."""
+    def stall(g):
+        pid = g.software["blue2"].pid
+        os.kill(pid, signal.SIGSTOP)
+        # the next tick blocks until the robot answers: let it go 0.3 s later from another process
+        import subprocess
+        subprocess.Popen(["sh", "-c", f"sleep 0.3; kill -CONT {pid}"])
+
+    ref = _game_run("inprocess", 60)
+    got = _game_run("process", 60, stall=stall)
+    assert np.array_equal(ref[0], got[0]) and ref[3] == got[3]
+    assert all(s["misses"] == 0 and s["fault"] is None for s in got[7].values())
+
+
+def test_skip_policy_counts_the_ticks_a_stalled_robot_misses():
+    """Under "skip" a robot stopped for 0.2 s misses ticks (counted, in the game result), the others
+    go on, and it plays on after it resumes (no fault)."""
+    with Game(scene("game", ["blue1", "red2"], "process", slow_robot="skip", robot_deadline_ms=5.0),
+              seed=3, ready_s=30.0) as g:
+        g.gc.set_state("ready")
+        g.step(20)
+        pid = g.software["blue1"].pid
+        os.kill(pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.2:
+            g.step(1)
+        os.kill(pid, signal.SIGCONT)
+        g.step(30)
+        stats = g.result()["robot_processes"]
+        assert stats["blue1"]["misses"] >= 3, stats
+        assert stats["red2"]["misses"] == 0 and stats["blue1"]["fault"] is None
+        assert g.world.faults == [] and g.software.running("blue1")
+        answered = stats["blue1"]["ticks"]
+        g.step(10)
+        assert g.software.stats()["blue1"]["ticks"] >= answered + 9  # it answers ticks again
+
+
+def test_crash_is_a_fault_the_referee_penalises_and_restart_brings_the_robot_back():
+    ns = f"tprocs{os.getpid()}a"
+    with Game(scene("game", ["blue1", "red2"], "process"), ns, seed=5, ready_s=30.0) as g:
+        g.gc.set_state("ready")
+        g.step(10)
+        old = g.software["blue1"].pid
+        os.kill(old, signal.SIGKILL)
+        g.step(3)
+        assert [(rid, "killed by signal 9" in err) for _, rid, err, _ in g.world.faults] == [("blue1", True)]
+        assert not g.software.running("blue1") and g.software.running("red2")
+        g.step(2)
+        assert "blue1" in g.referee.status()["crashed"]
+        # its segments went with it; the simulator's own (dcm.sensor, dcm.host) stay for the restart
+        names = {n.split(".", 3)[3] for n in leftovers(ns, [])[0] if ".blue1." in n}
+        assert names == {"dcm.sensor", "dcm.host"}, names
+        new = g.software.restart("blue1")
+        assert new.pid != old and not alive(old)
+        g.step(20)
+        assert g.software.running("blue1") and g.software.stats()["blue1"]["ticks"] >= 20
+        assert attach("blue1", "dcm.actuator", ns).owner_pid == new.pid
+        pids = [new.pid, g.software["red2"].pid]
+    assert leftovers(ns, pids) == ([], [])
+
+
+def test_hang_is_detected_within_the_timeout_and_the_process_is_killed():
+    with Game(scene("game", ["blue1"], "process"), seed=5, ready_s=30.0) as g:
+        g.step(5)
+        pid = g.software["blue1"].pid
+        os.kill(pid, signal.SIGSTOP)
+        g.step(2)
+        (t, rid, err, _), = g.world.faults
+        assert rid == "blue1" and "hung" in err and "within 1 s" in err and t == pytest.approx(0.05)
+        assert not alive(pid)
+
+
+def test_an_exception_in_the_robot_process_is_the_worlds_fault_with_its_traceback():
+    """The simulator delivers the percepts of the wrong camera: the robot's cognition refuses them
+    (the lockstep lost a frame), and its error and traceback come back as the world's fault."""
+    with Game(scene("game", ["blue1"], "process"), seed=5, ready_s=30.0) as g:
+        g.step(3)  # ticks 0-2; the next cognition tick is tick 3
+        p = g.software["blue1"]
+        p.next_camera = 1 - p.next_camera
+        g.step(2)
+        (t, rid, err, trace), = g.world.faults
+        assert rid == "blue1" and err.startswith("RuntimeError: percepts for the") and "tick 3" in err
+        assert "cognition.py" in trace and t == pytest.approx(0.03)
+
+
+def test_a_robot_that_fails_to_start_is_one_clear_error_and_nothing_stays():
+    ns = f"tprocs{os.getpid()}b"
+    w = World(scene("single", ["blue1"], "process"))
+    try:
+        with pytest.raises(RobotProcessFault, match="(?s)blue1.s process failed to start: AttributeError.*runtime/motion/walk.py"):
+            ProcessSoftware(w, ns, walk_params=object())  # not WalkParams: the robot's Walk refuses it
+        assert w.controllers == {} and leftovers(ns, [])[0] == []
+    finally:
+        w.close()
+
+
+def test_scene_option_and_default():
+    assert load_scene("default").scene.robots == "inprocess"
+    with World(scene("single", ["blue1"], "inprocess")) as w:
+        sw = install_software(w)
+        assert not isinstance(sw, ProcessSoftware) and w.overlap is None
+        sw.close()
+    with pytest.raises(ValueError, match="robots must be inprocess or process"):
+        Game("game", robots="threads", network=False, gamecontroller=False)
