@@ -189,6 +189,23 @@ def _watch_parent(ppid: int, namespace: str, boards) -> None:
             os._exit(70)
 
 
+def _after_parent(spec: dict, boards) -> None:
+    """The simulator's end of the pipe closed without a Q. A dying process closes its files before
+    it is reaped, so wait (at most 1 s) until we are re-parented, then remove our segments and the
+    dead simulator's stale ones."""
+    deadline = time.monotonic() + 1.0
+    while os.getppid() == spec["parent_pid"] and time.monotonic() < deadline:
+        time.sleep(0.01)
+    if os.getppid() == spec["parent_pid"]:
+        return  # it lives and closed the pipe on purpose: our own segments go in robot_main's finally
+    for b in boards:
+        b.close()
+    try:
+        reclaim_stale(spec["namespace"])
+    except OSError:
+        pass
+
+
 def robot_main(spec: dict, conn) -> None:
     """The robot process's entry point (multiprocessing target). With TOUCHLINE_PROCS_PROFILE=<dir>
     each robot process writes a cProfile of its life to <dir>/<robot>.prof (for finding its overheads)."""
@@ -260,8 +277,9 @@ def _serve(spec: dict, conn, boards: list, SOFTWARE_TABLES, Loops, build_softwar
     while True:
         try:
             msg = conn.recv_bytes()
-        except (EOFError, OSError):
-            break  # the simulator closed the pipe or died
+        except (EOFError, OSError):  # the pipe closed without a Q: the simulator died (or is dying)
+            _after_parent(spec, boards)
+            break
         if msg[:1] == QUIT:
             break
         _, tick = TICK.unpack(msg)

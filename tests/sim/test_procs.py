@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from procs_helpers import alive, leftovers, scene
+from tests.sim.procs_helpers import alive, leftovers, scene
 from runtime.shm import attach
 from sim.game import Game
 from sim.procs.host import ProcessSoftware, RobotProcessFault
