@@ -225,9 +225,11 @@ def _robot_main(spec: dict, conn) -> None:
     from sim.software import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if spec.get("batch", True) and hasattr(os, "SCHED_BATCH"):
+    if spec.get("batch", os.environ.get("TOUCHLINE_PROCS_BATCH", "1") == "1") and hasattr(os, "SCHED_BATCH"):
         # no wake-up preemption: the simulator's `T` to robot i must not hand the simulator's core to
-        # robot i (it would run the robots one after another); it goes on to robot i+1's oracle instead
+        # robot i (it would run the robots one after another); it goes on to robot i+1's oracle instead.
+        # Measured: 16.7-17.0 ms/tick wall with it, 19.5-27.6 without (10-robot game, loaded machine).
+        # TOUCHLINE_PROCS_BATCH=0 leaves the robots on the normal policy
         try:
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
         except OSError:
