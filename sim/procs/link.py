@@ -71,3 +71,16 @@ def get_payload(block: dict):
     """The unpickled payload of a table's read() block, or None."""
     n = int(block["payloadBytes"])
     return pickle.loads(block["payload"][:n].tobytes()) if n else None
+
+
+def echo(conn) -> None:
+    """A process that answers every message with itself until `Q`: the handshake alone, for
+    timing it (tests/bench/bench_procs.py)."""
+    while True:
+        try:
+            msg = conn.recv_bytes()
+        except EOFError:
+            return
+        if msg == QUIT:
+            return
+        conn.send_bytes(msg)

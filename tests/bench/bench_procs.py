@@ -27,28 +27,18 @@ import numpy as np
 from harness import LOG, to_playing
 from sim.game import Game
 from sim.oracle import OracleSource
+from sim.procs.link import echo
 from sim.scene import load_scene
 from sim.world import TICK_S
 
 QUICK = {"seconds": 0.5, "ready_s": 0.5, "round_trips": 200}
 
 
-def _echo(conn) -> None:
-    while True:
-        try:
-            msg = conn.recv_bytes()
-        except EOFError:
-            return
-        if msg == b"Q":
-            return
-        conn.send_bytes(msg)
-
-
 def handshake_us(n: int) -> float:
     """Median microseconds of one tick/done round trip with a spawned process."""
     ctx = mp.get_context("spawn")
     a, b = ctx.Pipe()
-    p = ctx.Process(target=_echo, args=(b,), daemon=True)
+    p = ctx.Process(target=echo, args=(b,), daemon=True)
     p.start()
     b.close()
     try:
