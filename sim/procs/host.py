@@ -39,7 +39,7 @@ from multiprocessing.connection import wait
 import numpy as np
 
 from runtime.cognition import CAMERAS
-from runtime.shm import Blackboard, attach, reclaim_stale
+from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
 from sim.procs.link import HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
 from sim.robot import motor_current_a
@@ -56,10 +56,61 @@ class RobotProcessFault(RuntimeError):
     """A robot process crashed, hung or its software raised (the world records it as a fault)."""
 
 
+class _ReadOnlyTable:
+    """A robot's table seen from the simulator's process: `view(name)` is a consistent copy."""
+
+    def __init__(self, reader):
+        self.reader = reader
+        self.schema = reader.schema
+
+    def view(self, name: str, *, writes: bool = False):
+        return self.reader.read_field(name)
+
+    def read(self) -> dict:
+        return self.reader.read()
+
+
+class ReaderBoard:
+    """The robot's blackboard as its simulator sees it: its process's segments, attached read-only
+    when first asked for (again after a restart made new ones), e.g. for the game statistics'
+    gcm.team / wcm.robot reads."""
+
+    def __init__(self, robot: str, namespace: str):
+        self.robot = robot
+        self.namespace = namespace
+        self.closed = False
+        self._readers: dict = {}
+
+    def _reader(self, key: str):
+        r = self._readers.get(key)
+        if r is None or not r.is_current():
+            if r is not None:
+                r.close()
+            self._readers[key] = r = attach(self.robot, key, self.namespace)
+        return r
+
+    def __contains__(self, key: object) -> bool:
+        if self.closed or not isinstance(key, str):
+            return False
+        try:
+            self._reader(key)
+        except (ShmError, ValueError):
+            return False
+        return True
+
+    def __getitem__(self, key: str) -> _ReadOnlyTable:
+        return _ReadOnlyTable(self._reader(key))
+
+    def close(self) -> None:
+        self.closed = True
+        for r in self._readers.values():
+            r.close()
+        self._readers.clear()
+
+
 class RobotProcess:
     """The simulator's handle of one robot process (what `software[rid]` gives in process mode)."""
 
-    blackboard = None  # the robot's tables live in its own process: attach to them read-only
     behaviour = cognition = gamecontrol = team = None
 
     def __init__(self, rid: str, index: int, perception: str, board: Blackboard, controller):
@@ -67,6 +118,7 @@ class RobotProcess:
         self.index = index
         self.perception = perception
         self.board = board          # the host's dcm.sensor / dcm.host of this robot
+        self.blackboard = ReaderBoard(rid, board.namespace)  # the robot's own tables, read-only
         self.controller = controller
         self.proc: mp.Process | None = None
         self.conn = None
@@ -77,6 +129,7 @@ class RobotProcess:
         self.busy: int | None = None   # the tick it is working on
         self.released_at = 0.0
         self.fresh = False             # a reply not applied yet
+        self.result = None             # (dcm.actuator, dcm.reply) blocks of its last answer
         self.fault: str | None = None
         self.traceback = ""
         self.ticks = 0
@@ -373,6 +426,9 @@ class ProcessSoftware(InstalledSoftware):
             return
         kind = msg[:1]
         if kind == b"D":
+            # read its answer now: under "skip" it may be released for a new tick before it is applied
+            p.result = (p.readers["dcm.actuator"].read(), p.readers["dcm.reply"].read())
+            p.next_camera = int(p.result[1]["nextCamera"])
             p.busy = None
             p.fresh = True
             p.ticks += 1
@@ -390,14 +446,12 @@ class ProcessSoftware(InstalledSoftware):
             return
         p.fresh = False
         w, k = self.world, p.index
-        act = p.readers["dcm.actuator"].read()
+        act, reply = p.result
         w.servo.command[k] = act["command"]
         w.servo.stiffness[k] = act["hardness"]
         leds = w.robots[p.robot_id].leds
         for name, fld in LED_FIELDS.items():
             leds[name] = act[fld].copy()
-        reply = p.readers["dcm.reply"].read()
-        p.next_camera = int(reply["nextCamera"])
         out = get_payload(reply)
         if out and self.network is not None:
             for data, addr in out:
@@ -462,6 +516,7 @@ class ProcessSoftware(InstalledSoftware):
             if self.world.controllers.get(rid) == p.controller:
                 del self.world.controllers[rid]
             p.board.close()
+            p.blackboard.close()
         self._robots.clear()
         try:
             reclaim_stale(self.ns)

@@ -35,7 +35,8 @@ def _game_run(mode: str, ticks: int, ns: str | None = None, stall=None):
         sent = {c: t["messages"] for c, t in (g.result()["team_messages"] or {}).items()}
         return (g.world.data.qpos.copy(), g.world.sensors.q.copy(), g.world.servo.command.copy(), events,
                 g.result()["score"], sent, [f[:3] for f in g.world.faults],
-                g.software.stats() if mode == "process" else None)
+                g.software.stats() if mode == "process" else None, g.result()["stats"],
+                {rid: float(g.software[rid].blackboard["gcm.team"].view("role")) for rid in PLAYERS})
 
 
 def test_game_in_process_mode_is_the_same_game_bit_for_bit():
@@ -47,6 +48,8 @@ def test_game_in_process_mode_is_the_same_game_bit_for_bit():
     assert a[3] == b[3] and a[4] == b[4]
     assert a[5] == b[5] and a[5]["blue"] > 0, "the team-mates sent team messages, the same number in both modes"
     assert a[6] == b[6] == []
+    # the game statistics read the robots' own tables (gcm.team roles, wcm.team): from their processes too
+    assert a[8] == b[8] and a[9] == b[9] and set(a[9].values()) != {0.0}, (a[9], b[9])
     stats = b[7]
     assert all(s["ticks"] == 155 and s["misses"] == 0 for s in stats.values()), stats
 
