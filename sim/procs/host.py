@@ -334,13 +334,10 @@ class ProcessSoftware(InstalledSoftware):
                          "velocity": w.sensors.dq[k], "torque": w.sensors.torque[k]})
         put_payload(host, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
 
-    def _gather(self, p: RobotProcess) -> list | None:
-        hub = self.network
-        if hub is None:
-            return None
+    def _gather(self, p: RobotProcess) -> None:
+        """What the hub delivered to the robot since the last tick, kept until the robot takes a tick."""
         for port, box in p.pending.items():
-            box.extend(hub._take(p.robot_id, port))
-        return None
+            box.extend(self.network._take(p.robot_id, port))
 
     def _release(self) -> None:
         """Start this tick in every running robot process (the simulator's per-tick blocks first)."""

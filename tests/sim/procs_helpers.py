@@ -1,9 +1,6 @@
 """Scenes and checks for the process-mode tests (tests/sim/test_procs*.py)."""
 from __future__ import annotations
 
-import os
-import signal
-
 from runtime.shm import list_segments
 from sim.scene import SceneConfig, load_scene
 
@@ -28,7 +25,3 @@ def alive(pid: int) -> bool:
 def leftovers(namespace: str, pids) -> tuple[list[str], list[int]]:
     """Segments still in /dev/shm for the namespace, and which of `pids` still run."""
     return [s.name for s in list_segments(namespace)], [p for p in pids if alive(p)]
-
-
-def stop(pid: int, seconds: float = 0.0) -> None:
-    os.kill(pid, signal.SIGSTOP)

@@ -160,3 +160,22 @@ def test_scene_option_and_default():
         sw.close()
     with pytest.raises(ValueError, match="robots must be inprocess or process"):
         Game("game", robots="threads", network=False, gamecontroller=False)
+
+
+def test_touchline_run_with_robot_processes(tmp_path):
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    ns = f"tprocs{os.getpid()}cli"
+    env = {**os.environ, "PYTHONPATH": root}
+    cmd = [sys.executable, "-c", "from server.cli import main; main()", "run", "--scene", "single",
+           "--no-realtime", "--ns", ns]
+    done = subprocess.run(cmd + ["--seconds", "1.0", "--robots", "process"], capture_output=True, text=True,
+                          env=env, cwd=root, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "real-time factor" in done.stdout and "stopped:" not in done.stderr
+    assert leftovers(ns, [])[0] == []
+    bad = subprocess.run(cmd + ["--seconds", "0.1", "--robots", "threads"], capture_output=True, text=True,
+                         env=env, cwd=root, timeout=120)
+    assert bad.returncode == 2 and "--robots must be inprocess or process, got 'threads'" in bad.stderr
