@@ -150,6 +150,11 @@ class ProcessSoftware(InstalledSoftware):
                  behaviour_params: dict[str, object] | None = None, *, policy: str | None = None,
                  deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0):
         info = world.scene.scene
+        seeing = [rid for rid in (robots or world.robot_ids) if world.scene.perception_of(rid) == "vision"]
+        if seeing:
+            raise ValueError(f"robots = \"process\" has no camera frames yet (no render workers): "
+                             f"{', '.join(seeing)} would run perception \"vision\"; use \"oracle\" or "
+                             f"robots = \"inprocess\"")
         self.policy = policy or info.slow_robot
         if self.policy not in ("wait", "skip"):
             raise ValueError(f"slow-robot policy must be wait or skip, got {self.policy!r}")

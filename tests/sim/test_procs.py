@@ -158,6 +158,8 @@ def test_scene_option_and_default():
         sw = install_software(w)
         assert not isinstance(sw, ProcessSoftware) and w.overlap is None
         sw.close()
+    with pytest.raises(ValueError, match='no camera frames yet .*blue1 would run perception "vision"'):
+        Game(scene("game", ["blue1"], "process"), perception="vision", network=False, gamecontroller=False)
     with pytest.raises(ValueError, match="robots must be inprocess or process"):
         Game("game", robots="threads", network=False, gamecontroller=False)
 
