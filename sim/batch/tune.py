@@ -891,7 +891,7 @@ class TuneStudy:
                 note = f"parameter importances not available: {err}"
         else:
             note = "parameter importances need at least 2 complete trials"
-        html = report_html(self.to_json(), importances, note, self.objective)
+        html = report_html(self.to_json(), importances, note, self.objective, PENALTY)
         write_atomic(self.html_path, html, keep_backup=False)
         self.report = self.html_path.name
 

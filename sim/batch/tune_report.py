@@ -126,9 +126,8 @@ def importance_svg(importances: dict[str, float]) -> str:
     return "".join(out)
 
 
-def report_html(study: dict, importances: dict[str, float], note: str, objective) -> str:
-    from sim.batch.tune import PENALTY
-
+def report_html(study: dict, importances: dict[str, float], note: str, objective, penalty: float) -> str:
+    """`penalty`: how far an infeasible trial's value is moved (sim/batch/tune.py PENALTY)."""
     trials = study["trials"]
     best = study.get("best")
     counts: dict[str, int] = {}
@@ -173,9 +172,9 @@ code {{ background: #f4f4f4; padding: 0 3px; }}
 <h1>Tuning study {_e(study['id'])}</h1>
 <p>{'<br>'.join(summary)}</p>
 <h2>Objective over trials</h2>
-{objective_svg(trials, study['direction'], PENALTY)}
+{objective_svg(trials, study['direction'], penalty)}
 <p class="legend">Constraints: {_e(', '.join(str(c) for c in objective.constraints) or 'none')}. An infeasible
-trial's value is its metric moved {PENALTY:g} plus its violation the wrong way.</p>
+trial's value is its metric moved {penalty:g} plus its violation the wrong way.</p>
 <h2>Parameter importances</h2>
 {importance_svg(importances) or f'<p>{_e(note)}</p>'}
 <h2>Best parameters</h2>

@@ -34,7 +34,7 @@ from runtime.shm import Blackboard, attach, reclaim_stale
 from sim.procs.link import QUIT, REPLY_PAYLOAD_BYTES, TICK, get_payload, put_payload
 from sim.robot import SimRobot
 
-READS = ("dcm.sensor", "dcm.host")
+READS = ("dcm.sensor", "dcm.host", "vcm.camera")  # vcm.camera: the camera the cognition loop asks for next
 WRITES = ("dcm.actuator", "dcm.reply")  # and the software's own tables (sim/software.py SOFTWARE_TABLES, ...)
 LINK_TABLES = ("dcm.actuator", "dcm.reply")
 LED_FIELDS = {"chest": "ledChest", "foot_left": "ledFootLeft", "foot_right": "ledFootRight",
@@ -222,7 +222,7 @@ def robot_main(spec: dict, conn) -> None:
 
 
 def _robot_main(spec: dict, conn) -> None:
-    from sim.software import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
+    from sim.inprocess import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if spec.get("batch", os.environ.get("TOUCHLINE_PROCS_BATCH", "1") == "1") and hasattr(os, "SCHED_BATCH"):

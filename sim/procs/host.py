@@ -43,7 +43,7 @@ from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
 from sim.procs.link import HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
 from sim.robot import motor_current_a
-from sim.software import InstalledSoftware, oracle_source
+from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
 
 READS = ("dcm.actuator", "dcm.reply")
