@@ -160,14 +160,19 @@ def parse_opponent(opponent: str) -> tuple[str, TeamBehaviour | None]:
 
 
 def game_scene(config: SceneConfig, *, opponent: str = "ours", perception: str | None = None,
-               seed: int | None = None) -> SceneConfig:
-    """The scene with the game options applied (a new SceneConfig; the file is not touched)."""
+               seed: int | None = None, robots_mode: str | None = None) -> SceneConfig:
+    """The scene with the game options applied (a new SceneConfig; the file is not touched).
+    `robots_mode`: "inprocess" or "process" overrides the scene's `robots` (sim/procs)."""
     if perception is not None and perception not in ("oracle", "vision"):
         raise ValueError(f"perception must be oracle or vision, got {perception!r}")
+    if robots_mode is not None and robots_mode not in ("inprocess", "process"):
+        raise ValueError(f"robots must be inprocess or process, got {robots_mode!r}")
     info = config.scene
     update: dict[str, Any] = {}
     if seed is not None:
         update["seed"] = int(seed)
+    if robots_mode is not None and robots_mode != info.robots:
+        update["robots"] = robots_mode
     if perception is not None:
         update["perception"] = perception
     robots = list(config.robots)
@@ -200,7 +205,8 @@ class Game:
                  referee=None, stats: bool = True, opponent: str = "ours", halves: int = 2,
                  half_s: float | None = None, ready_s: float | None = None,
                  half_time_s: float | None = None, perception: str | None = None, seed: int | None = None,
-                 network: bool = True, message_budget: int | None = None):
+                 network: bool = True, message_budget: int | None = None,
+                 behaviour: str | Path | TeamBehaviour | None = None, robots: str | None = None):
         """`hub`: an existing UdpHub to use (the dashboard keeps one for its whole session: the ports
         stay the same across scene loads); without one the game opens its own on free ports
         (so many headless games can run side by side) and closes it at the end. `network=False`:
@@ -208,8 +214,11 @@ class Game:
         mode; the dashboard's `--gamecontroller none`), so no built-in GameController either.
         Game options: `referee` (None: on when a GameController runs; False: off; a RefereeParams),
         `stats`, `opponent` ("ours", "static", "params:<path>"), `halves`, `half_s`, `ready_s`,
-        `half_time_s`, `message_budget` (team messages per team and game, 0 none), `perception` and
-        `seed` override the scene's and the GameController's."""
+        `half_time_s`, `message_budget` (team messages per team and game, 0 none), `perception`,
+        `seed` and `robots` ("inprocess" | "process": each robot's software in its own OS process,
+        sim/procs) override the scene's and the GameController's. Process mode has no snapshots.
+        `behaviour`: the blue team's behaviour parameters (a TeamBehaviour, or a path as in
+        "params:<path>"; None: configs/behaviour), the tuner's trials (sim/batch/tune.py)."""
         if not network and (hub is not None or gamecontroller):
             raise ValueError("Game(network=False) has no UDP hub: pass no hub and gamecontroller=False "
                              "(a built-in GameController needs the network)")
@@ -220,8 +229,9 @@ class Game:
         if halves not in (1, 2):
             raise ValueError(f"halves must be 1 or 2, got {halves!r}")
         kind, team_params = parse_opponent(opponent)
+        blue_params = load_team_behaviour(behaviour) if isinstance(behaviour, (str, Path)) else behaviour
         config = scene if isinstance(scene, SceneConfig) else load_scene(scene)
-        config = game_scene(config, opponent=kind, perception=perception, seed=seed)
+        config = game_scene(config, opponent=kind, perception=perception, seed=seed, robots_mode=robots)
         self.opponent = opponent
         self.halves = halves
         gc_update = {k: v for k, v in (("half_s", half_s), ("ready_s", ready_s), ("half_time_s", half_time_s),
@@ -249,10 +259,11 @@ class Game:
             self.world = World(config)
             teams = {"blue": self.world.scene.teams.blue, "red": self.world.scene.teams.red}
             self.teams = teams
-            red_params = {p.robot_id: team_params for p in self.world.placements if p.team == "red"} \
-                if team_params is not None else None
+            by_team = {"red": team_params, "blue": blue_params}
+            team_of = {p.robot_id: by_team[p.team] for p in self.world.placements
+                       if by_team.get(p.team) is not None}
             self.software = install_software(self.world, namespace, network=self.hub, teams=teams,
-                                             behaviour_params=red_params)
+                                             behaviour_params=team_of or None)
             if gamecontroller:
                 self.gc = BuiltinGameController(
                     teams=teams, protocol=protocol, send=self._gc_send, world=self.world, params=gc_params,
@@ -359,6 +370,8 @@ class Game:
             "event_counts": counts,
             "team_messages": {t["team"]: {"messages": t["messages"], "budget_left": t["message_budget_left"],
                                           "fault": t["message_fault"]} for t in gc["teams"]} if gc else None,
+            # process mode: per robot process its pid, ticks answered, ticks missed (slow_robot "skip"), fault
+            "robot_processes": self.software.stats() if hasattr(self.software, "stats") else None,
         }
 
     # ---- snapshots (the timeline) -----------------------------------------------------------------
@@ -447,6 +460,9 @@ class Game:
         Call it between ticks (not from inside a tick hook)."""
         from sim import snapshot as snap_mod
 
+        if self.world.scene.scene.robots == "process":
+            raise RuntimeError("a game with robot processes (robots = \"process\") has no snapshots: the robots' "
+                               "state is in their own processes; use robots = \"inprocess\" for the timeline")
         anchors = self._anchors()
         shared = {**self._shared(), **anchors}
         sw = self.software

@@ -94,13 +94,15 @@ KICK_CLEAR_M = 0.005  # the ball at least this clear of the standing foot
 FRONT_KICK_HALF_BAND_M = 0.02  # front kicks: ball centre within this of the sole's centre line
 SIDE_KICK_X_MARGIN_M = 0.02  # side kicks: ball centre this far inside the toe of the swept sole
 
-SETUP = {"robot": "nao", "params": "default"}  # set by run(): robot config and walk preset
+SETUP = {"robot": "nao", "params": "default"}  # set by run(): robot config and walk preset (a name, or a WalkParams: the tuner's trials)
 
 # options that make the whole bench run in a few seconds (the fault-injection test uses them)
 QUICK = {"seconds": 1.0, "random_s": 2.0, "pushes": False, "kicks": False}
 
 
 def _params() -> WalkParams:
+    if isinstance(SETUP["params"], WalkParams):  # a parameter set in memory (sim/batch/tune.py's trials)
+        return SETUP["params"]
     return load_walk_params(CONFIGS / "walk" / f"{SETUP['params']}.toml")
 
 
@@ -276,9 +278,11 @@ def run_pattern(vel, seconds: float) -> dict:
 
 
 # ---------------------------------------------------------------- random commands
-def run_random(seconds: float, seed: int) -> dict:
+def run_random(seconds: float, seed: int, stop_after_falls: int | None = None) -> dict:
     """Random velocity commands (uniform within the limits), a new one after every 2 s of walking;
-    the state machine gets a fallen robot up and the bench asks it to walk on."""
+    the state machine gets a fallen robot up and the bench asks it to walk on. With
+    `stop_after_falls` the run ends (out["stopped"]) once the robot fell more often than that
+    (the tuner: a trial whose constraint allows no more falls need not walk on)."""
     rng = np.random.default_rng([seed, 0])
     out = {"falls_truth": 0, "falls_motion": 0, "stuck": 0, "walked_s": 0.0, "sim_s": 0.0, "fault": False,
            "near_goal": False}
@@ -292,6 +296,10 @@ def run_random(seconds: float, seed: int) -> dict:
         budget = round((3.0 * seconds + 60.0) / TICK_S)
         for _ in range(budget):
             if out["walked_s"] >= seconds - 1e-9:
+                break
+            if stop_after_falls is not None and \
+                    max(out["falls_truth"], falls_motion_done + s.motion.fall_count) > stop_after_falls:
+                out["stopped"] = True
                 break
             if not s.alive():
                 out["fault"] = True
