@@ -9,7 +9,14 @@ The address is `ray://host:port` (Ray Client), `host:port` (a cluster's GCS, fro
 instance is always a new one (`address="local"`), never a cluster someone else started on the
 machine, and it is shut down on leaving. Workers find this repository's packages through
 PYTHONPATH (the package is installed editable in the venv too; the path also covers a plain
-checkout). Ray's own dashboard is off (it would need a port and a few hundred MB)."""
+checkout): on a cluster every node needs this checkout (and its venv) at the same path. Ray's own
+dashboard is off (it would need a port and a few hundred MB).
+
+Both address forms are tested against a real head on the loopback (tests/sim/test_batch_cli.py):
+`ray start --head --node-ip-address 127.0.0.1 --port P --ray-client-server-port C ...`, then
+`--address 127.0.0.1:P` or `--address ray://127.0.0.1:C`. A head started without
+`--node-ip-address` took the machine's outward address (its client server bound there) and a
+ray://127.0.0.1 client timed out after 30 s: give the head the address its clients use."""
 from __future__ import annotations
 
 import os
@@ -40,9 +47,36 @@ def resolve_address(address: str | None) -> str | None:
     return address
 
 
+def check_address(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on an address Ray would retry for minutes: not host:port / ray://host:port, or
+    nothing listening there. "auto" (a cluster started on this machine) is left to Ray."""
+    import socket
+
+    if address == "auto":
+        return
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"Ray address {address!r}: write host:port (a head's GCS, as `ray start --head` prints "
+                         f"it) or ray://host:port (Ray Client), port 1..65535, or local")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as err:
+        raise ConnectionError(f"cannot reach the Ray cluster at {address!r}: {err.strerror or err} (is its head "
+                              f"running? `ray start --head` prints the address)") from None
+
+
+# Ray starts its workers at nice 15 so the raylet and the driver stay responsive; a batch's workers
+# are the work itself, and at 15 a machine shared with anything at nice 0 starves them (measured:
+# two nice-15 workers got less CPU together than one serial run beside the same load)
+WORKER_NICENESS = 0
+
+
 @contextmanager
 def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[RayInfo]:
-    """Ray for the length of the block; `workers` only applies to a local instance."""
+    """Ray for the length of the block; `workers` only applies to a local instance, whose workers
+    run at WORKER_NICENESS (a cluster's are as its head was started)."""
     import ray
 
     target = resolve_address(address)
@@ -53,9 +87,12 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
         n = int(workers) if workers else default_workers()
         if n < 1:
             raise ValueError(f"workers must be at least 1, got {n}")
+        # the raylet reads it from its environment when ray.init starts it
+        os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
         ray.init(address="local", num_cpus=n, include_dashboard=False, log_to_driver=False,
                  runtime_env=env, logging_level="WARNING", configure_logging=True)
     else:
+        check_address(target)
         try:
             ray.init(address=target, runtime_env=env, log_to_driver=False, logging_level="WARNING")
         except (ConnectionError, RuntimeError, ValueError) as err:
