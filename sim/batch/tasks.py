@@ -50,6 +50,7 @@ import socket
 import sys
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 READS: tuple[str, ...] = ()
@@ -182,6 +183,11 @@ def reclaim_private_segments() -> list[str]:
     return removed
 
 
+# called with each game's World right after it is made, in this process only (never sent to Ray
+# workers): tests/bench/bench_batch.py puts the benchmark harness's fault watch here
+WORLD_HOOKS: list[Callable[[Any], None]] = []
+
+
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task here; {"metrics": {...}, "result": {...}}. Raises if the task cannot run."""
     if task.kind != "probe":
@@ -236,6 +242,8 @@ def _run_game(task: Task) -> dict[str, Any]:
              halves=int(p.get("halves", 2)), half_s=float(p.get("minutes", 10.0)) * 60.0,
              ready_s=float(p.get("ready_s", 45.0)), half_time_s=float(p.get("break_s", 10.0)),
              perception=p.get("perception", "oracle"))
+    for hook in WORLD_HOOKS:
+        hook(g.world)
     with g:
         g.play(max_s=p.get("max_s"))
         result = g.result()

@@ -35,10 +35,10 @@ Summary line: `batch serial_s=… ray_s=… speedup=… overhead_s_per_task=…`
 import os
 import time
 
-from harness import LOG
+from harness import LOG, watch
 from sim.batch.cluster import ray_session
 from sim.batch.runner import new_batch, run_batch, run_serial
-from sim.batch.tasks import game_task
+from sim.batch.tasks import WORLD_HOOKS, game_task
 
 SPEEDUP_BAR = 1.6
 QUICK = {"games": 2, "max_s": 2.0}
@@ -56,7 +56,11 @@ def run(games: int = 8, workers: int = 2, seed: int = 1, minutes: float = 0.17, 
     print(f"batch: {games} games of {max_s:g} s simulated (seeds {seed}..{seed + games - 1}), load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs")
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    serial = run_serial(tasks)
+    WORLD_HOOKS.append(watch)  # the serial leg's worlds count their faults (and get the injected one)
+    try:
+        serial = run_serial(tasks)
+    finally:
+        WORLD_HOOKS.remove(watch)
     serial_s, serial_cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     print(f"batch serial: {serial_s:.1f} s wall, {serial_cpu:.1f} s CPU (this process)")
 
