@@ -105,6 +105,7 @@ def _launch(kind: str, tasks: list, *, address, workers, out, name, resume) -> N
 def run(batch, *, address, workers) -> None:
     """Run the batch with a live progress bar; the summary table at the end."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
         TimeRemainingColumn
 
@@ -114,27 +115,26 @@ def run(batch, *, address, workers) -> None:
     console = Console(stderr=True)
     skipped = len(batch.tasks) - len(batch.pending())
     if skipped:
-        console.print(f"resuming {batch.path}: {skipped} finished task(s) kept, {len(batch.pending())} to run")
+        console.print(f"resuming {escape(str(batch.path))}: {skipped} finished task(s) kept, {len(batch.pending())} to run")
     try:
         session = ray_session(address, workers)
         info = session.__enter__()
     except (ConnectionError, ValueError) as err:
         fail(str(err))
-    console.print(f"batch {batch.id}: {len(batch.pending())} task(s) on {info.address} "
-                  f"({min(workers or info.workers, info.workers)} at once) -> {batch.path}")
+    console.print(f"batch {escape(batch.id)}: {len(batch.pending())} task(s) on {escape(str(info.address))} "
+                  f"({min(workers or info.workers, info.workers)} at once) -> {escape(str(batch.path))}")
     interrupted = False
     try:
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TextColumn("running {task.fields[running]}  failed {task.fields[failed]}"),
                       TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console) as bar:
-            pid = bar.add_task(batch.id, total=len(batch.tasks), completed=skipped, running=0, failed=0)
+            pid = bar.add_task(escape(batch.id), total=len(batch.tasks), completed=skipped, running=0, failed=0)
 
             def update(b, entry) -> None:
                 failed = sum(1 for r in b.results.values() if r.get("status") != "ok")
                 bar.update(pid, completed=len(b.results), running=len(b.running), failed=failed)
                 if entry is not None and entry["status"] != "ok":
-                    bar.console.print(f"[red]{entry['status']}[/red] {entry['task']} after {entry['attempts']} "
-                                      f"attempt(s): {entry['error']}")
+                    bar.console.print(failure_line(entry))
 
             run_batch(batch, info, workers=workers, on_update=update)
     except KeyboardInterrupt:
@@ -149,8 +149,18 @@ def run(batch, *, address, workers) -> None:
         raise typer.Exit(1)
 
 
+def failure_line(entry: dict) -> str:
+    """The live line of a task that failed: its id and error are text, never rich markup (an
+    error holding "[/x]" would raise MarkupError inside the progress callback)."""
+    from rich.markup import escape
+
+    return (f"[red]{escape(str(entry['status']))}[/red] {escape(str(entry['task']))} after "
+            f"{entry.get('attempts')} attempt(s): {escape(str(entry.get('error')))}")
+
+
 def show_file(path) -> None:
     from rich.console import Console
+    from rich.markup import escape
 
     from sim.batch.results import failures_table, summary_table
 
@@ -160,7 +170,7 @@ def show_file(path) -> None:
     bad = failures_table(data)
     if bad is not None:
         console.print(bad)
-    console.print(f"results: {path} and {Path(path).with_suffix('.csv')}")
+    console.print(f"results: {escape(str(path))} and {escape(str(Path(path).with_suffix('.csv')))}")
 
 
 # -------------------------------------------------------------------------------------- commands

@@ -261,10 +261,11 @@ def _f(v: Any, digits: int = 3) -> str:
 
 
 def summary_table(data: dict[str, Any], title: str | None = None):
+    from rich.markup import escape
     from rich.table import Table
 
     s = data["summary"]
-    t = Table(title=title or f"{data['id']}: {s['done']}/{s['total']} ok, {s['failed']} failed "
+    t = Table(title=escape(title) if title else f"{escape(str(data['id']))}: {s['done']}/{s['total']} ok, {s['failed']} failed "
               f"({s.get('timeouts', 0)} timeouts), state {data['state']}")
     for col in ("metric", "mean", "95 % CI", "n", "kind"):
         t.add_column(col, justify="left" if col in ("metric", "kind") else "right")
@@ -273,11 +274,12 @@ def summary_table(data: dict[str, Any], title: str | None = None):
         for name, m in metrics.items():
             label = f"{group}.{name}" if group else name
             kind = "rate (Wilson)" if m.get("rate") else "mean (t)"
-            t.add_row(label, _f(m["mean"]), f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}", str(m["n"]), kind)
+            t.add_row(escape(label), _f(m["mean"]), f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}", str(m["n"]), kind)
     return t
 
 
 def failures_table(data: dict[str, Any]):
+    from rich.markup import escape
     from rich.table import Table
 
     bad = [r for r in data["results"] if r.get("status") != "ok"]
@@ -287,20 +289,22 @@ def failures_table(data: dict[str, Any]):
     for col in ("task", "status", "attempts", "error"):
         t.add_column(col)
     for r in bad:
-        t.add_row(r["task"], r["status"], str(r.get("attempts", "")), r.get("error") or "")
+        t.add_row(escape(str(r["task"])), escape(str(r["status"])), str(r.get("attempts", "")),
+                  escape(str(r.get("error") or "")))
     return t
 
 
 def compare_table(rows: list[dict[str, Any]], a_name: str, b_name: str):
+    from rich.markup import escape
     from rich.table import Table
 
-    t = Table(title=f"{b_name} (B) against {a_name} (A): B − A with its 95 % CI")
+    t = Table(title=f"{escape(str(b_name))} (B) against {escape(str(a_name))} (A): B − A with its 95 % CI")
     for col in ("metric", "A", "B", "B − A", "95 % CI", "n A/B", "better", "verdict"):
         t.add_column(col, justify="left" if col in ("metric", "better", "verdict") else "right")
     colour = {"better": "green", "worse": "red"}
     for r in rows:
         v = r["verdict"]
-        t.add_row(r["metric"], _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]),
+        t.add_row(escape(r["metric"]), _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]),
                   f"{_f(r['ci95_low'])} .. {_f(r['ci95_high'])}", f"{r['n_a']}/{r['n_b']}", r["direction"],
                   f"[{colour[v]}]{v}[/{colour[v]}]" if v in colour else v)
     return t

@@ -101,3 +101,33 @@ def test_summary_line_parser():
     assert summary_metrics(line) == {"fwd": 0.213, "side": 0.1, "turn": 30.5, "falls_random": 0.0, "kicks_ok": 0.85}
     assert summary_metrics("batch serial_s=10.5 ray_s=6.1 speedup=1.72,") == \
         {"serial_s": 10.5, "ray_s": 6.1, "speedup": 1.72}
+
+
+def _render(renderable) -> str:
+    from rich.console import Console
+
+    console = Console(record=True, width=200)
+    console.print(renderable)
+    return console.export_text()
+
+
+def test_tables_show_brackets_as_text_not_markup():
+    from server.cli_batch import failure_line
+    from sim.batch.results import compare_table, failures_table, summary_table
+
+    from sim.batch.tasks import Task
+
+    tasks = [Task("bench", "walk", 1, {"params": "configs/walk/default"}, 60.0),
+             Task("bench", "walk", 1, {"params": "configs/walk/fast"}, 60.0)]
+    results = [{"task": tasks[0].id, "status": "ok", "metrics": {"fwd": 0.2}},
+               {"task": tasks[1].id, "status": "failed", "error": "ValueError: bad [bold]x[/bold] [/oops]",
+                "attempts": 2, "metrics": {}}]
+    data = {"id": "b[1]", "state": "done", "results": results, "summary": summarize(tasks, results)}
+    text = _render(summary_table(data))
+    assert "walk[default].fwd" in text and "[fast]" not in text.split("walk[default]")[0] and "b[1]" in text
+    text = _render(failures_table(data))
+    assert "bad [bold]x[/bold] [/oops]" in text
+    assert "[/oops]" in _render(failure_line(results[1]))
+    assert "m[x]" in _render(compare_table([{**compare(_batch([{"fwd": 1}, {"fwd": 2}]),
+                                                          _batch([{"fwd": 1}, {"fwd": 3}]))[0], "metric": "m[x]"}],
+                                           "a[/b]", "c"))
