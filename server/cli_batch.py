@@ -106,12 +106,12 @@ def run(batch, *, address, workers) -> None:
     """Run the batch with a live progress bar; the summary table at the end."""
     from rich.console import Console
     from rich.markup import escape
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from sim.batch.cluster import ray_session
     from sim.batch.runner import run_batch
 
+    EtaColumn = _eta_column()
     console = Console(stderr=True)
     skipped = len(batch.tasks) - len(batch.pending())
     if skipped:
@@ -127,12 +127,13 @@ def run(batch, *, address, workers) -> None:
     try:
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TextColumn("running {task.fields[running]}  failed {task.fields[failed]}"),
-                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console) as bar:
-            pid = bar.add_task(escape(batch.id), total=len(batch.tasks), completed=skipped, running=0, failed=0)
+                      TimeElapsedColumn(), EtaColumn(), console=console) as bar:
+            pid = bar.add_task(escape(batch.id), total=len(batch.tasks), completed=skipped, running=0, failed=0,
+                               eta=None)
 
             def update(b, entry) -> None:
                 failed = sum(1 for r in b.results.values() if r.get("status") != "ok")
-                bar.update(pid, completed=len(b.results), running=len(b.running), failed=failed)
+                bar.update(pid, completed=len(b.results), running=len(b.running), failed=failed, eta=eta_inputs(b))
                 if entry is not None and entry["status"] != "ok":
                     bar.console.print(failure_line(entry))
 
@@ -147,6 +148,44 @@ def run(batch, *, address, workers) -> None:
         raise typer.Exit(130)
     if any(r.get("status") != "ok" for r in batch.results.values()):
         raise typer.Exit(1)
+
+
+def eta_inputs(batch) -> dict:
+    """What the ETA column needs of the batch now: the wall times of this run's finished tasks, the
+    tasks still queued, the running ones' start times, the workers."""
+    ids = {t.id for t in batch.tasks}
+    walls = [r["wall_s"] for r in batch.results.values() if r.get("task") in ids and isinstance(r.get("wall_s"), (int, float))
+             and r.get("status") == "ok"]
+    since = [batch.running_since[i] for i in batch.running if i in batch.running_since]
+    queued = max(0, len(batch.pending()) - len(batch.running))
+    return {"walls": walls, "queued": queued, "since": since, "workers": batch.workers}
+
+
+def _eta_column():
+    from rich.progress import ProgressColumn
+    from rich.text import Text
+
+    class EtaColumn(ProgressColumn):
+        """ETA from the finished tasks' mean wall time (sim.batch.results.eta_s), live between updates."""
+        max_refresh = 1.0
+
+        def render(self, task) -> Text:
+            import time
+
+            from sim.batch.results import eta_s
+
+            x = task.fields.get("eta")
+            if not x:
+                return Text("ETA -:--:--", style="progress.remaining")
+            now = time.monotonic()
+            left = eta_s(x["walls"], x["queued"], [now - s for s in x["since"]], x["workers"])
+            if left is None:
+                return Text("ETA -:--:--", style="progress.remaining")
+            m, sec = divmod(int(round(left)), 60)
+            h, m = divmod(m, 60)
+            return Text(f"ETA {h}:{m:02d}:{sec:02d}", style="progress.remaining")
+
+    return EtaColumn
 
 
 def failure_line(entry: dict) -> str:

@@ -249,6 +249,22 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+# ------------------------------------------------------------------------------- progress
+def eta_s(walls: list[float], queued: int, running_elapsed: list[float], workers: int) -> float | None:
+    """Seconds left: the mean wall time of the finished tasks times the work still to do (each
+    queued task a whole one, each running one what it has left of the mean, at least 0), shared by
+    the workers that will be busy. None before any task finished (nothing to go by). Ours, not
+    rich's: its speed estimate looks back 30 s only and says nothing of tasks longer than that."""
+    if queued == 0 and not running_elapsed:
+        return 0.0
+    if not walls:
+        return None
+    mean = sum(walls) / len(walls)
+    work = mean * queued + sum(max(0.0, mean - e) for e in running_elapsed)
+    busy = max(1, min(int(workers), queued + len(running_elapsed)))
+    return work / busy
+
+
 # ------------------------------------------------------------------------------- tables
 def _f(v: Any, digits: int = 3) -> str:
     if v is None:

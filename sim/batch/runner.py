@@ -125,6 +125,7 @@ class Batch:
     state: str = "running"
     results: dict[str, dict[str, Any]] = field(default_factory=dict)   # task id -> result entry
     running: set[str] = field(default_factory=set)
+    running_since: dict[str, float] = field(default_factory=dict)  # task id -> its start (monotonic; for the ETA)
 
     @property
     def csv_path(self) -> Path:
@@ -282,6 +283,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                     f.started = f.since  # no start mark: the limit counts from the hand-out
                 flights[key] = f
                 batch.running.add(task.id)
+                batch.running_since[task.id] = f.since
                 notify(batch, None)
             if finished:  # one write per round, after the freed workers got their next tasks ("running" is right)
                 batch.save()
@@ -300,6 +302,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                     item = ray.get(next(gen) if streaming else gen, timeout=30)
                     if streaming and isinstance(item, dict) and item.get("start_mark"):
                         f.started, f.worker = time.monotonic(), item.get("worker")
+                        batch.running_since[f.task.id] = f.started
                         continue
                     entry = item
                 except (RayError, GetTimeoutError, StopIteration) as err:  # the worker died (crash, OOM, node lost)

@@ -131,3 +131,15 @@ def test_tables_show_brackets_as_text_not_markup():
     assert "m[x]" in _render(compare_table([{**compare(_batch([{"fwd": 1}, {"fwd": 2}]),
                                                           _batch([{"fwd": 1}, {"fwd": 3}]))[0], "metric": "m[x]"}],
                                            "a[/b]", "c"))
+
+
+def test_eta_from_the_finished_tasks_wall_times():
+    from sim.batch.results import eta_s
+
+    assert eta_s([], 5, [], 2) is None                       # nothing finished: nothing to go by
+    assert eta_s([100.0], 0, [], 2) == 0.0                   # all done
+    # 120 s tasks (far longer than rich's 30 s window): 4 queued + 2 running 20 s and 150 s on 2 workers
+    assert eta_s([100.0, 140.0], 4, [20.0, 150.0], 2) == pytest.approx((4 * 120 + 100 + 0) / 2)
+    # one task left on a 4-worker cluster: one worker is busy, not four
+    assert eta_s([60.0], 0, [10.0], 4) == pytest.approx(50.0)
+    assert eta_s([60.0], 3, [], 8) == pytest.approx(60.0)
