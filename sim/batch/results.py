@@ -226,7 +226,8 @@ def verdict(name: str, low: float, high: float) -> str:
 
 def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
     """Per metric both batches have: B relative to A (A the baseline). Rows of
-    {metric, n_a, mean_a, n_b, mean_b, diff, ci95_low, ci95_high, method, direction, verdict}."""
+    {metric, n_a, mean_a, n_b, mean_b, diff, ci95_low, ci95_high, method, direction, verdict, note}.
+    A mean needs n >= 2 on both sides: else the verdict is "too few runs" and no interval (None)."""
     va, vb = _values(a), _values(b)
     rows = []
     for name in sorted(set(va) & set(vb)):
@@ -235,17 +236,25 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
             ka, kb = int(sum(xa)), int(sum(xb))
             d, lo, hi = newcombe(ka, len(xa), kb, len(xb))
             method = "newcombe"
-        elif len(xa) < 2 and len(xb) < 2:
+        elif len(xa) < 2 or len(xb) < 2:
+            # one run has no spread to go by: Welch would treat it as exact and call any gap a change
             d = sum(xb) / len(xb) - sum(xa) / len(xa)
-            lo, hi, method = -math.inf, math.inf, "n<2"
+            lo, hi, method = None, None, "n<2"
         else:
             d, lo, hi, _ = welch(xa, xb)
             method = "welch"
         sign = DIRECTION.get(name, 0)
+        note = ""
+        if lo is None:
+            said, note = "too few runs", f"n={len(xa)}/{len(xb)}, a mean needs 2 runs on each side"
+        else:
+            said = verdict(name, lo, hi)
+            if method == "newcombe" and min(len(xa), len(xb)) < 10:
+                note = f"n={len(xa)}/{len(xb)}"  # Newcombe holds for small n, but say how small
         rows.append({"metric": name, "n_a": len(xa), "mean_a": sum(xa) / len(xa), "n_b": len(xb),
                      "mean_b": sum(xb) / len(xb), "diff": d, "ci95_low": lo, "ci95_high": hi, "method": method,
                      "direction": {1: "higher is better", -1: "lower is better"}.get(sign, "—"),
-                     "verdict": verdict(name, lo, hi)})
+                     "verdict": said, "note": note})
     return rows
 
 
@@ -290,7 +299,9 @@ def summary_table(data: dict[str, Any], title: str | None = None):
         for name, m in metrics.items():
             label = f"{group}.{name}" if group else name
             kind = "rate (Wilson)" if m.get("rate") else "mean (t)"
-            t.add_row(escape(label), _f(m["mean"]), f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}", str(m["n"]), kind)
+            ci = ("n=1, no interval" if m["n"] == 1 and not m.get("rate")  # a point, not a zero-width interval
+                  else f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}")
+            t.add_row(escape(label), _f(m["mean"]), ci, str(m["n"]), kind)
     return t
 
 
@@ -320,7 +331,8 @@ def compare_table(rows: list[dict[str, Any]], a_name: str, b_name: str):
     colour = {"better": "green", "worse": "red"}
     for r in rows:
         v = r["verdict"]
-        t.add_row(escape(r["metric"]), _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]),
-                  f"{_f(r['ci95_low'])} .. {_f(r['ci95_high'])}", f"{r['n_a']}/{r['n_b']}", r["direction"],
-                  f"[{colour[v]}]{v}[/{colour[v]}]" if v in colour else v)
+        said = escape(v + (f" ({r['note']})" if r.get("note") else ""))
+        ci = "no interval" if r["ci95_low"] is None else f"{_f(r['ci95_low'])} .. {_f(r['ci95_high'])}"
+        t.add_row(escape(r["metric"]), _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]), ci, f"{r['n_a']}/{r['n_b']}", r["direction"],
+                  f"[{colour[v]}]{said}[/{colour[v]}]" if v in colour else said)
     return t

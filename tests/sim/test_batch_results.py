@@ -143,3 +143,20 @@ def test_eta_from_the_finished_tasks_wall_times():
     # one task left on a 4-worker cluster: one worker is busy, not four
     assert eta_s([60.0], 0, [10.0], 4) == pytest.approx(50.0)
     assert eta_s([60.0], 3, [], 8) == pytest.approx(60.0)
+
+
+def test_compare_gives_no_verdict_on_a_single_run_and_the_summary_no_zero_width_interval():
+    from sim.batch.results import compare_table, summary_table
+
+    a = _batch([{"falls": 3.0, "win": 1}])                                     # one game
+    b = _batch([{"falls": f, "win": w} for f, w in [(0.0, 0), (0.1, 1), (0.2, 0), (0.1, 1)]])
+    rows = {r["metric"]: r for r in compare(a, b)}
+    assert rows["falls"]["verdict"] == "too few runs" and rows["falls"]["ci95_low"] is None
+    assert rows["falls"]["diff"] == pytest.approx(-2.9)
+    assert rows["win"]["method"] == "newcombe" and rows["win"]["note"] == "n=1/4"
+    text = _render(compare_table(list(rows.values()), "a", "b"))
+    assert "too few runs" in text and "n=1/4" in text and "∞" not in text
+    results = [{"task": "t0", "status": "ok", "metrics": {"rtf": 0.907}}]
+    data = {"id": "one", "state": "done", "results": results, "summary": summarize([probe_task(0)], results)}
+    text = _render(summary_table(data))
+    assert "n=1, no interval" in text and "0.907 .. 0.907" not in text
