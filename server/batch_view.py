@@ -26,6 +26,7 @@ WRITES: tuple[str, ...] = ()
 
 BATCH_FORMAT = "touchline-batch/1"
 STUDY_FORMAT = "touchline-study/1"
+COMPARE_PREFIX = "touchline-compare/"  # `touchline batch compare --json` output: not a batch, not listed
 STUDY_SUFFIX = ".study.json"
 MAX_FILE_BYTES = 64 << 20     # a 1,000-task batch with full game results is ~10 MB
 MAX_ENTRIES = 500             # newest first beyond that
@@ -209,8 +210,14 @@ def _validation_reason(err: ValidationError) -> str:
     return "; ".join(probs) + more
 
 
+class NotListed(ValueError):
+    """A JSON file of ours that is no batch (a comparison): skipped by the listing, not "unreadable"."""
+
+
 def load_batch(path: Path) -> BatchIn:
     data = _read_json(path)
+    if isinstance(data, dict) and str(data.get("format")).startswith(COMPARE_PREFIX):
+        raise NotListed(f"{path.name} is a comparison ({data.get('format')}), not a batch")
     if isinstance(data, dict) and data.get("format") not in (None, BATCH_FORMAT):
         raise ValueError(f"format {data.get('format')!r}, this dashboard reads {BATCH_FORMAT!r}")
     try:
@@ -463,6 +470,8 @@ def list_entries(folder: Path, now: float | None = None) -> dict[str, Any]:
                 if p.resolve().parent != folder:
                     raise ValueError("it links to a file outside the batches folder: not read")
                 entries.append(study_entry(p, load_study(p), now) if study else batch_entry(p, load_batch(p), now))
+            except NotListed:
+                continue
             except (ValueError, OSError, RuntimeError) as err:
                 entries.append({"id": eid, "type": "study" if study else "batch", "kind": None, "file": p.name,
                                 "state": "unreadable", "stale": False, "progress": None, "created": None,

@@ -381,7 +381,7 @@ def compare_cmd(
     """Did the change help? Per metric B − A with its 95 % interval (Welch; Newcombe for rates)."""
     from rich.console import Console
 
-    from sim.batch.results import compare, compare_table
+    from sim.batch.results import COMPARE_FORMAT, compare, compare_table, comparability, side
     from sim.batch.runner import load_batch
 
     data = []
@@ -391,12 +391,24 @@ def compare_cmd(
         except ValueError as err:
             fail(str(err))
         data.append(json.loads(Path(p).read_text()))
+    refuse, warnings = comparability(data[0], data[1])
+    if refuse:
+        fail(f"{a} and {b}: {refuse}")
     rows = compare(data[0], data[1])
     if not rows:
         fail(f"{a} and {b} have no metric in common with an ok result")
-    Console().print(compare_table(rows, data[0]["id"], data[1]["id"]))
+    for w in warnings:
+        typer.echo(f"warning: {w}", err=True)
+    sides = {"a": side(data[0], a), "b": side(data[1], b)}
+    console = Console()
+    console.print(compare_table(rows, data[0]["id"], data[1]["id"]))
+    for key in ("a", "b"):
+        s = sides[key]
+        typer.echo(f"{key.upper()} {s['path']}: {s['ok']} ok, {s['failed']} failed, {s['timeouts']} timeout(s) of "
+                   f"{s['tasks']} task(s)")
     if json_path:
         from runtime.config import write_atomic
 
-        write_atomic(json_path, json.dumps(rows, indent=1, default=float) + "\n", keep_backup=False)
+        out = {"format": COMPARE_FORMAT, "a": sides["a"], "b": sides["b"], "warnings": warnings, "rows": rows}
+        write_atomic(json_path, json.dumps(out, indent=1, default=float) + "\n", keep_backup=False)
         typer.echo(f"comparison: {json_path}")

@@ -18,6 +18,7 @@ This is sim code, not robot software: it writes no blackboard table.
 """
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -37,6 +38,16 @@ DIRECTION: dict[str, int] = {
     "loc_error_m": -1, "still_max_s": -1, "faults": -1, "stuck": -1, "falls_per_min": -1, "cpu_s": -1,
     "wall_s": -1, "sim_s": 0,
 }
+# time and speed figures follow the machine's load (other jobs, turbo, the other workers), not the
+# change: compare shows their difference but gives no verdict
+LOAD_DEPENDENT = frozenset({"cpu_s", "wall_s", "rtf", "rtf_oracle", "rtf_vision", "speedup", "speedup_cpu",
+                            "speedup_with_init", "serial_s", "ray_s", "init_s", "serial_cpu_s", "ray_task_cpu_s",
+                            "driver_cpu_s", "overhead_s_per_task", "overhead_warm_s", "dispatch_s", "queue_s"})
+COMPARE_FORMAT = "touchline-compare/1"
+
+
+def load_dependent(name: str) -> bool:
+    return name in LOAD_DEPENDENT or name.startswith("rtf") or name.endswith("cpu_s") or name.endswith("wall_s")
 
 
 # ------------------------------------------------------------------------------- distributions
@@ -245,7 +256,9 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
             method = "welch"
         sign = DIRECTION.get(name, 0)
         note = ""
-        if lo is None:
+        if load_dependent(name):
+            said = "(machine load)"  # a time or speed: it follows the load, not the change
+        elif lo is None:
             said, note = "too few runs", f"n={len(xa)}/{len(xb)}, a mean needs 2 runs on each side"
         else:
             said = verdict(name, lo, hi)
@@ -255,7 +268,50 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
                      "mean_b": sum(xb) / len(xb), "diff": d, "ci95_low": lo, "ci95_high": hi, "method": method,
                      "direction": {1: "higher is better", -1: "lower is better"}.get(sign, "—"),
                      "verdict": said, "note": note})
+    # the tasks that gave no result: a change that crashes games must not look better by losing them
+    fa, fb = _failures(a), _failures(b)
+    if fa[1] and fb[1]:
+        d, lo, hi = newcombe(fa[0], fa[1], fb[0], fb[1])
+        rows.append({"metric": "failed_tasks", "n_a": fa[1], "mean_a": fa[0] / fa[1], "n_b": fb[1],
+                     "mean_b": fb[0] / fb[1], "diff": d, "ci95_low": lo, "ci95_high": hi, "method": "newcombe",
+                     "direction": "lower is better", "verdict": verdict("faults", lo, hi),
+                     "note": f"{fa[0]}/{fa[1]} vs {fb[0]}/{fb[1]}"})
     return rows
+
+
+def _failures(data: dict[str, Any]) -> tuple[int, int]:
+    """(tasks failed or timed out, tasks with a result)."""
+    results = data.get("results", [])
+    return sum(1 for r in results if r.get("status") != "ok"), len(results)
+
+
+def side(data: dict[str, Any], path: str) -> dict[str, Any]:
+    results = data.get("results", [])
+    return {"path": str(path), "id": data.get("id"), "kind": data.get("kind"), "tasks": len(data.get("tasks", [])),
+            "ok": sum(1 for r in results if r.get("status") == "ok"),
+            "failed": sum(1 for r in results if r.get("status") == "failed"),
+            "timeouts": sum(1 for r in results if r.get("status") == "timeout")}
+
+
+def task_setups(data: dict[str, Any]) -> set[str]:
+    """The tasks without their seeds: what must be the same in A and B for a fair comparison."""
+    return {json.dumps({"kind": t.get("kind"), "name": t.get("name"), "params": t.get("params")}, sort_keys=True,
+                       default=str) for t in data.get("tasks", [])}
+
+
+def comparability(a: dict[str, Any], b: dict[str, Any]) -> tuple[str | None, list[str]]:
+    """(a reason to refuse, warnings). Different kinds cannot be compared; different task
+    parameters (other than the seeds) can, but the difference may be theirs, not the change's."""
+    if a.get("kind") != b.get("kind"):
+        return f"A is a {a.get('kind')} batch and B a {b.get('kind')} batch: only batches of one kind compare", []
+    sa, sb = task_setups(a), task_setups(b)
+    if sa != sb:
+        only_a = sorted(sa - sb)[:1]
+        only_b = sorted(sb - sa)[:1]
+        return None, [f"A and B differ in their tasks' parameters (not only seeds): A has {len(sa - sb)} setup(s) "
+                      f"B lacks{' e.g. ' + only_a[0] if only_a else ''}, B has {len(sb - sa)} A lacks"
+                      f"{' e.g. ' + only_b[0] if only_b else ''}"]
+    return None, []
 
 
 # ------------------------------------------------------------------------------- progress
@@ -327,8 +383,9 @@ def compare_table(rows: list[dict[str, Any]], a_name: str, b_name: str):
 
     t = Table(title=f"{escape(str(b_name))} (B) against {escape(str(a_name))} (A): B − A with its 95 % CI")
     for col in ("metric", "A", "B", "B − A", "95 % CI", "n A/B", "better", "verdict"):
-        t.add_column(col, justify="left" if col in ("metric", "better", "verdict") else "right")
-    colour = {"better": "green", "worse": "red"}
+        t.add_column(col, justify="left" if col in ("metric", "better", "verdict") else "right",
+                     no_wrap=col == "metric")
+    colour = {"better": "green", "worse": "red", "(machine load)": "dim"}
     for r in rows:
         v = r["verdict"]
         said = escape(v + (f" ({r['note']})" if r.get("note") else ""))

@@ -122,3 +122,49 @@ def test_batch_on_a_real_cluster_by_ray_client(cluster, tmp_path):
     data = json.loads((tmp_path / f"client{attempt}.json").read_text())
     assert data["state"] == "done" and data["address"] == cluster.client_address
     assert [r["status"] for r in data["results"]] == ["ok", "ok"]
+
+
+def _saved(tmp_path, name, kind, tasks, statuses, metrics):
+    """A batch file as the runner writes it, with the given results (no Ray, no games)."""
+    from sim.batch.runner import new_batch
+
+    batch = new_batch(kind, tasks, out_dir=tmp_path, name=name)
+    for t, st, m in zip(tasks, statuses, metrics):
+        batch.results[t.id] = {"task": t.id, "status": st, "error": None if st == "ok" else "boom",
+                               "metrics": m if st == "ok" else {}, "result": {}, "wall_s": 1.0, "attempts": 2}
+    batch.state = "done"
+    batch.save()
+    return batch.path
+
+
+def test_compare_refuses_other_kinds_warns_on_other_params_and_counts_failures(tmp_path):
+    from sim.batch.tasks import probe_task
+    from server.batch_view import list_entries
+
+    ms = [{"falls": 3.0, "cpu_s": 9.0}, {"falls": 4.0, "cpu_s": 9.5}, {"falls": 5.0, "cpu_s": 9.2}]
+    a = _saved(tmp_path, "a", "bench", [probe_task(s) for s in (1, 2, 3)], ["ok"] * 3, ms)
+    # B "helps" with falls but lost two of its three tasks; and its tasks ran with another parameter
+    b = _saved(tmp_path, "b", "bench", [probe_task(s, sleep_s=0.1) for s in (1, 2, 3, 4)], ["ok", "ok", "failed", "timeout"],
+               [{"falls": 0.0, "cpu_s": 5.0}, {"falls": 0.1, "cpu_s": 5.1}, {}, {}])
+    g = _saved(tmp_path, "g", "games", [probe_task(s) for s in (1, 2)], ["ok"] * 2, ms[:2])
+
+    result = CliRunner().invoke(app, ["compare", str(a), str(g)])
+    assert result.exit_code == 2 and "only batches of one kind compare" in result.output, result.output
+
+    out = tmp_path / "cmp.json"
+    result = CliRunner().invoke(app, ["compare", str(a), str(b), "--json", str(out)], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.output.split())
+    assert text.count("warning: A and B differ in their tasks' parameters") == 1
+    assert "(machine load)" in text
+    assert f"B {b}: 2 ok, 1 failed, 1 timeout(s) of 4 task(s)" in text
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "touchline-compare/1"
+    assert doc["a"]["path"] == str(a) and doc["b"]["path"] == str(b) and doc["b"]["timeouts"] == 1
+    assert len(doc["warnings"]) == 1
+    rows = {r["metric"]: r for r in doc["rows"]}
+    assert rows["cpu_s"]["verdict"] == "(machine load)"
+    assert rows["failed_tasks"]["mean_a"] == 0.0 and rows["failed_tasks"]["mean_b"] == 0.5
+    # the dashboard lists the batches, and not the comparison as an unreadable batch
+    listed = list_entries(tmp_path.resolve())["entries"]
+    assert sorted(e["id"] for e in listed) == ["a", "b", "g"] and all(e["unreadable"] is None for e in listed)
