@@ -60,11 +60,39 @@ def check_address(address: str, timeout_s: float = 5.0) -> None:
         raise ValueError(f"Ray address {address!r}: write host:port (a head's GCS, as `ray start --head` prints "
                          f"it) or ray://host:port (Ray Client), port 1..65535, or local")
     try:
-        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
-            pass
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s) as sock:
+            grpc = _speaks_http2(sock, timeout_s)
     except OSError as err:
         raise ConnectionError(f"cannot reach the Ray cluster at {address!r}: {err.strerror or err} (is its head "
                               f"running? `ray start --head` prints the address)") from None
+    if not grpc:
+        # something else listens there (a web server, another service): ray.init would retry for minutes
+        raise ConnectionError(f"no Ray cluster answers at {address!r}: something listens there but it does not "
+                              f"speak gRPC (is it the head's GCS port, as `ray start --head` prints it, or its "
+                              f"ray:// client port?)")
+
+
+# HTTP/2 client preface and an empty SETTINGS frame: a gRPC server (the GCS, the Ray Client server)
+# answers with a SETTINGS frame of its own (type 4); a web server answers with text or closes
+_H2_HELLO = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def _speaks_http2(sock, timeout_s: float) -> bool:
+    import time
+
+    sock.settimeout(timeout_s)
+    sock.sendall(_H2_HELLO)
+    head = b""
+    deadline = time.monotonic() + timeout_s
+    try:
+        while len(head) < 9 and time.monotonic() < deadline:
+            chunk = sock.recv(9 - len(head))
+            if not chunk:
+                break
+            head += chunk
+    except OSError:  # a timeout or reset: not a gRPC server
+        return False
+    return len(head) == 9 and head[3] == 4
 
 
 # Ray starts its workers at nice 15 so the raylet and the driver stay responsive; a batch's workers

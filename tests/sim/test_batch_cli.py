@@ -168,3 +168,31 @@ def test_compare_refuses_other_kinds_warns_on_other_params_and_counts_failures(t
     # the dashboard lists the batches, and not the comparison as an unreadable batch
     listed = list_entries(tmp_path.resolve())["entries"]
     assert sorted(e["id"] for e in listed) == ["a", "b", "g"] and all(e["unreadable"] is None for e in listed)
+
+
+def test_an_address_where_no_ray_listens_fails_fast_with_one_message(tmp_path):
+    """A web server on the port: the TCP connect succeeds, and ray.init used to retry for minutes."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    web = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"], cwd=tmp_path,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+        for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+            p = _cli("games", "--n", "1", *QUICK, "--address", address, "--out", str(tmp_path / "out"))
+            out, _ = p.communicate(timeout=60)  # the bound: well under a minute, not Ray's minutes of retries
+            assert p.returncode == 2, out
+            assert f"no Ray cluster answers at '{address}'" in out and out.count("error:") == 1, out
+    finally:
+        web.terminate()
+        web.wait(10)
+    assert not (tmp_path / "out").exists()
