@@ -140,6 +140,9 @@ def run(batch, *, address, workers) -> None:
             run_batch(batch, info, workers=workers, on_update=update)
     except KeyboardInterrupt:
         interrupted = True
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the file says "interrupted"; let Ray shut down and the table print
     finally:
         session.__exit__(None, None, None)
     show_file(batch.path)

@@ -44,8 +44,11 @@ import csv
 import io
 import itertools
 import json
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -328,13 +331,17 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                                  f"(cancelled)")
                     finish(f.task, entry, f.attempt, f.errors)
     except KeyboardInterrupt:
-        finished.clear()  # their results are in batch.results: the save below keeps them
-        for f in flights.values():
-            ray.cancel(f.ref, force=True)
-        batch.running.clear()
-        _reclaim(info, [*cancelled, *(f.ref for f in flights.values())])
-        batch.state = "interrupted"
-        batch.save()
+        # a second Ctrl-C (people press it twice) must not cut this short: the file has to end
+        # "interrupted", so further SIGINTs wait until it is written
+        with _sigint_held():
+            finished.clear()  # their results are in batch.results: the save below keeps them
+            batch.running.clear()
+            batch.state = "interrupted"
+            batch.save()  # first, before the slow part
+            for f in flights.values():
+                ray.cancel(f.ref, force=True)
+            _reclaim(info, [*cancelled, *(f.ref for f in flights.values())])
+            batch.save()
         notify(batch, None)
         raise
     except Exception:
@@ -349,6 +356,20 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
     batch.save()
     notify(batch, None)
     return batch
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT ignored for the block (in the main thread; elsewhere there is no handler to change)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def _reclaim(info, cancelled: list[Any]) -> None:

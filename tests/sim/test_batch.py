@@ -112,3 +112,27 @@ def test_task_ids_are_stable_and_differ_by_seed_and_params():
     assert a.id.startswith("game-s3-")
     with pytest.raises(ValueError, match="same task twice"):
         new_batch("games", [a, game_task(3, minutes=5)], out_dir="/nonexistent")
+
+
+def test_a_second_ctrl_c_during_the_final_save_still_leaves_the_file_interrupted(ray2, tmp_path, monkeypatch):
+    import signal
+    import time
+
+    import sim.batch.runner as runner
+
+    def second_sigint(info, refs):  # the user presses Ctrl-C again while the interrupted batch cleans up
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.3)
+
+    monkeypatch.setattr(runner, "_reclaim", second_sigint)
+    tasks = [probe_task(s, sleep_s=30.0) for s in (1, 2)]
+
+    def first_sigint(b, entry):
+        if b.running:
+            raise KeyboardInterrupt  # as SIGINT's default handler does in the loop
+
+    batch = new_batch("bench", tasks, out_dir=tmp_path, name="twice")
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(batch, ray2, workers=2, on_update=first_sigint)
+    assert json.loads(batch.path.read_text())["state"] == "interrupted"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back afterwards
