@@ -30,10 +30,15 @@ to each other, so with W workers ray_s ≈ ceil(N / W) · game_s + overhead; a t
 cannot show W > 2, and the figure that predicts it (the overhead against the length of a game) is
 what this benchmark reports.
 
+Bar (issue 19): speedup >= 1.6, printed with PASS/FAIL; `--bars check` (the default) makes a failed
+bar exit 1 after the summary line, as the other benches do (`--bars report`: print only).
+
 Summary line: `batch serial_s=… ray_s=… speedup=… overhead_s_per_task=…`.
 """
 import os
 import time
+
+import typer
 
 from harness import LOG, watch
 from sim.batch.cluster import ray_session
@@ -41,15 +46,17 @@ from sim.batch.runner import new_batch, run_batch, run_serial
 from sim.batch.tasks import WORLD_HOOKS, game_task
 
 SPEEDUP_BAR = 1.6
-QUICK = {"games": 2, "max_s": 2.0}
+QUICK = {"games": 2, "max_s": 2.0, "bars": "report"}
 
 
 def run(games: int = 8, workers: int = 2, seed: int = 1, minutes: float = 0.17, ready_s: float = 5.0,
-        max_s: float = 12.0) -> str:
+        max_s: float = 12.0, bars: str = "check") -> str:
     """`games` short seeded games serially in this process and as a Ray batch with `workers` workers:
     speed-up and Ray's overhead per task."""
     import tempfile
 
+    if bars not in ("check", "report"):
+        raise typer.BadParameter(f"{bars!r}: check (a failed bar exits 1) or report", param_hint="--bars")
     tasks = [game_task(seed + k, minutes=minutes, halves=1, ready_s=ready_s, opponent="static", max_s=max_s)
              for k in range(games)]
     load = os.getloadavg()
@@ -106,6 +113,18 @@ def run(games: int = 8, workers: int = 2, seed: int = 1, minutes: float = 0.17, 
           f"worker's CPU: {speedup_cpu:.2f})")
     if not same:
         LOG.add(0.0, "batch", "the Ray batch's results differ from the serial ones")
-    return (f"batch serial_s={serial_s:.1f} ray_s={ray_s:.1f} speedup={speedup:.2f} overhead_s_per_task={overhead:.2f} "
-            f"overhead_warm_s={warm_overhead:.2f} init_s={init_s:.1f} speedup_with_init={serial_s / (ray_s + init_s):.2f} serial_cpu_s={serial_cpu:.1f} "
-            f"ray_task_cpu_s={task_cpu:.1f} driver_cpu_s={driver_cpu:.2f} speedup_cpu={speedup_cpu:.2f}")
+    summary = (f"batch serial_s={serial_s:.1f} ray_s={ray_s:.1f} speedup={speedup:.2f} "
+               f"overhead_s_per_task={overhead:.2f} overhead_warm_s={warm_overhead:.2f} init_s={init_s:.1f} "
+               f"speedup_with_init={serial_s / (ray_s + init_s):.2f} serial_cpu_s={serial_cpu:.1f} "
+               f"ray_task_cpu_s={task_cpu:.1f} driver_cpu_s={driver_cpu:.2f} speedup_cpu={speedup_cpu:.2f}")
+    return finish(summary, speedup >= SPEEDUP_BAR, bars)
+
+
+def finish(summary: str, ok: bool, bars: str) -> str:
+    """The summary line; with `bars` "check" a failed bar fails the command (exit 1), the summary
+    still the last line (the convention of bench_game, bench_behaviour)."""
+    if bars == "check" and not ok:
+        faults = len(LOG.all())
+        print(summary + (f" faults={faults}" if faults else ""))
+        raise typer.Exit(1)
+    return summary

@@ -160,3 +160,21 @@ def test_compare_gives_no_verdict_on_a_single_run_and_the_summary_no_zero_width_
     data = {"id": "one", "state": "done", "results": results, "summary": summarize([probe_task(0)], results)}
     text = _render(summary_table(data))
     assert "n=1, no interval" in text and "0.907 .. 0.907" not in text
+
+
+def test_bench_batch_a_missed_bar_exits_1_after_the_summary_line(capsys):
+    import typer
+
+    from sim.batch.tasks import load_bench
+
+    bench = load_bench("batch")
+    with pytest.raises(typer.BadParameter):
+        bench.run(bars="strict")  # refused before any game
+    line = "batch serial_s=10.0 ray_s=8.0 speedup=1.25"
+    assert bench.finish(line, True, "check") == line
+    assert bench.finish(line, False, "report") == line
+    with pytest.raises(typer.Exit) as ex:
+        bench.finish(line, False, "check")
+    assert ex.value.exit_code == 1
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith(line)  # the summary is still the last line
+    assert bench.QUICK["bars"] == "report"
