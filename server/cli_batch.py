@@ -111,6 +111,10 @@ def run(batch, *, address, workers) -> None:
     from sim.batch.cluster import ray_session
     from sim.batch.runner import run_batch
 
+    if not batch.pending():  # all finished: no Ray to start
+        typer.echo(f"{batch.path}: nothing to run, all {len(batch.tasks)} task(s) are finished", err=True)
+        show_file(batch.path)
+        return
     EtaColumn = _eta_column()
     console = Console(stderr=True)
     skipped = len(batch.tasks) - len(batch.pending())

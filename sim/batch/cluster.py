@@ -36,7 +36,11 @@ class RayInfo:
 
 
 def default_workers() -> int:
-    return max(1, os.cpu_count() or 1)
+    """The CPUs this process may run on (a container's or taskset's limit, not the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # no affinity call on this OS
+        return max(1, os.cpu_count() or 1)
 
 
 def resolve_address(address: str | None) -> str | None:

@@ -196,3 +196,26 @@ def test_an_address_where_no_ray_listens_fails_fast_with_one_message(tmp_path):
         web.terminate()
         web.wait(10)
     assert not (tmp_path / "out").exists()
+
+
+def test_resume_of_a_finished_batch_has_nothing_to_run_and_starts_no_ray(tmp_path, monkeypatch):
+    import sim.batch.cluster as cluster_mod
+    from sim.batch.tasks import probe_task
+
+    def no_ray(*a, **k):
+        raise AssertionError("Ray started for a finished batch")
+
+    monkeypatch.setattr(cluster_mod, "ray_session", no_ray)
+    done = _saved(tmp_path, "done", "bench", [probe_task(s) for s in (1, 2)], ["ok"] * 2, [{"v": 1}, {"v": 2}])
+    result = CliRunner().invoke(app, ["resume", str(done)])
+    assert result.exit_code == 0, result.output
+    assert "nothing to run, all 2 task(s) are finished" in " ".join(result.output.split())
+
+
+def test_default_workers_are_the_cpus_this_process_may_use(monkeypatch):
+    from sim.batch.cluster import default_workers
+
+    assert default_workers() == len(os.sched_getaffinity(0))
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})  # as under `taskset -c 0` or a 1-CPU container
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    assert default_workers() == 1
