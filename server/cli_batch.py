@@ -111,6 +111,14 @@ def run(batch, *, address, workers) -> None:
     from sim.batch.cluster import ray_session
     from sim.batch.runner import run_batch
 
+    from sim.batch.runner import code_differs, code_version
+
+    if batch.pending() and batch.results:  # a resume: were the kept results made by this code?
+        now = code_version()
+        warning = code_differs(batch.code, now)
+        if warning:
+            typer.echo(f"warning: {batch.path}: {warning}", err=True)
+        batch.code = {**now, "earlier": batch.code} if warning else now
     if not batch.pending():  # all finished: no Ray to start
         typer.echo(f"{batch.path}: nothing to run, all {len(batch.tasks)} task(s) are finished", err=True)
         show_file(batch.path)

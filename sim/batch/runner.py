@@ -129,6 +129,7 @@ class Batch:
     results: dict[str, dict[str, Any]] = field(default_factory=dict)   # task id -> result entry
     running: set[str] = field(default_factory=set)
     running_since: dict[str, float] = field(default_factory=dict)  # task id -> its start (monotonic; for the ETA)
+    code: dict[str, Any] = field(default_factory=dict)  # the code version that ran it (code_version())
 
     @property
     def csv_path(self) -> Path:
@@ -144,7 +145,7 @@ class Batch:
         results = [self.results[t.id] for t in self.tasks if t.id in self.results]
         return {"format": FORMAT, "id": self.id, "kind": self.kind, "created": self.created,
                 "updated": self.updated, "argv": list(self.argv), "address": self.address,
-                "workers": self.workers, "state": self.state, "tasks": [t.to_dict() for t in self.tasks],
+                "workers": self.workers, "state": self.state, "code": dict(self.code), "tasks": [t.to_dict() for t in self.tasks],
                 "results": results,
                 "summary": summarize(self.tasks, results, running=len(self.running & ids))}
 
@@ -173,6 +174,37 @@ def results_csv(data: dict[str, Any]) -> str:
     return buf.getvalue()
 
 
+def code_version(repo: str | Path | None = None) -> dict[str, Any]:
+    """{"commit": git HEAD or None, "dirty": uncommitted changes to tracked files (None: unknown)}:
+    which code a batch's results came from (a resume with other code mixes two versions)."""
+    import subprocess
+
+    cwd = Path(repo) if repo else Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return {"commit": None, "dirty": None}
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                                capture_output=True, text=True, timeout=10)
+        dirty = bool(status.stdout.strip()) if status.returncode == 0 else None
+        return {"commit": head.stdout.strip(), "dirty": dirty}
+    except (OSError, subprocess.SubprocessError):  # no git here (a copied tree)
+        return {"commit": None, "dirty": None}
+
+
+def code_differs(recorded: dict[str, Any], now: dict[str, Any]) -> str | None:
+    """A one-line warning when a batch resumed with other code than it started with, else None."""
+    if not recorded or not recorded.get("commit") or not now.get("commit"):
+        return None
+    if recorded["commit"] != now["commit"]:
+        return (f"the batch was run at commit {recorded['commit'][:12]}, the code is now at {now['commit'][:12]}: "
+                f"its results will mix two code versions")
+    if recorded.get("dirty") or now.get("dirty"):
+        return (f"commit {now['commit'][:12]} with uncommitted changes (then or now): the results may mix two code "
+                f"versions")
+    return None
+
+
 def batch_id(kind: str, name: str | None = None) -> str:
     if name:
         bad = set(name) - set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
@@ -192,7 +224,7 @@ def new_batch(kind: str, tasks: list[Task], *, out_dir: str | Path, name: str | 
     path = Path(out_dir) / f"{bid}.json"
     if path.exists():
         raise ValueError(f"{path} exists already: give another --name, or --resume {path}")
-    return Batch(bid, kind, path, list(tasks), argv=list(argv or []))
+    return Batch(bid, kind, path, list(tasks), argv=list(argv or []), code=code_version())
 
 
 def load_batch(path: str | Path) -> Batch:
@@ -210,7 +242,8 @@ def load_batch(path: str | Path) -> Batch:
     tasks = [Task.from_dict(t) for t in data["tasks"]]
     return Batch(data["id"], data["kind"], p, tasks, argv=data.get("argv", []), created=data["created"],
                  updated=data["updated"], address=data.get("address", "local"), workers=data.get("workers", 1),
-                 state=data.get("state", "running"), results={r["task"]: r for r in data.get("results", [])})
+                 state=data.get("state", "running"), results={r["task"]: r for r in data.get("results", [])},
+                 code=dict(data.get("code") or {}))
 
 
 def extend(batch: Batch, tasks: list[Task]) -> int:

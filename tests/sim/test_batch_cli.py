@@ -219,3 +219,29 @@ def test_default_workers_are_the_cpus_this_process_may_use(monkeypatch):
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})  # as under `taskset -c 0` or a 1-CPU container
     monkeypatch.setattr(os, "cpu_count", lambda: 64)
     assert default_workers() == 1
+
+
+def test_the_batch_records_its_code_version_and_a_resume_with_other_code_warns(tmp_path, monkeypatch):
+    import sim.batch.runner as runner
+    from sim.batch.runner import code_version
+    from sim.batch.tasks import probe_task
+
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    assert code_version()["commit"] == head and isinstance(code_version()["dirty"], bool)
+    assert code_version(tmp_path) == {"commit": None, "dirty": None}  # not a git checkout
+    path = _saved(tmp_path, "old", "bench", [probe_task(s) for s in (1, 2)], ["ok", "failed"], [{"v": 1}, {}])
+    assert json.loads(path.read_text())["code"]["commit"] == head
+    data = json.loads(path.read_text())
+    data["code"] = {"commit": "0" * 40, "dirty": False}
+    path.write_text(json.dumps(data))
+
+    def no_ray(*a, **k):
+        raise ConnectionError("stopped here: the warning came before")
+
+    import sim.batch.cluster as cluster_mod
+
+    monkeypatch.setattr(cluster_mod, "ray_session", no_ray)
+    result = CliRunner().invoke(app, ["resume", str(path)])
+    text = " ".join(result.output.split())
+    assert f"the batch was run at commit 000000000000, the code is now at {head[:12]}" in text, text
+    assert runner.code_differs({"commit": head, "dirty": False}, {"commit": head, "dirty": False}) is None
