@@ -74,10 +74,11 @@ class Task:
     seed: int
     params: dict[str, Any]
     timeout_s: float
+    files: str = ""  # digest of the parameter files the task names, as they were when it was made (files_digest)
 
     @property
     def id(self) -> str:
-        return task_id(self.kind, self.name, self.seed, self.params)
+        return task_id(self.kind, self.name, self.seed, self.params, self.files)
 
     @property
     def label(self) -> str:
@@ -87,27 +88,62 @@ class Task:
         return f"{self.name}[{Path(str(preset)).name}]" if preset else self.name
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "kind": self.kind, "name": self.name, "seed": self.seed,
-                "params": dict(self.params), "timeout_s": self.timeout_s}
+        d = {"id": self.id, "kind": self.kind, "name": self.name, "seed": self.seed,
+             "params": dict(self.params), "timeout_s": self.timeout_s}
+        if self.files:
+            d["files"] = self.files
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "Task":
         if d.get("kind") not in KINDS:
             raise ValueError(f"task {d.get('id')!r}: kind must be one of {', '.join(KINDS)}, got {d.get('kind')!r}")
-        return cls(d["kind"], str(d["name"]), int(d["seed"]), dict(d.get("params") or {}), float(d["timeout_s"]))
+        return cls(d["kind"], str(d["name"]), int(d["seed"]), dict(d.get("params") or {}), float(d["timeout_s"]),
+                   str(d.get("files") or ""))
 
 
-def task_id(kind: str, name: str, seed: int, params: dict[str, Any]) -> str:
-    """Stable: the same kind, name, seed and params give the same id in any process (resume
-    matches tasks by it). The time limit is not part of it."""
-    blob = json.dumps({"kind": kind, "name": name, "seed": int(seed), "params": params}, sort_keys=True,
-                      default=str)
+def task_id(kind: str, name: str, seed: int, params: dict[str, Any], files: str = "") -> str:
+    """Stable: the same kind, name, seed, params and parameter files' contents give the same id in
+    any process (resume matches tasks by it). The time limit is not part of it."""
+    spec: dict[str, Any] = {"kind": kind, "name": name, "seed": int(seed), "params": params}
+    if files:  # (without files: the ids of batch files written before files were hashed)
+        spec["files"] = files
+    blob = json.dumps(spec, sort_keys=True, default=str)
     digest = hashlib.sha1(blob.encode()).hexdigest()[:6]
     head = kind if kind == name or kind == "game" else f"{kind}-{name}"
     return f"{head}-s{int(seed)}-{digest}"
 
 
 # ---------------------------------------------------------------------------------------- building
+def param_files(kind: str, name: str, params: dict[str, Any]) -> list[Path]:
+    """The parameter files a task reads besides the repository's code: a game's opponent
+    parameters (params:<file or folder>), a bench walk run's walk preset."""
+    out: list[Path] = []
+    opponent = params.get("opponent")
+    if kind == "game" and isinstance(opponent, str) and opponent.startswith("params:"):
+        p = Path(opponent[len("params:"):])
+        out.extend(sorted(p.glob("*.toml")) if p.is_dir() else [p])
+    if kind == "bench" and name == "walk" and isinstance(params.get("params"), str):
+        out.append(WALK_DIR / f"{params['params']}.toml")  # a preset name, or a path without .toml
+    return out
+
+
+def files_digest(files: list[Path]) -> str:
+    """A short hash of the files' contents (and names): an edited preset makes a new task id, so
+    its runs are not matched to the old file's results. "" when there are none."""
+    if not files:
+        return ""
+    h = hashlib.sha1()
+    for f in files:
+        h.update(f.name.encode() + b"\0")
+        try:
+            h.update(f.read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+        h.update(b"\0")
+    return h.hexdigest()[:8]
+
+
 def game_task(seed: int, *, minutes: float = 10.0, halves: int = 2, perception: str = "oracle",
               opponent: str = "ours", ready_s: float = 45.0, break_s: float = 10.0, scene: str = "game",
               max_s: float | None = None, timeout_s: float | None = None) -> Task:
@@ -120,7 +156,7 @@ def game_task(seed: int, *, minutes: float = 10.0, halves: int = 2, perception: 
         sim_s = min(sim_s, max_s)
     if timeout_s is None:
         timeout_s = GAME_TIMEOUT_BASE_S + GAME_TIMEOUT_PER_SIM_S * sim_s * (4.0 if perception == "vision" else 1.0)
-    return Task("game", "game", int(seed), params, float(timeout_s))
+    return Task("game", "game", int(seed), params, float(timeout_s), files_digest(param_files("game", "game", params)))
 
 
 def scenario_task(name: str, seed: int, timeout_s: float | None = None) -> Task:
@@ -143,7 +179,8 @@ def bench_task(name: str, seed: int | None = None, options: dict[str, Any] | Non
         if seed is None:
             seed = int(options.get("seed", sig.parameters["seed"].default))
         options["seed"] = int(seed)
-    return Task("bench", name, int(seed or 0), options, float(timeout_s or BENCH_TIMEOUT_S))
+    return Task("bench", name, int(seed or 0), options, float(timeout_s or BENCH_TIMEOUT_S),
+                files_digest(param_files("bench", name, options)))
 
 
 def walk_params_option(path: str | Path) -> str:

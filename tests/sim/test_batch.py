@@ -136,3 +136,23 @@ def test_a_second_ctrl_c_during_the_final_save_still_leaves_the_file_interrupted
         run_batch(batch, ray2, workers=2, on_update=first_sigint)
     assert json.loads(batch.path.read_text())["state"] == "interrupted"
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back afterwards
+
+
+def test_task_ids_follow_the_contents_of_the_parameter_files_they_name(tmp_path):
+    from sim.batch.tasks import Task, bench_task
+
+    preset = tmp_path / "mine.toml"
+    preset.write_text("# a walk preset\n")
+    first = bench_task("walk", None, {"params": str(preset.with_suffix(""))})
+    assert first.id == bench_task("walk", None, {"params": str(preset.with_suffix(""))}).id
+    preset.write_text("# a walk preset, edited\n")
+    edited = bench_task("walk", None, {"params": str(preset.with_suffix(""))})
+    assert edited.id != first.id and edited.params == first.params  # same option, other contents
+    assert Task.from_dict(first.to_dict()).id == first.id             # the id a file recorded stays
+    team = tmp_path / "team"
+    team.mkdir()
+    (team / "player.toml").write_text("a = 1\n")
+    g = game_task(1, opponent=f"params:{team}")
+    (team / "player.toml").write_text("a = 2\n")
+    assert game_task(1, opponent=f"params:{team}").id != g.id
+    assert game_task(1).to_dict().get("files") is None and game_task(1).id == game_task(1).id
