@@ -105,40 +105,56 @@ def _launch(kind: str, tasks: list, *, address, workers, out, name, resume) -> N
 def run(batch, *, address, workers) -> None:
     """Run the batch with a live progress bar; the summary table at the end."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from rich.markup import escape
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from sim.batch.cluster import ray_session
     from sim.batch.runner import run_batch
 
+    from sim.batch.runner import code_differs, code_version
+
+    if batch.pending() and batch.results:  # a resume: were the kept results made by this code?
+        now = code_version()
+        warning = code_differs(batch.code, now)
+        if warning:
+            typer.echo(f"warning: {batch.path}: {warning}", err=True)
+        batch.code = {**now, "earlier": batch.code} if warning else now
+    if not batch.pending():  # all finished: no Ray to start
+        typer.echo(f"{batch.path}: nothing to run, all {len(batch.tasks)} task(s) are finished", err=True)
+        show_file(batch.path)
+        return
+    EtaColumn = _eta_column()
     console = Console(stderr=True)
     skipped = len(batch.tasks) - len(batch.pending())
     if skipped:
-        console.print(f"resuming {batch.path}: {skipped} finished task(s) kept, {len(batch.pending())} to run")
+        console.print(f"resuming {escape(str(batch.path))}: {skipped} finished task(s) kept, {len(batch.pending())} to run")
     try:
         session = ray_session(address, workers)
         info = session.__enter__()
     except (ConnectionError, ValueError) as err:
         fail(str(err))
-    console.print(f"batch {batch.id}: {len(batch.pending())} task(s) on {info.address} "
-                  f"({min(workers or info.workers, info.workers)} at once) -> {batch.path}")
+    console.print(f"batch {escape(batch.id)}: {len(batch.pending())} task(s) on {escape(str(info.address))} "
+                  f"({min(workers or info.workers, info.workers)} at once) -> {escape(str(batch.path))}")
     interrupted = False
     try:
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TextColumn("running {task.fields[running]}  failed {task.fields[failed]}"),
-                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console) as bar:
-            pid = bar.add_task(batch.id, total=len(batch.tasks), completed=skipped, running=0, failed=0)
+                      TimeElapsedColumn(), EtaColumn(), console=console) as bar:
+            pid = bar.add_task(escape(batch.id), total=len(batch.tasks), completed=skipped, running=0, failed=0,
+                               eta=None)
 
             def update(b, entry) -> None:
                 failed = sum(1 for r in b.results.values() if r.get("status") != "ok")
-                bar.update(pid, completed=len(b.results), running=len(b.running), failed=failed)
+                bar.update(pid, completed=len(b.results), running=len(b.running), failed=failed, eta=eta_inputs(b))
                 if entry is not None and entry["status"] != "ok":
-                    bar.console.print(f"[red]{entry['status']}[/red] {entry['task']} after {entry['attempts']} "
-                                      f"attempt(s): {entry['error']}")
+                    bar.console.print(failure_line(entry))
 
             run_batch(batch, info, workers=workers, on_update=update)
     except KeyboardInterrupt:
         interrupted = True
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the file says "interrupted"; let Ray shut down and the table print
     finally:
         session.__exit__(None, None, None)
     show_file(batch.path)
@@ -149,8 +165,56 @@ def run(batch, *, address, workers) -> None:
         raise typer.Exit(1)
 
 
+def eta_inputs(batch) -> dict:
+    """What the ETA column needs of the batch now: the wall times of this run's finished tasks, the
+    tasks still queued, the running ones' start times, the workers."""
+    ids = {t.id for t in batch.tasks}
+    walls = [r["wall_s"] for r in batch.results.values() if r.get("task") in ids and isinstance(r.get("wall_s"), (int, float))
+             and r.get("status") == "ok"]
+    since = [batch.running_since[i] for i in batch.running if i in batch.running_since]
+    queued = max(0, len(batch.pending()) - len(batch.running))
+    return {"walls": walls, "queued": queued, "since": since, "workers": batch.workers}
+
+
+def _eta_column():
+    from rich.progress import ProgressColumn
+    from rich.text import Text
+
+    class EtaColumn(ProgressColumn):
+        """ETA from the finished tasks' mean wall time (sim.batch.results.eta_s), live between updates."""
+        max_refresh = 1.0
+
+        def render(self, task) -> Text:
+            import time
+
+            from sim.batch.results import eta_s
+
+            x = task.fields.get("eta")
+            if not x:
+                return Text("ETA -:--:--", style="progress.remaining")
+            now = time.monotonic()
+            left = eta_s(x["walls"], x["queued"], [now - s for s in x["since"]], x["workers"])
+            if left is None:
+                return Text("ETA -:--:--", style="progress.remaining")
+            m, sec = divmod(int(round(left)), 60)
+            h, m = divmod(m, 60)
+            return Text(f"ETA {h}:{m:02d}:{sec:02d}", style="progress.remaining")
+
+    return EtaColumn
+
+
+def failure_line(entry: dict) -> str:
+    """The live line of a task that failed: its id and error are text, never rich markup (an
+    error holding "[/x]" would raise MarkupError inside the progress callback)."""
+    from rich.markup import escape
+
+    return (f"[red]{escape(str(entry['status']))}[/red] {escape(str(entry['task']))} after "
+            f"{entry.get('attempts')} attempt(s): {escape(str(entry.get('error')))}")
+
+
 def show_file(path) -> None:
     from rich.console import Console
+    from rich.markup import escape
 
     from sim.batch.results import failures_table, summary_table
 
@@ -160,7 +224,7 @@ def show_file(path) -> None:
     bad = failures_table(data)
     if bad is not None:
         console.print(bad)
-    console.print(f"results: {path} and {Path(path).with_suffix('.csv')}")
+    console.print(f"results: {escape(str(path))} and {escape(str(Path(path).with_suffix('.csv')))}")
 
 
 # -------------------------------------------------------------------------------------- commands
@@ -332,7 +396,7 @@ def compare_cmd(
     """Did the change help? Per metric B − A with its 95 % interval (Welch; Newcombe for rates)."""
     from rich.console import Console
 
-    from sim.batch.results import compare, compare_table
+    from sim.batch.results import COMPARE_FORMAT, compare, compare_table, comparability, side
     from sim.batch.runner import load_batch
 
     data = []
@@ -342,12 +406,24 @@ def compare_cmd(
         except ValueError as err:
             fail(str(err))
         data.append(json.loads(Path(p).read_text()))
+    refuse, warnings = comparability(data[0], data[1])
+    if refuse:
+        fail(f"{a} and {b}: {refuse}")
     rows = compare(data[0], data[1])
     if not rows:
         fail(f"{a} and {b} have no metric in common with an ok result")
-    Console().print(compare_table(rows, data[0]["id"], data[1]["id"]))
+    for w in warnings:
+        typer.echo(f"warning: {w}", err=True)
+    sides = {"a": side(data[0], a), "b": side(data[1], b)}
+    console = Console()
+    console.print(compare_table(rows, data[0]["id"], data[1]["id"]))
+    for key in ("a", "b"):
+        s = sides[key]
+        typer.echo(f"{key.upper()} {s['path']}: {s['ok']} ok, {s['failed']} failed, {s['timeouts']} timeout(s) of "
+                   f"{s['tasks']} task(s)")
     if json_path:
         from runtime.config import write_atomic
 
-        write_atomic(json_path, json.dumps(rows, indent=1, default=float) + "\n", keep_backup=False)
+        out = {"format": COMPARE_FORMAT, "a": sides["a"], "b": sides["b"], "warnings": warnings, "rows": rows}
+        write_atomic(json_path, json.dumps(out, indent=1, default=float) + "\n", keep_backup=False)
         typer.echo(f"comparison: {json_path}")

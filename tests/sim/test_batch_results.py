@@ -101,3 +101,80 @@ def test_summary_line_parser():
     assert summary_metrics(line) == {"fwd": 0.213, "side": 0.1, "turn": 30.5, "falls_random": 0.0, "kicks_ok": 0.85}
     assert summary_metrics("batch serial_s=10.5 ray_s=6.1 speedup=1.72,") == \
         {"serial_s": 10.5, "ray_s": 6.1, "speedup": 1.72}
+
+
+def _render(renderable) -> str:
+    from rich.console import Console
+
+    console = Console(record=True, width=200)
+    console.print(renderable)
+    return console.export_text()
+
+
+def test_tables_show_brackets_as_text_not_markup():
+    from server.cli_batch import failure_line
+    from sim.batch.results import compare_table, failures_table, summary_table
+
+    from sim.batch.tasks import Task
+
+    tasks = [Task("bench", "walk", 1, {"params": "configs/walk/default"}, 60.0),
+             Task("bench", "walk", 1, {"params": "configs/walk/fast"}, 60.0)]
+    results = [{"task": tasks[0].id, "status": "ok", "metrics": {"fwd": 0.2}},
+               {"task": tasks[1].id, "status": "failed", "error": "ValueError: bad [bold]x[/bold] [/oops]",
+                "attempts": 2, "metrics": {}}]
+    data = {"id": "b[1]", "state": "done", "results": results, "summary": summarize(tasks, results)}
+    text = _render(summary_table(data))
+    assert "walk[default].fwd" in text and "[fast]" not in text.split("walk[default]")[0] and "b[1]" in text
+    text = _render(failures_table(data))
+    assert "bad [bold]x[/bold] [/oops]" in text
+    assert "[/oops]" in _render(failure_line(results[1]))
+    assert "m[x]" in _render(compare_table([{**compare(_batch([{"fwd": 1}, {"fwd": 2}]),
+                                                          _batch([{"fwd": 1}, {"fwd": 3}]))[0], "metric": "m[x]"}],
+                                           "a[/b]", "c"))
+
+
+def test_eta_from_the_finished_tasks_wall_times():
+    from sim.batch.results import eta_s
+
+    assert eta_s([], 5, [], 2) is None                       # nothing finished: nothing to go by
+    assert eta_s([100.0], 0, [], 2) == 0.0                   # all done
+    # 120 s tasks (far longer than rich's 30 s window): 4 queued + 2 running 20 s and 150 s on 2 workers
+    assert eta_s([100.0, 140.0], 4, [20.0, 150.0], 2) == pytest.approx((4 * 120 + 100 + 0) / 2)
+    # one task left on a 4-worker cluster: one worker is busy, not four
+    assert eta_s([60.0], 0, [10.0], 4) == pytest.approx(50.0)
+    assert eta_s([60.0], 3, [], 8) == pytest.approx(60.0)
+
+
+def test_compare_gives_no_verdict_on_a_single_run_and_the_summary_no_zero_width_interval():
+    from sim.batch.results import compare_table, summary_table
+
+    a = _batch([{"falls": 3.0, "win": 1}])                                     # one game
+    b = _batch([{"falls": f, "win": w} for f, w in [(0.0, 0), (0.1, 1), (0.2, 0), (0.1, 1)]])
+    rows = {r["metric"]: r for r in compare(a, b)}
+    assert rows["falls"]["verdict"] == "too few runs" and rows["falls"]["ci95_low"] is None
+    assert rows["falls"]["diff"] == pytest.approx(-2.9)
+    assert rows["win"]["method"] == "newcombe" and rows["win"]["note"] == "n=1/4"
+    text = _render(compare_table(list(rows.values()), "a", "b"))
+    assert "too few runs" in text and "n=1/4" in text and "∞" not in text
+    results = [{"task": "t0", "status": "ok", "metrics": {"rtf": 0.907}}]
+    data = {"id": "one", "state": "done", "results": results, "summary": summarize([probe_task(0)], results)}
+    text = _render(summary_table(data))
+    assert "n=1, no interval" in text and "0.907 .. 0.907" not in text
+
+
+def test_bench_batch_a_missed_bar_exits_1_after_the_summary_line(capsys):
+    import typer
+
+    from sim.batch.tasks import load_bench
+
+    bench = load_bench("batch")
+    with pytest.raises(typer.BadParameter):
+        bench.run(bars="strict")  # refused before any game
+    line = "batch serial_s=10.0 ray_s=8.0 speedup=1.25"
+    assert bench.finish(line, True, "check") == line
+    assert bench.finish(line, False, "report") == line
+    with pytest.raises(typer.Exit) as ex:
+        bench.finish(line, False, "check")
+    assert ex.value.exit_code == 1
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith(line)  # the summary is still the last line
+    assert bench.QUICK["bars"] == "report"
