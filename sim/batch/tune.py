@@ -22,7 +22,9 @@ others run spread out.
 
 Walk measurements are the walk bench's (tests/bench/bench_walk.py: run_pattern, run_random,
 tracking); behaviour measurements are seeded short games (sim.game.Game) of our team with the
-trial's parameters against a fixed opponent, every trial on the same seeds.
+trial's parameters against a fixed opponent, every trial on the same seeds. Two rates over a trial's
+games: `points_rate` (win 1, draw 1/2, loss 0; the default objective: a draw against a defence is
+progress) and `win_rate` (games won / games played, as `touchline batch` reports it).
 
 Files in `out` (default batches/, the format in /work/batch-formats.md "Study"):
     <id>.db          Optuna's SQLite storage; the study's settings are in its user attributes,
@@ -31,7 +33,10 @@ Files in `out` (default batches/, the format in /work/batch-formats.md "Study"):
     <id>.html        the report: objective over trials with the best so far, parameter importances
 and the best parameters as a preset: configs/walk/<name>.toml (a walk preset the walk tuner lists
 and loads) or configs/behaviour/<name>/player.toml (for `--opponent params:configs/behaviour/<name>`
-and `touchline game`), never over an existing one without `force`.
+and `touchline game`), never over an existing one without `force`; nothing when the best trial is the start
+itself (nothing beat it). The preset goes to the repository's configs even when `out` is elsewhere
+(the walk tuner lists it there); its full path is printed. The HTML report and the JSON are
+rewritten (atomically) after every finished trial.
 
 This is sim code, not robot software: it reads and writes no blackboard table.
 """
@@ -83,7 +88,8 @@ WALK_METRICS = {
     "stuck": "times the random-command robot had to be put back on its feet by hand",
 }
 BEHAVIOUR_METRICS = {
-    "win_rate": "mean over the games of win 1, draw 0.5, loss 0 (our team is blue)",
+    "points_rate": "mean over the games of win 1, draw 0.5, loss 0 (our team is blue)",
+    "win_rate": "games won / games played, as `touchline batch` counts it (a draw is not a win)",
     "goal_diff": "mean goals for minus goals against per game",
     "goals_for": "mean goals scored per game",
     "goals_against": "mean goals conceded per game",
@@ -191,7 +197,7 @@ def parse_objective(text: str, target: str) -> Objective:
     where = f"objective {text!r}"
     if not isinstance(text, str) or not text.strip():
         raise TuneError(f"the objective is empty: give a {target} metric to maximise (e.g. "
-                        f"{'fwd' if target == 'walk' else 'win_rate'}) or minimise (min:NAME or -NAME), then "
+                        f"{'fwd' if target == 'walk' else 'points_rate'}) or minimise (min:NAME or -NAME), then "
                         f"constraints after commas; metrics: {known}")
     terms = [t.strip() for t in text.split(",")]
     for k, t in enumerate(terms, 1):
@@ -412,7 +418,7 @@ def behaviour_game_task(player_data: dict, opponent: str, seed: int, minutes: fl
         g.close()
     ours, theirs = r["score"]["blue"], r["score"]["red"]
     teams = r["stats"]["teams"]
-    metrics = {"win": 1.0 if ours > theirs else 0.5 if ours == theirs else 0.0,
+    metrics = {"win": 1.0 if ours > theirs else 0.0, "points": 1.0 if ours > theirs else 0.5 if ours == theirs else 0.0,
                "goals_for": float(ours), "goals_against": float(theirs),
                "shots": float(teams["blue"]["shots_on_goal"]), "falls": float(teams["blue"]["falls"]),
                "touches": float(teams["blue"]["touches"])}
@@ -424,7 +430,7 @@ def behaviour_aggregate(games: list[dict]) -> dict[str, float]:
     """The behaviour metrics over the games played so far."""
     n = len(games)
     mean = lambda k: sum(g[k] for g in games) / n  # noqa: E731
-    return {"win_rate": mean("win"), "goal_diff": mean("goals_for") - mean("goals_against"),
+    return {"points_rate": mean("points"), "win_rate": mean("win"), "goal_diff": mean("goals_for") - mean("goals_against"),
             "goals_for": mean("goals_for"), "goals_against": mean("goals_against"), "shots": mean("shots"),
             "falls": mean("falls"), "touches": mean("touches")}
 
@@ -497,6 +503,16 @@ def _load_start(target: str, start: str | Path | None) -> tuple[Path, dict]:
         raise TuneError(f"--start: {err}") from None
 
 
+def resume_command(target: str, sid: str, out: str | Path | None) -> str:
+    """The command that continues a study: --out (absolute, so it works from any folder) unless the default."""
+    import shlex
+
+    cmd = f"touchline tune {target} --resume {sid}"
+    if out is not None and Path(out).resolve() != DEFAULT_OUT.resolve():
+        cmd += f" --out {shlex.quote(str(Path(out).resolve()))}"
+    return cmd
+
+
 def preset_path(target: str, name: str, presets_dir: str | Path | None) -> Path:
     if not NAME_RE.match(name or ""):
         raise TuneError(f"bad preset name {name!r}: use 1-64 letters, digits, '_' or '-' (no .toml, no folders)")
@@ -508,7 +524,7 @@ def preset_path(target: str, name: str, presets_dir: str | Path | None) -> Path:
 class TuneStudy:
     """An Optuna study in `<out>/<id>.db` with its settings; `run()` runs its remaining trials on Ray."""
 
-    def __init__(self, settings: Settings, out: Path, log: Callable[[str], None] = print):
+    def __init__(self, settings: Settings, out: Path, log: Callable[[str], None] = print, sampler_seed: int | None = None):
         import optuna
 
         self.s = settings
@@ -520,7 +536,9 @@ class TuneStudy:
         self.start_path, self.start_data = _load_start(settings.target, settings.start)
         self.storage = f"sqlite:///{self.db_path}"
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        sampler = optuna.samplers.TPESampler(seed=settings.seed, constant_liar=True,
+        # a resumed study passes seed + trials so far: the same seed would repeat the random start-up trials
+        self.sampler_seed = settings.seed if sampler_seed is None else sampler_seed
+        sampler = optuna.samplers.TPESampler(seed=self.sampler_seed, constant_liar=True,
                                              n_startup_trials=max(4, min(10, settings.n_trials // 3)))
         pruner = (optuna.pruners.MedianPruner(n_startup_trials=settings.prune_startup, n_warmup_steps=0)
                   if settings.prune else optuna.pruners.NopPruner())
@@ -546,14 +564,20 @@ class TuneStudy:
         return self.out / f"{self.s.id}.html"
 
     @classmethod
-    def create(cls, target: str, objective: str, n_trials: int, *, start: str | Path | None = None,
+    def create(cls, *args, **kw) -> "TuneStudy":
+        """A new study (TuneError for bad input, before anything is written or run)."""
+        return cls.prepare(*args, **kw)()
+
+    @classmethod
+    def prepare(cls, target: str, objective: str, n_trials: int, *, start: str | Path | None = None,
                params: str | list[str] | None = None, name: str | None = None, out: str | Path | None = None,
                seed: int = 0, stages: list[WalkStage] | None = None, games_per_trial: int = 3,
                minutes: float = 1.0, ready_s: float = 10.0, opponent: str = "static", preset: str | None = None,
                presets_dir: str | Path | None = None, force: bool = False, prune: bool = True,
                prune_startup: int | None = None, argv: list[str] | None = None, around: float | None = None,
-               log: Callable[[str], None] = print) -> "TuneStudy":
-        """A new study (TuneError for bad input, before anything is written or run)."""
+               log: Callable[[str], None] = print) -> Callable[[], "TuneStudy"]:
+        """Check the input of a new study (TuneError) and write nothing: the function returned creates
+        its files, called once Ray is connected (a bad --address leaves no study behind)."""
         if target not in TARGETS:
             raise TuneError(f"target must be walk or behaviour, got {target!r}")
         parse_objective(objective, target)
@@ -566,8 +590,8 @@ class TuneStudy:
             raise TuneError(f"--name {sid!r}: use 1-64 letters, digits, '_' or '-'")
         out = Path(out) if out else DEFAULT_OUT
         if (out / f"{sid}.db").exists():
-            raise TuneError(f"study {sid!r} exists in {out} ({sid}.db): resume it with --resume {sid}, "
-                            f"or choose another --name")
+            raise TuneError(f"study {sid!r} exists in {out} ({sid}.db): resume it with "
+                            f"`{resume_command(target, sid, out)}`, or choose another --name")
         preset = preset or f"tuned-{sid}"
         dest = preset_path(target, preset, presets_dir)
         if dest.exists() and not force:
@@ -599,18 +623,26 @@ class TuneStudy:
             presets_dir=str(presets_dir or ""), force=force, prune=prune,
             prune_startup=prune_startup if prune_startup is not None else max(2, min(5, n_trials // 4)),
             created=_now(), argv=list(argv or sys.argv))
-        out.mkdir(parents=True, exist_ok=True)
-        study = cls(settings, out, log)
-        study.study.set_user_attr("touchline", asdict(settings))
-        # trial 0: the start file's values, so the search is measured against where it began
-        study.study.enqueue_trial({p.name: _get(start_data, p.key) for p in space},
-                                  user_attrs={"start": True})
-        study.write_json()
-        return study
+
+        def open_() -> "TuneStudy":
+            out.mkdir(parents=True, exist_ok=True)
+            study = cls(settings, out, log)
+            study.study.set_user_attr("touchline", asdict(settings))
+            # trial 0: the start file's values, so the search is measured against where it began
+            study.study.enqueue_trial({p.name: _get(start_data, p.key) for p in space},
+                                      user_attrs={"start": True})
+            study.write_json()
+            return study
+        return open_
 
     @classmethod
-    def resume(cls, sid: str, out: str | Path | None = None, n_trials: int | None = None,
-               target: str | None = None, log: Callable[[str], None] = print) -> "TuneStudy":
+    def resume(cls, *args, **kw) -> "TuneStudy":
+        return cls.prepare_resume(*args, **kw)()
+
+    @classmethod
+    def prepare_resume(cls, sid: str, out: str | Path | None = None, n_trials: int | None = None,
+                       target: str | None = None, log: Callable[[str], None] = print) -> Callable[[], "TuneStudy"]:
+        """Check that the study can be resumed (TuneError); the function returned opens it."""
         import optuna
 
         out = Path(out) if out else DEFAULT_OUT
@@ -620,15 +652,24 @@ class TuneStudy:
             raise TuneError(f"--resume {sid}: no study {db} (studies in {out}: {', '.join(known) or 'none'})")
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         try:
-            attrs = optuna.load_study(study_name=sid, storage=f"sqlite:///{db}").user_attrs
+            old = optuna.load_study(study_name=sid, storage=f"sqlite:///{db}")
+            attrs, n_before = old.user_attrs, len(old.get_trials(deepcopy=False))
         except KeyError:
             raise TuneError(f"--resume {sid}: {db} holds no study named {sid!r}") from None
         settings = Settings(**attrs["touchline"])
         if target is not None and target != settings.target:
             raise TuneError(f"--resume {sid}: it is a {settings.target} study, not {target}")
         if n_trials is not None:
+            if n_trials < 1:
+                raise TuneError(f"--trials must be at least 1, got {n_trials}")
             settings.n_trials = n_trials
-        study = cls(settings, out, log)
+        return lambda: cls._reopen(settings, out, log, n_before)
+
+    @classmethod
+    def _reopen(cls, settings: Settings, out: Path, log: Callable[[str], None], n_before: int) -> "TuneStudy":
+        import optuna
+
+        study = cls(settings, out, log, sampler_seed=settings.seed + n_before)
         study.study.set_user_attr("touchline", asdict(settings))
         # trials that were running when the last run stopped: failed, and their parameters asked again
         for t in study.study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
@@ -715,17 +756,15 @@ class TuneStudy:
                         pending[nxt] = number
                     else:
                         del self.running[number]
+                        self._report_safely()
                     self.write_json()
         except KeyboardInterrupt:
             self.state = "interrupted"
             for ref in pending:
                 ray.cancel(ref, force=True)
-            try:
-                self.write_report()  # what was finished so far
-            except Exception as err:  # noqa: BLE001 - an interrupt must still leave the JSON
-                self.log(f"report not written: {err}")
+            self._report_safely()  # what was finished so far
             self.write_json()
-            self.log(f"interrupted: resume with `touchline tune {self.s.target} --resume {self.s.id}`")
+            self.log(f"interrupted: resume with `{resume_command(self.s.target, self.s.id, self.out)}`")
             raise
         self.state = "done"
         self.save_best()
@@ -733,6 +772,13 @@ class TuneStudy:
         self.write_json()
         self.log(f"study {self.s.id}: {self._finished()} trials in {time.perf_counter() - t_start:.0f} s wall")
         return self.to_json()
+
+    def _report_safely(self) -> None:
+        """The HTML report so far (after every finished trial): a report that fails must not stop the study."""
+        try:
+            self.write_report()
+        except Exception as err:  # noqa: BLE001
+            self.log(f"report not written: {err}")
 
     def _stage_done(self, ray, info: dict, ref):
         """Record a finished stage: report, then the next stage's ref, or None when the trial is over."""
@@ -845,6 +891,9 @@ class TuneStudy:
         if not best["feasible"]:
             self.log(f"no trial met the constraints of {self.s.objective!r}: no preset saved")
             return None
+        if self.study.trials[best["number"]].user_attrs.get("start"):  # the start itself: nothing was tuned
+            self.log(f"no trial beat the start preset (value {best['value']:.4g}); nothing saved")
+            return None
         dest = preset_path(self.s.target, self.s.preset, self.s.presets_dir or None)
         if dest.exists() and not self.s.force:
             self.log(f"preset {_rel(dest)} exists (made since the study started?): not replaced; "
@@ -869,7 +918,7 @@ class TuneStudy:
         validate_data(self.model, __import__("tomllib").loads(text), str(dest))  # what is written loads
         write_atomic(dest, text, keep_backup=False)
         self.preset = _rel(dest)
-        self.log(f"best (trial {best['number']}, {best['value']:.4g}) saved as {self.preset}")
+        self.log(f"best (trial {best['number']}, {best['value']:.4g}) saved as {dest.resolve()}")
         return dest
 
     def write_report(self) -> None:

@@ -16,12 +16,30 @@ import tomlkit
 from typer.testing import CliRunner
 
 from runtime.motion.walk_params import DEFAULT_WALK_CONFIG, load_walk_params
-from sim.batch.tune import (TuneError, TuneStudy, WalkStage, parse_objective, parse_space, parse_stages,
+from sim.batch.tune import (REPO, TuneError, TuneStudy, WalkStage, parse_objective, parse_space, parse_stages,
                             preset_path)
 
 SPACE = "velLimitXFwd=0.02:0.3,tStep=0.28:0.4"
 STAGES = [WalkStage(1.5, 2.0), WalkStage(3.0, 4.0)]  # short stage 1, longer stage 2 (seconds)
 SLOW_FWD = 0.03
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _no_new_files_in_configs():
+    """The tests save their presets in tmp folders: the repository's configs/ must not change."""
+    yield from configs_unchanged()
+
+
+def configs_unchanged():
+    import subprocess
+
+    def status() -> str:
+        return subprocess.run(["git", "status", "--porcelain", "--untracked-files=all", "configs/"], cwd=REPO,
+                              capture_output=True, text=True, check=True).stdout
+
+    before = status()
+    yield
+    assert status() == before, f"tune tests wrote into configs/:\n{status()}"
 
 
 def _slow_preset(folder: Path) -> Path:
@@ -126,7 +144,7 @@ def test_existing_preset_needs_force(walk_study, tmp_path):
     with pytest.raises(TuneError, match="exists: choose another --preset, or --force"):
         TuneStudy.create("walk", "fwd", 2, name="again", **kw)
     TuneStudy.create("walk", "fwd", 2, name="again", force=True, **kw)  # no error with force
-    with pytest.raises(TuneError, match="resume it with --resume again"):
+    with pytest.raises(TuneError, match=f"resume it with `touchline tune walk --resume again --out {tmp_path}`"):
         TuneStudy.create("walk", "fwd", 2, name="again", force=True, **kw)
 
 
@@ -288,3 +306,143 @@ def test_resume_fails_and_asks_again_the_trials_an_interrupted_run_left_running(
     assert again._finished() == 0  # the interrupted trial does not count towards --trials
     assert [(t["state"], t["error"]) for t in again.trials_json()] == [
         ("fail", "interrupted: its parameters are asked again")]
+
+
+# ---------------------------------------------------------------- review fixes (issue 19 review)
+def _cli(args):
+    from server.cli import _register, app
+
+    _register(["touchline", "tune"])
+    return CliRunner().invoke(app, ["tune", *args])
+
+
+@pytest.mark.parametrize("address, message", [
+    ("bogus", "error: Ray address 'bogus': write host:port"),
+    ("127.0.0.1:1", "error: cannot reach the Ray cluster at '127.0.0.1:1'"),
+])
+def test_cli_bad_address_exits_2_and_writes_nothing(tmp_path, address, message):
+    r = _cli(["walk", "--address", address, "--trials", "1", "--name", "x", "--out", str(tmp_path / "b"),
+              "--presets-dir", str(tmp_path / "p")])
+    assert r.exit_code == 2, r.output
+    assert r.output.startswith(message) and len(r.output.strip().splitlines()) == 1, r.output
+    assert not (tmp_path / "b").exists() and not (tmp_path / "p").exists(), "a study that never ran left files"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["walk", "--trials", "0"], "error: --trials must be at least 1, got 0"),
+    (["walk", "--workers", "0"], "error: --workers must be at least 1, got 0"),
+    (["behaviour", "--games-per-trial", "0"], "error: --games-per-trial must be at least 1, got 0"),
+])
+def test_cli_bad_counts_get_one_line(tmp_path, args, message):
+    r = _cli([*args, "--out", str(tmp_path), "--presets-dir", str(tmp_path)])
+    assert r.exit_code == 2 and r.output.strip() == message, r.output
+    assert not list(tmp_path.iterdir())
+
+
+def test_cli_resume_with_zero_trials_gets_one_line(tmp_path):
+    TuneStudy.create("walk", "fwd", 2, start=_slow_preset(tmp_path), params=SPACE, name="z", out=tmp_path / "b",
+                     stages=STAGES, presets_dir=tmp_path, log=lambda s: None)
+    r = _cli(["walk", "--resume", "z", "--trials", "0", "--out", str(tmp_path / "b")])
+    assert r.exit_code == 2 and r.output.strip() == "error: --trials must be at least 1, got 0", r.output
+
+
+def test_resumed_study_does_not_repeat_the_random_start_up_trials(tmp_path):
+    """Stopped after trial 0 with trials 1 and 2 running: the resumed run asks 1 and 2 again (enqueued),
+    and its own samples (TPE's random start-up) must not be copies of them, as a sampler with the
+    same seed would make them."""
+    study = TuneStudy.create("walk", "fwd", 8, start=_slow_preset(tmp_path), params=SPACE, name="r",
+                             out=tmp_path / "b", seed=3, stages=STAGES, presets_dir=tmp_path, log=lambda s: None)
+    t0 = study.study.ask()
+    study._trial_data(t0)
+    study.study.tell(t0, 0.01)
+    running = [study.study.ask() for _ in range(2)]
+    for t in running:
+        study._trial_data(t)
+    earlier = [dict(t.params) for t in running]
+    again = TuneStudy.resume("r", tmp_path / "b", log=lambda s: None)
+    asked = [again.study.ask() for _ in range(4)]
+    for t in asked:
+        again._trial_data(t)
+    assert [t.params for t in asked[:2]] == earlier  # the interrupted ones, asked again
+    new = [t.params for t in asked[2:]]
+    for p in new:
+        assert p not in earlier, f"the resumed study sampled an earlier trial's parameters again: {p}"
+        assert p != t0.params
+
+
+def _told(study, value, start=False):
+    t = study.study.ask()
+    study._trial_data(t)
+    t.set_user_attr("feasible", True)
+    t.set_user_attr("metrics", {"fwd": value})
+    study.study.tell(t, value)
+    return t
+
+
+def test_nothing_saved_when_no_trial_beats_the_start(tmp_path):
+    log: list[str] = []
+    presets = tmp_path / "presets"
+    study = TuneStudy.create("walk", "fwd", 3, start=_slow_preset(tmp_path), params=SPACE, name="flat",
+                             out=tmp_path / "b", stages=STAGES, presets_dir=presets, log=log.append)
+    _told(study, 0.05)  # trial 0: the start
+    _told(study, 0.02)
+    assert study.best()["number"] == 0
+    assert study.save_best() is None
+    assert log[-1] == "no trial beat the start preset (value 0.05); nothing saved"
+    assert not presets.exists() or not list(presets.rglob("*.toml"))
+    _told(study, 0.2)  # now one beats it: saved, and the full path printed
+    dest = study.save_best()
+    assert dest == presets / "tuned-flat.toml" and dest.exists()
+    assert log[-1] == f"best (trial 2, 0.2) saved as {dest.resolve()}"
+
+
+def test_interrupted_study_prints_a_resume_command_that_works_and_writes_the_report_as_it_goes(tmp_path):
+    """A real run on a local Ray, interrupted (KeyboardInterrupt, as Ctrl-C) when its second trial has
+    finished; the HTML report is there already then. The printed command, run as printed (touchline ->
+    python -m server.cli), finishes the study in its --out folder."""
+    import os
+    import re
+    import shlex
+    import subprocess
+    import sys
+
+    from sim.batch.cluster import ray_session
+
+    out = tmp_path / "elsewhere"
+    log: list[str] = []
+    seen: dict = {}
+
+    def on_line(line: str) -> None:
+        log.append(line)
+        if re.match(r"trial \d+: ", line):
+            seen["finished"] = seen.get("finished", 0) + 1
+            if seen["finished"] == 2:
+                html = out / "cut.html"
+                seen["html"] = html.read_text() if html.exists() else None
+                raise KeyboardInterrupt
+
+    study = TuneStudy.create("walk", "fwd", 4, start=_slow_preset(tmp_path), params=SPACE, name="cut", out=out,
+                             seed=1, stages=[WalkStage(1.0, 0.0)], presets_dir=tmp_path / "presets", log=on_line)
+    with pytest.raises(KeyboardInterrupt), ray_session(None, 2):
+        study.run()
+    assert seen["html"] is not None and "<svg" in seen["html"], "no report after the first finished trial"
+    hint = [line for line in log if line.startswith("interrupted: resume with `")]
+    assert len(hint) == 1, log
+    cmd = shlex.split(hint[0].split("`")[1])
+    assert cmd[0] == "touchline" and "--out" in cmd
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env.pop("RAY_ADDRESS", None)
+    r = subprocess.run([sys.executable, "-m", "server.cli", *cmd[1:]], cwd=tmp_path, env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    d = json.loads((out / "cut.study.json").read_text())
+    assert d["state"] == "done"
+    done = [t for t in d["trials"] if t["state"] in ("complete", "pruned")]
+    assert len(done) == 4, d["trials"]
+    # the resumed run's own samples are no copies of the first run's
+    first = [t["params"] for t in d["trials"][:3] if t["state"] == "complete"]
+    resumed = [t for t in d["trials"][3:] if t["state"] == "complete"]
+    import optuna
+    db = optuna.load_study(study_name="cut", storage=f"sqlite:///{out / 'cut.db'}")
+    own = [t["params"] for t in resumed if "resumed_from" not in db.trials[t["number"]].user_attrs]
+    assert all(p not in first for p in own), (first, own)

@@ -10,6 +10,12 @@ import pytest
 from runtime.behaviour.params import load_player_params
 from sim.batch.tune import TuneStudy
 from sim.game import Game, TeamBehaviour, load_team_behaviour
+from tests.sim.test_tune import configs_unchanged
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _no_new_files_in_configs():
+    yield from configs_unchanged()
 
 
 def test_game_gives_blue_the_behaviour_parameters():
@@ -38,8 +44,8 @@ def test_behaviour_study_plays_seeded_games_and_saves_a_player_file(tmp_path):
     assert trials[0]["start"] and trials[0]["params"] == {"approach.kick_x_m": 0.18, "aim.tolerance_m": 0.3}
     for t in trials:
         m = t["metrics"]
-        assert set(m) == {"win_rate", "goal_diff", "goals_for", "goals_against", "shots", "falls", "touches"}
-        assert m["win_rate"] in (0.0, 0.5, 1.0) and m["goal_diff"] == m["goals_for"] - m["goals_against"]
+        assert set(m) == {"points_rate", "win_rate", "goal_diff", "goals_for", "goals_against", "shots", "falls", "touches"}
+        assert m["win_rate"] in (0.0, 1.0) and m["points_rate"] in (0.0, 0.5, 1.0) and m["goal_diff"] == m["goals_for"] - m["goals_against"]
     d = json.loads((tmp_path / "b" / "beh-test.study.json").read_text())
     assert d["target"] == "behaviour" and d["state"] == "done" and d["start_preset"] == "configs/behaviour/player.toml"
     saved = tmp_path / "saved" / "tuned-beh-test" / "player.toml"
