@@ -8,7 +8,9 @@
 Each finished trial prints one line; the study is in <out>/<id>.study.json (the dashboard's Batches
 panel), <out>/<id>.db (Optuna's storage) and <out>/<id>.html (the report); the best parameters are
 saved as configs/walk/tuned-<id>.toml or configs/behaviour/tuned-<id>/player.toml (--preset NAME),
-never over an existing one without --force. Bad input exits 2 with one message.
+never over an existing one without --force, and not at all when no trial beat the start (trial 0); the
+saved preset's full path is printed. Bad input, or a Ray address that cannot be reached, exits 2 with
+one message before any file is written. An interrupted study prints the command that resumes it.
 """
 from __future__ import annotations
 
