@@ -45,6 +45,10 @@ class SceneInfo(Strict):
     slow_robot: Literal["wait", "skip"] = Field(
         "wait", description='process mode: a robot that has not answered a tick: "wait" (the simulator waits, '
         'deterministic) or "skip" (after `robot_deadline_ms` the tick goes on without it; misses are counted)')
+    robot_groups: int = Field(0, ge=0, le=MAX_ROBOTS, description=(
+        "process mode: how many robot processes share the robots (each runs its robots' loops one after "
+        "another; fewer, busier processes mean fewer wake-ups and warmer caches); 0: as many as the simulator "
+        "may use cores (at most one per robot); the number of robots or more: one process per robot, as on the NAO"))
     robot_deadline_ms: float = Field(10.0, ge=0.5, le=1000.0, description="process mode, slow_robot = \"skip\": "
                                      "how long the simulator waits for a robot's answer to a tick",
                                      json_schema_extra={"unit": "ms"})

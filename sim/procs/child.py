@@ -1,10 +1,16 @@
-"""A robot process: one robot's software (both loops) on its blackboard, as on the NAO.
+"""A robot process: one or several robots' software (both loops each) on their blackboards.
+
+One robot per process is the NAO's layout; several (`robot_groups`) tick their robots one after
+another each tick, each robot on its own tables and its own software objects, as in-process mode
+ticks them: fewer processes to wake up and warmer caches on a machine with few cores.
 
 Started by sim/procs/host.py with multiprocessing's spawn (never fork: a fork after the parent
-made a renderer hangs). It reaches the simulated hardware only through shared memory: it reads
+made a renderer hangs). A robot reaches the simulated hardware only through shared memory: it reads
 `dcm.sensor` and `dcm.host` (written by the simulator, attached read-only) and writes
 `dcm.actuator` and `dcm.reply` (its own segments, beside its mcm/gcm/vcm/wcm tables). The
-simulator tells it when a tick starts and it says when it is done (link.py).
+simulator tells the process when a tick starts (and which of its robots take it) and it says when
+they are done (link.py). A robot whose software raises is reported in the `D` answer and its
+segments go; the process's other robots play on.
 
 The robot's Body/Camera ports are `DcmRobot`, a SimRobot whose sensor rows and servo commands
 are loaded from those tables at the start of each tick, so the runtime sees the same numbers,
@@ -31,7 +37,7 @@ import numpy as np
 
 from runtime.ports import Network
 from runtime.shm import Blackboard, attach, reclaim_stale
-from sim.procs.link import QUIT, REPLY_PAYLOAD_BYTES, TICK, get_payload, put_payload
+from sim.procs.link import DROP, DROPPED, QUIT, REPLY_PAYLOAD_BYTES, TICK, get_payload, put_payload
 from sim.robot import SimRobot
 
 READS = ("dcm.sensor", "dcm.host", "vcm.camera")  # vcm.camera: the camera the cognition loop asks for next
@@ -206,26 +212,27 @@ def _after_parent(spec: dict, boards) -> None:
         pass
 
 
-def robot_main(spec: dict, conn) -> None:
-    """The robot process's entry point (multiprocessing target). With TOUCHLINE_PROCS_PROFILE=<dir>
-    each robot process writes a cProfile of its life to <dir>/<robot>.prof (for finding its overheads)."""
+def robot_main(specs: list[dict], conn) -> None:
+    """The robot process's entry point (multiprocessing target): the robots of `specs`, one after
+    another each tick. With TOUCHLINE_PROCS_PROFILE=<dir> each robot process writes a cProfile of its
+    life to <dir>/<first robot>.prof (for finding its overheads)."""
     where = os.environ.get("TOUCHLINE_PROCS_PROFILE")
     if not where:
-        return _robot_main(spec, conn)
+        return _robot_main(specs, conn)
     import cProfile
 
     prof = cProfile.Profile()
     try:
-        prof.runcall(_robot_main, spec, conn)
+        prof.runcall(_robot_main, specs, conn)
     finally:
-        prof.dump_stats(os.path.join(where, f"{spec['robot_id']}.prof"))
+        prof.dump_stats(os.path.join(where, f"{specs[0]['robot_id']}.prof"))
 
 
-def _robot_main(spec: dict, conn) -> None:
-    from sim.inprocess import SOFTWARE_TABLES, Loops, build_software  # after the spawn: heavy imports
+def _robot_main(specs: list[dict], conn) -> None:
+    from sim import inprocess  # after the spawn: heavy imports
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if spec.get("batch", os.environ.get("TOUCHLINE_PROCS_BATCH", "1") == "1") and hasattr(os, "SCHED_BATCH"):
+    if specs[0].get("batch", os.environ.get("TOUCHLINE_PROCS_BATCH", "1") == "1") and hasattr(os, "SCHED_BATCH"):
         # no wake-up preemption: the simulator's `T` to robot i must not hand the simulator's core to
         # robot i (it would run the robots one after another); it goes on to robot i+1's oracle instead.
         # Measured: 16.7-17.0 ms/tick wall with it, 19.5-27.6 without (10-robot game, loaded machine).
@@ -235,74 +242,113 @@ def _robot_main(spec: dict, conn) -> None:
         except OSError:
             pass
     boards: list[Blackboard] = []
-    threading.Thread(target=_watch_parent, args=(spec["parent_pid"], spec["namespace"], boards), daemon=True,
-                     name="parent-watch").start()
+    threading.Thread(target=_watch_parent, args=(specs[0]["parent_pid"], specs[0]["namespace"], boards),
+                     daemon=True, name="parent-watch").start()
     try:
-        _serve(spec, conn, boards, SOFTWARE_TABLES, Loops, build_software)
+        _serve(specs, conn, boards, inprocess)
     finally:
         for b in boards:
             b.close()
 
 
-def _serve(spec: dict, conn, boards: list, SOFTWARE_TABLES, Loops, build_software) -> None:
-    rid, ns = spec["robot_id"], spec["namespace"]
-    try:
-        tables = (SOFTWARE_TABLES if spec["software_board"] else ()) + LINK_TABLES
-        board = Blackboard(rid, ns, tables, reclaim=False)
+class _Robot:
+    """One robot's software in this process, on its own blackboard, ticked from its DCM tables."""
+
+    def __init__(self, spec: dict, boards: list, inprocess):
+        self.rid, ns = spec["robot_id"], spec["namespace"]
+        tables = (inprocess.SOFTWARE_TABLES if spec["software_board"] else ()) + LINK_TABLES
+        self.board = board = Blackboard(self.rid, ns, tables, reclaim=False)
         boards.append(board)
-        sensor = attach(rid, "dcm.sensor", ns)
-        host = attach(rid, "dcm.host", ns)
-        robot = DcmRobot(spec)
-        net = ChildNetwork(spec["ports"], spec["inbox_size"], spec["gc_port"] or 0) if spec["network"] else None
-        percepts = ChildPercepts()
-        clock = SimpleNamespace(tick=spec["tick"])
-        robot.load(sensor.read(), host.read())
-        software = build_software(
+        self.sensor = attach(self.rid, "dcm.sensor", ns)
+        self.host = attach(self.rid, "dcm.host", ns)
+        self.robot = robot = DcmRobot(spec)
+        self.net = net = (ChildNetwork(spec["ports"], spec["inbox_size"], spec["gc_port"] or 0)
+                          if spec["network"] else None)
+        self.percepts = ChildPercepts()
+        self.clock = SimpleNamespace(tick=spec["tick"])
+        robot.load(self.sensor.read(), self.host.read())
+        software = inprocess.build_software(
             robot, board if spec["software_board"] else None, spec["walk_params"], spec["perception"],
-            percepts if spec["perception"] == "oracle" else None, field=spec["field"], seed=spec["seed"],
+            self.percepts if spec["perception"] == "oracle" else None, field=spec["field"], seed=spec["seed"],
             behaviour=spec["behaviour"], network=net, team_number=spec["team_number"], gc_port=spec["gc_port"],
             return_port=spec["return_port"], team_port=spec["team_port"], team_host=spec["team_host"],
             team_params=spec["team_params"], behaviour_params=spec["behaviour_params"])
-        controller = software.controller
+        self.controller = software.controller
         if software.cognition is not None or software.gamecontrol is not None:
-            controller = Loops(clock, software.runtime.tick, software.cognition, software.gamecontrol)
-        cognition = software.cognition
-        actuator, reply = board["dcm.actuator"], board["dcm.reply"]
-        actuator.write_many(robot.actuator_block(spec["tick"]))
-        hello = {"pid": os.getpid(), "period": cognition.period_ticks if cognition is not None else 0,
-                 "oracle": cognition is not None and cognition.percepts is not None,
-                 "next_camera": next_camera(cognition, board)}
-    except Exception as err:  # noqa: BLE001 - the simulator reports why the robot could not start
-        conn.send_bytes(b"E" + pickle.dumps((spec["tick"], f"{type(err).__name__}: {err}", traceback.format_exc())))
-        return
-    conn.send_bytes(b"H" + pickle.dumps(hello))
-    while True:
-        try:
-            msg = conn.recv_bytes()
-        except (EOFError, OSError):  # the pipe closed without a Q: the simulator died (or is dying)
-            _after_parent(spec, boards)
-            break
-        if msg[:1] == QUIT:
-            break
-        _, tick = TICK.unpack(msg)
-        h = host.read()
-        robot.load(sensor.read(), h)
+            self.controller = inprocess.Loops(self.clock, software.runtime.tick, software.cognition,
+                                              software.gamecontrol)
+        self.cognition = cognition = software.cognition
+        self.actuator, self.reply = board["dcm.actuator"], board["dcm.reply"]
+        self.actuator.write_many(robot.actuator_block(spec["tick"]))
+        self.hello = {"period": cognition.period_ticks if cognition is not None else 0,
+                      "oracle": cognition is not None and cognition.percepts is not None,
+                      "next_camera": next_camera(cognition, board)}
+
+    def tick(self, tick: int) -> None:
+        h = self.host.read()
+        self.robot.load(self.sensor.read(), h)
         payload = get_payload(h)
+        net = self.net
         if payload is not None:
             if net is not None and payload.get("inbox"):
                 net.deliver(payload["inbox"])
             if payload.get("percepts") is not None:
-                percepts.given = payload["percepts"]
-        clock.tick = tick
-        try:
-            controller()
-        except Exception as err:  # noqa: BLE001 - reported to the simulator as the world's fault
-            conn.send_bytes(b"E" + pickle.dumps((tick, f"{type(err).__name__}: {err}", traceback.format_exc())))
-            break
-        actuator.write_many(robot.actuator_block(tick))
+                self.percepts.given = payload["percepts"]
+        self.clock.tick = tick
+        self.controller()
+        self.actuator.write_many(self.robot.actuator_block(tick))
         out = None
         if net is not None and net.outbox:
             out, net.outbox = net.outbox, []
-        put_payload(reply, out, REPLY_PAYLOAD_BYTES, f"{rid}'s outbox")
-        reply.write(tick=float(tick), nextCamera=float(next_camera(cognition, board)))
-        conn.send_bytes(TICK.pack(b"D", tick))
+        put_payload(self.reply, out, REPLY_PAYLOAD_BYTES, f"{self.rid}'s outbox")
+        self.reply.write(tick=float(tick), nextCamera=float(next_camera(self.cognition, self.board)))
+
+    def close(self, boards: list) -> None:
+        """Our segments go now (a robot whose software raised, or one the simulator restarts elsewhere)."""
+        self.sensor.close()
+        self.host.close()
+        self.board.close()
+        if self.board in boards:
+            boards.remove(self.board)
+
+
+def _serve(specs: list[dict], conn, boards: list, inprocess) -> None:
+    robots: list[_Robot | None] = []
+    for spec in specs:
+        try:
+            robots.append(_Robot(spec, boards, inprocess))
+        except Exception as err:  # noqa: BLE001 - the simulator reports why the robot could not start
+            conn.send_bytes(b"E" + pickle.dumps((spec["tick"], f"{type(err).__name__}: {err}",
+                                                 traceback.format_exc(), spec["robot_id"])))
+            return
+    conn.send_bytes(b"H" + pickle.dumps({"pid": os.getpid(), "robots": [r.hello for r in robots]}))
+    while any(r is not None for r in robots):
+        try:
+            msg = conn.recv_bytes()
+        except (EOFError, OSError):  # the pipe closed without a Q: the simulator died (or is dying)
+            _after_parent(specs[0], boards)
+            break
+        kind = msg[:1]
+        if kind == QUIT:
+            break
+        if kind == DROP:  # the simulator restarts this robot in a process of its own
+            slot = msg[1]
+            if robots[slot] is not None:
+                robots[slot].close(boards)
+                robots[slot] = None
+            conn.send_bytes(DROPPED)
+            continue
+        _, tick = TICK.unpack_from(msg)
+        failures = []
+        for slot in msg[TICK.size:]:  # the robots released this tick, in the world's controller order
+            r = robots[slot]
+            if r is None:
+                continue
+            try:
+                r.tick(tick)
+            except Exception as err:  # noqa: BLE001 - reported to the simulator as the world's fault
+                failures.append((slot, f"{type(err).__name__}: {err}", traceback.format_exc()))
+                r.close(boards)  # as if its process had ended: the others in this process play on
+                robots[slot] = None
+        done = TICK.pack(b"D", tick)
+        conn.send_bytes(done + pickle.dumps(failures) if failures else done)

@@ -41,7 +41,7 @@ import numpy as np
 from runtime.cognition import CAMERAS
 from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
-from sim.procs.link import HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
+from sim.procs.link import DROP, DROPPED, HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
 from sim.robot import motor_current_a
 from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
@@ -109,7 +109,7 @@ class ReaderBoard:
 
 
 class RobotProcess:
-    """The simulator's handle of one robot process (what `software[rid]` gives in process mode)."""
+    """The simulator's handle of one robot in a robot process (what `software[rid]` gives in process mode)."""
 
     behaviour = cognition = gamecontrol = team = None
 
@@ -120,14 +120,11 @@ class RobotProcess:
         self.board = board          # the host's dcm.sensor / dcm.host of this robot
         self.blackboard = ReaderBoard(rid, board.namespace)  # the robot's own tables, read-only
         self.controller = controller
-        self.proc: mp.Process | None = None
-        self.conn = None
-        self.pid = 0
+        self.worker: Worker | None = None   # the process it runs in
+        self.slot = 0                       # its position in that process's list
         self.period = 0
         self.oracle = False
         self.next_camera = -1
-        self.busy: int | None = None   # the tick it is working on
-        self.released_at = 0.0
         self.fresh = False             # a reply not applied yet
         self.result = None             # (dcm.actuator, dcm.reply) blocks of its last answer
         self.fault: str | None = None
@@ -138,8 +135,33 @@ class RobotProcess:
         self.pending: dict[int, deque] = {}   # port -> datagrams not yet handed to the process
 
     @property
+    def pid(self) -> int:
+        return self.worker.pid if self.worker is not None else 0
+
+    @property
+    def alive(self) -> bool:
+        return self.worker is not None and self.worker.alive
+
+
+class Worker:
+    """One robot process: the robots it runs (in its slot order) and its lockstep state."""
+
+    def __init__(self, robots: list[RobotProcess]):
+        self.robots = robots
+        self.proc: mp.Process | None = None
+        self.conn = None
+        self.pid = 0
+        self.busy: int | None = None   # the tick it is working on
+        self.released_at = 0.0
+        self.released: list[RobotProcess] = []  # the robots of that tick, in the order they run
+
+    @property
     def alive(self) -> bool:
         return self.proc is not None and self.proc.is_alive()
+
+    @property
+    def live(self) -> list[RobotProcess]:
+        return [p for p in self.robots if p.fault is None and p.worker is self]
 
 
 class ProcessSoftware(InstalledSoftware):
@@ -148,7 +170,8 @@ class ProcessSoftware(InstalledSoftware):
     def __init__(self, world: World, namespace: str | None = None, walk_params=None,
                  robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
                  behaviour_params: dict[str, object] | None = None, *, policy: str | None = None,
-                 deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0):
+                 deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0,
+                 groups: int | None = None):
         info = world.scene.scene
         seeing = [rid for rid in (robots or world.robot_ids) if world.scene.perception_of(rid) == "vision"]
         if seeing:
@@ -160,6 +183,10 @@ class ProcessSoftware(InstalledSoftware):
             raise ValueError(f"slow-robot policy must be wait or skip, got {self.policy!r}")
         self.deadline_s = (deadline_ms if deadline_ms is not None else info.robot_deadline_ms) / 1000.0
         self.hang_timeout_s = hang_timeout_s
+        self.groups = groups if groups is not None else info.robot_groups
+        if not self.groups:
+            self.groups = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        self._workers: list[Worker] = []
         self.start_timeout_s = start_timeout_s
         self.world = world
         self.behaviour_params = dict(behaviour_params or {})
@@ -202,10 +229,11 @@ class ProcessSoftware(InstalledSoftware):
                     p.pending = {port: deque(maxlen=network.inbox_size) for port in network._inboxes[rid]}
                 self._write_sensors(p)
                 self._write_host(p, None)
+            for group in _groups(list(self._robots.values()), self.groups):
+                self._spawn(Worker(group))
+            for wk in list(self._workers):
+                self._hello(wk)
             for p in self._robots.values():
-                self._spawn(p)
-            for p in self._robots.values():
-                self._hello(p)
                 world.controllers[p.robot_id] = p.controller
             world.overlap = self
         except BaseException:
@@ -234,56 +262,81 @@ class ProcessSoftware(InstalledSoftware):
             "team_params": self.team_params, "behaviour_params": self.behaviour_params.get(rid),
         }
 
-    def _spawn(self, p: RobotProcess) -> None:
+    def _spawn(self, wk: Worker) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=robot_main, args=(self._spec(p), child), name=f"robot-{p.robot_id}",
-                                 daemon=True)
+        for k, p in enumerate(wk.robots):
+            p.worker, p.slot, p.fault, p.fresh = wk, k, None, False
+        names = "+".join(p.robot_id for p in wk.robots)
+        proc = self._ctx.Process(target=robot_main, args=([self._spec(p) for p in wk.robots], child),
+                                 name=f"robot-{names}", daemon=True)
         proc.start()
         child.close()
-        p.proc, p.conn = proc, parent
-        p.busy, p.fault, p.fresh = None, None, False
+        wk.proc, wk.conn = proc, parent
+        self._workers.append(wk)
 
-    def _hello(self, p: RobotProcess) -> None:
-        if not p.conn.poll(self.start_timeout_s):
-            self._kill(p)
-            raise RobotProcessFault(f"{p.robot_id}'s process did not start within {self.start_timeout_s} s")
+    def _hello(self, wk: Worker) -> None:
+        first = wk.robots[0].robot_id
+        if not wk.conn.poll(self.start_timeout_s):
+            self._kill(wk)
+            raise RobotProcessFault(f"{first}'s process did not start within {self.start_timeout_s} s")
         try:
-            msg = p.conn.recv_bytes()
+            msg = wk.conn.recv_bytes()
         except (EOFError, OSError):
-            p.proc.join(5)
-            raise RobotProcessFault(f"{p.robot_id}'s process exited while starting (exit code "
-                                    f"{p.proc.exitcode})") from None
+            wk.proc.join(5)
+            raise RobotProcessFault(f"{first}'s process exited while starting (exit code "
+                                    f"{wk.proc.exitcode})") from None
         if msg[:1] != b"H":
-            tick, err, tb = pickle.loads(msg[1:]) if msg[:1] == b"E" else (0, repr(msg[:20]), "")
-            raise RobotProcessFault(f"{p.robot_id}'s process failed to start: {err}\n{tb}")
+            tick, err, tb, rid = pickle.loads(msg[1:]) if msg[:1] == b"E" else (0, repr(msg[:20]), "", first)
+            raise RobotProcessFault(f"{rid}'s process failed to start: {err}\n{tb}")
         hello = pickle.loads(msg[1:])
-        p.pid, p.period, p.oracle, p.next_camera = hello["pid"], hello["period"], hello["oracle"], hello["next_camera"]
-        p.readers = {t: attach(p.robot_id, t, self.ns) for t in ("dcm.actuator", "dcm.reply")}
+        wk.pid = hello["pid"]
+        for p, h in zip(wk.robots, hello["robots"]):
+            p.period, p.oracle, p.next_camera = h["period"], h["oracle"], h["next_camera"]
+            p.readers = {t: attach(p.robot_id, t, self.ns) for t in ("dcm.actuator", "dcm.reply")}
 
-    def _kill(self, p: RobotProcess) -> None:
-        if p.proc is not None and p.proc.is_alive():
-            p.proc.kill()
-        if p.proc is not None:
-            p.proc.join(5)
-        self._drop_link(p)
+    def _kill(self, wk: Worker) -> None:
+        if wk.proc is not None and wk.proc.is_alive():
+            wk.proc.kill()
+        if wk.proc is not None:
+            wk.proc.join(5)
+        self._drop_link(wk)
 
-    def _drop_link(self, p: RobotProcess) -> None:
-        for r in p.readers.values():
-            r.close()
-        p.readers = {}
-        if p.conn is not None:
-            p.conn.close()
-            p.conn = None
+    def _drop_link(self, wk: Worker) -> None:
+        for p in wk.robots:
+            if p.worker is wk:
+                self._close_readers(p)
+        if wk.conn is not None:
+            wk.conn.close()
+            wk.conn = None
+        if wk in self._workers:
+            self._workers.remove(wk)
         try:
             reclaim_stale(self.ns)  # the dead process's segments
         except OSError:
             pass
 
-    def _failed(self, p: RobotProcess, why: str) -> None:
-        p.fault = why
-        p.busy = None
-        p.fresh = False
-        self._kill(p)
+    @staticmethod
+    def _close_readers(p: RobotProcess) -> None:
+        for r in p.readers.values():
+            r.close()
+        p.readers = {}
+
+    def _failed(self, wk: Worker, why: str) -> None:
+        """The process is gone or hung: every robot it still ran has the fault `why` ({rid}: the robot's id)."""
+        for p in wk.live:
+            p.fault = why.format(rid=p.robot_id)
+            p.fresh = False
+        wk.busy = None
+        self._kill(wk)
+
+    def _robot_failed(self, p: RobotProcess, why: str, tb: str = "") -> None:
+        """One robot's software raised (its process dropped it) or it broke the lockstep; the
+        process's other robots play on; a process left with none is ended."""
+        p.fault, p.traceback, p.fresh = why, tb or why, False
+        self._close_readers(p)
+        wk = p.worker
+        if wk is not None and not wk.live:
+            self._stop(wk)
 
     # ---- the tick -------------------------------------------------------------------------------------
 
@@ -345,51 +398,67 @@ class ProcessSoftware(InstalledSoftware):
             box.extend(self.network._take(p.robot_id, port))
 
     def _release(self) -> None:
-        """Start this tick in every running robot process (the simulator's per-tick blocks first)."""
+        """Start this tick in every running robot process (the simulator's per-tick blocks first),
+        process by process in the order of their first robot among the world's controllers."""
         w = self.world
         tick = w.tick
         self._done_tick = tick
         self._order = order = [self._robots[rid] for rid, c in w.controllers.items()
                                if rid in self._robots and c is self._robots[rid].controller]
+        if self.network is not None:
+            for p in order:
+                self._gather(p)
         released = self._released = {}
         now = time.monotonic()
+        batches: dict[Worker, list[RobotProcess]] = {}
         for p in order:
-            if self.network is not None:
-                self._gather(p)
-            if p.fault is not None:
+            if p.fault is None and p.worker is not None:
+                batches.setdefault(p.worker, []).append(p)
+        for wk, robots in batches.items():
+            if wk.busy is not None:
+                self._collect(wk, block=False)
+            if wk.busy is not None:
+                for p in robots:
+                    p.misses += 1
+                if now - wk.released_at > self.hang_timeout_s:
+                    self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick {wk.busy} "
+                                     f"within {self.hang_timeout_s:g} s ({robots[0].misses} missed ticks)")
                 continue
-            if p.busy is not None:
-                self._collect(p, block=False)
-            if p.busy is not None:
-                p.misses += 1
-                if now - p.released_at > self.hang_timeout_s:
-                    self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick {p.busy} "
-                                    f"within {self.hang_timeout_s:g} s ({p.misses} missed ticks)")
-                continue
-            payload = {}
-            if self.network is not None and any(p.pending.values()):
-                payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
-                for box in p.pending.values():
-                    box.clear()
-            if p.oracle and p.period and tick % p.period == 0:
-                if p.next_camera not in (0, 1):
-                    self._failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its frame at tick {tick}")
+            slots = bytearray()
+            run = []
+            for p in robots:
+                if p.fault is not None:
                     continue
-                cam = CAMERAS[p.next_camera]
-                payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
-            self._write_sensors(p)
-            self._write_host(p, payload or None)
-            try:
-                p.conn.send_bytes(TICK.pack(b"T", tick))
-            except OSError:
-                self._failed(p, self._death(p))
+                payload = {}
+                if self.network is not None and any(p.pending.values()):
+                    payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
+                    for box in p.pending.values():
+                        box.clear()
+                if p.oracle and p.period and tick % p.period == 0:
+                    if p.next_camera not in (0, 1):
+                        self._robot_failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its "
+                                              f"frame at tick {tick}")
+                        continue
+                    cam = CAMERAS[p.next_camera]
+                    payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
+                self._write_sensors(p)
+                self._write_host(p, payload or None)
+                slots.append(p.slot)
+                run.append(p)
+            if not run or wk.conn is None:
                 continue
-            p.busy = tick
-            p.released_at = time.monotonic()
-            released[p.conn] = p
+            try:
+                wk.conn.send_bytes(TICK.pack(b"T", tick) + bytes(slots))
+            except OSError:
+                self._failed(wk, self._death(wk))
+                continue
+            wk.busy = tick
+            wk.released = run
+            wk.released_at = time.monotonic()
+            released[wk.conn] = wk
 
     def _wait(self) -> None:
-        """Wait for the released robots' answers: all of them ("wait", up to the hang timeout), or
+        """Wait for the released processes' answers: all of them ("wait", up to the hang timeout), or
         until the deadline ("skip": the late ones answer in a later tick)."""
         released = self._released
         start = time.monotonic()
@@ -397,49 +466,60 @@ class ProcessSoftware(InstalledSoftware):
             if self.policy == "skip":
                 left = start + self.deadline_s - time.monotonic()
             else:
-                left = min(p.released_at for p in released.values()) + self.hang_timeout_s - time.monotonic()
+                left = min(wk.released_at for wk in released.values()) + self.hang_timeout_s - time.monotonic()
             ready = wait(list(released), timeout=max(0.0, left)) if left > 0 else []
             for conn in ready:
                 self._collect(released.pop(conn), block=True)
             if not ready and left <= 0:
-                for p in list(released.values()):
+                for wk in list(released.values()):
                     if self.policy != "skip":  # skip: it answers later (applied then); ticks it misses count
-                        self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick "
-                                        f"{p.busy} within {self.hang_timeout_s:g} s")
+                        self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick "
+                                         f"{wk.busy} within {self.hang_timeout_s:g} s")
                 released.clear()
 
-    def _death(self, p: RobotProcess) -> str:
-        if p.proc is not None:
-            p.proc.join(1.0)
-        code = p.proc.exitcode if p.proc is not None else None
+    def _death(self, wk: Worker) -> str:
+        if wk.proc is not None:
+            wk.proc.join(1.0)
+        code = wk.proc.exitcode if wk.proc is not None else None
         how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-        return f"RobotProcessFault: {p.robot_id}'s process died ({how})"
+        return f"RobotProcessFault: {{rid}}'s process died ({how})"
 
-    def _collect(self, p: RobotProcess, block: bool) -> None:
-        """Read the robot's answer if there is one (or, blocking, the one that is ready)."""
-        if p.conn is None:
+    def _collect(self, wk: Worker, block: bool) -> None:
+        """Read the process's answer if there is one (or, blocking, the one that is ready)."""
+        if wk.conn is None:
             return
         try:
-            if not block and not p.conn.poll(0):
+            if not block and not wk.conn.poll(0):
                 return
-            msg = p.conn.recv_bytes()
+            msg = wk.conn.recv_bytes()
         except (EOFError, OSError):
-            self._failed(p, self._death(p))
+            self._failed(wk, self._death(wk))
             return
         kind = msg[:1]
         if kind == b"D":
-            # read its answer now: under "skip" it may be released for a new tick before it is applied
-            p.result = (p.readers["dcm.actuator"].read(), p.readers["dcm.reply"].read())
-            p.next_camera = int(p.result[1]["nextCamera"])
-            p.busy = None
-            p.fresh = True
-            p.ticks += 1
+            wk.busy = None
+            failures = {slot: (err, tb) for slot, err, tb in pickle.loads(msg[TICK.size:])} if len(msg) > TICK.size else {}
+            _, tick = TICK.unpack_from(msg)
+            for p in wk.released:
+                if p.fault is not None or p.worker is not wk:
+                    continue
+                if p.slot in failures:
+                    err, tb = failures[p.slot]
+                    self._robot_failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})", tb)
+                    continue
+                # read its answer now: under "skip" it may be released for a new tick before it is applied
+                p.result = (p.readers["dcm.actuator"].read(), p.readers["dcm.reply"].read())
+                p.next_camera = int(p.result[1]["nextCamera"])
+                p.fresh = True
+                p.ticks += 1
+            wk.released = []
         elif kind == b"E":
-            tick, err, tb = pickle.loads(msg[1:])
-            p.traceback = tb
-            self._failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})")
+            tick, err, tb, rid = pickle.loads(msg[1:])
+            for p in wk.live:
+                p.traceback = tb
+            self._failed(wk, f"{err} (in {rid}'s process, tick {tick})")
         else:
-            self._failed(p, f"RobotProcessFault: {p.robot_id}'s process sent {msg[:16]!r}")
+            self._failed(wk, f"RobotProcessFault: {{rid}}'s process sent {msg[:16]!r}")
 
     def _apply(self, p: RobotProcess) -> None:
         if p.fault is not None:
@@ -465,9 +545,12 @@ class ProcessSoftware(InstalledSoftware):
         return rid in self._robots and self.world.controllers.get(rid) == self._robots[rid].controller
 
     def restart(self, rid: str, walk_params=None) -> RobotProcess:
-        """A new process for the robot (its software starts fresh), as its controller again."""
+        """A new process for the robot alone (its software starts fresh), as its controller again;
+        the other robots of its old process play on there."""
         p = self._robots[rid]
-        self._stop(p)
+        old = p.worker
+        if old is not None and old.conn is not None:
+            self._drop(old, p)  # or the whole process, when it runs no other robot
         if walk_params is not None:
             self.walk_params = walk_params
         if self.network is not None:
@@ -475,25 +558,51 @@ class ProcessSoftware(InstalledSoftware):
                 box.clear()
         self._write_sensors(p)
         self._write_host(p, None)
-        self._spawn(p)
-        self._hello(p)
+        wk = Worker([p])
+        self._spawn(wk)
+        self._hello(wk)
         self._taken.discard(rid)
         self.world.controllers[rid] = p.controller
         return p
 
+    def _drop(self, wk: Worker, p: RobotProcess) -> None:
+        """Take `p` out of a process that goes on running others (its segments go with it)."""
+        if wk.busy is not None:
+            self._wait_idle(wk)
+        others = [q for q in wk.live if q is not p]
+        if wk.conn is None or not others:
+            self._stop(wk)
+            return
+        try:
+            wk.conn.send_bytes(DROP + bytes([p.slot]))
+            if not wk.conn.poll(self.hang_timeout_s) or wk.conn.recv_bytes() != DROPPED:
+                raise OSError("no answer")
+        except (EOFError, OSError):
+            self._failed(wk, self._death(wk))
+            return
+        self._close_readers(p)
+        p.worker = None
+
+    def _wait_idle(self, wk: Worker) -> None:
+        if wk.conn is not None and wk.conn.poll(self.hang_timeout_s):
+            self._collect(wk, block=True)
+        if wk.busy is not None:
+            self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick {wk.busy} "
+                             f"within {self.hang_timeout_s:g} s")
+
     def stats(self) -> dict[str, dict]:
         """Per robot: pid, alive, ticks answered, ticks missed, fault (None while healthy)."""
-        return {rid: {"pid": p.pid, "alive": p.alive, "ticks": p.ticks, "misses": p.misses, "fault": p.fault}
-                for rid, p in self._robots.items()}
+        return {rid: {"pid": p.pid, "alive": p.alive and p.fault is None, "ticks": p.ticks, "misses": p.misses,
+                      "fault": p.fault} for rid, p in self._robots.items()}
 
-    def _stop(self, p: RobotProcess) -> None:
-        if p.conn is not None and p.alive:
+    def _stop(self, wk: Worker) -> None:
+        if wk.conn is not None and wk.alive:
             try:
-                p.conn.send_bytes(QUIT)
+                wk.conn.send_bytes(QUIT)
             except OSError:
                 pass
-            p.proc.join(2.0)
-        self._kill(p)
+            wk.proc.join(2.0)
+        self._kill(wk)
 
     def close(self) -> None:
         if getattr(self, "closed", True) and not self._robots:
@@ -503,18 +612,19 @@ class ProcessSoftware(InstalledSoftware):
             self.world.overlap = None
         if self._poll_network in self.world.before_tick:
             self.world.before_tick.remove(self._poll_network)
-        for p in self._robots.values():   # ask all at once, then wait: they quit in parallel
-            if p.conn is not None and p.alive:
+        for wk in self._workers:   # ask all at once, then wait: they quit in parallel
+            if wk.conn is not None and wk.alive:
                 try:
-                    p.conn.send_bytes(QUIT)
+                    wk.conn.send_bytes(QUIT)
                 except OSError:
                     pass
         deadline = time.monotonic() + 3.0
-        for p in self._robots.values():
-            if p.proc is not None:
-                p.proc.join(max(0.0, deadline - time.monotonic()))
+        for wk in self._workers:
+            if wk.proc is not None:
+                wk.proc.join(max(0.0, deadline - time.monotonic()))
+        for wk in list(self._workers):
+            self._kill(wk)
         for rid, p in self._robots.items():
-            self._kill(p)
             if self.world.controllers.get(rid) == p.controller:
                 del self.world.controllers[rid]
             p.board.close()
@@ -526,11 +636,28 @@ class ProcessSoftware(InstalledSoftware):
             pass
 
 
+def _groups(robots: list, n: int) -> list[list]:
+    """`robots` in `n` processes (at most one per robot), contiguous runs of nearly equal size."""
+    n = max(1, min(n, len(robots)))
+    size, extra = divmod(len(robots), n)
+    out, at = [], 0
+    for k in range(n):
+        m = size + (k < extra)
+        out.append(robots[at:at + m])
+        at += m
+    return out
+
+
 def cpu_times(software: ProcessSoftware) -> dict[str, float]:
-    """CPU seconds (user + system) each robot process has used so far (Linux /proc)."""
+    """CPU seconds (user + system) each robot process has used so far (Linux /proc), under the id of
+    its first robot."""
     tick_hz = os.sysconf("SC_CLK_TCK")
     out = {}
-    for rid, p in software._robots.items():
+    seen = set()
+    for rid, p in software._robots.items():   # a process with several robots is counted once, by its first
+        if p.pid in seen:
+            continue
+        seen.add(p.pid)
         try:
             with open(f"/proc/{p.pid}/stat", "rb") as f:
                 rest = f.read().rsplit(b")", 1)[1].split()

@@ -10,9 +10,12 @@ Tables (registered here, so both sides know them):
   the real UDP hub in robot order, so the hub sees the same datagrams in the same order as in
   process mode's in-process twin).
 
-The handshake (one `multiprocessing` pipe per robot) carries only short control messages:
-host -> robot `T<tick>` (run this tick) and `Q` (quit); robot -> host `H<pickle>` (hello: ready),
-`D<tick>` (done: dcm.actuator and dcm.reply are written) and `E<pickle>` (its software raised).
+The handshake (one `multiprocessing` pipe per robot process) carries only short control messages:
+host -> process `T<tick><slots>` (run this tick: the robots at these positions of the process's
+list, one byte each, in that order), `X<slot>` (drop that robot: it restarts in a process of its
+own; answered `K`) and `Q` (quit); process -> host `H<pickle>` (hello: ready), `D<tick>[pickle]`
+(done: the robots' dcm.actuator and dcm.reply are written; a pickled [(slot, error, traceback)]
+follows when a robot's software raised) and `E<pickle>` (a robot could not start).
 A payload is pickled plain data (bytes, floats, numpy arrays): copied bit for bit.
 """
 from __future__ import annotations
@@ -51,6 +54,8 @@ DCM_REPLY = register(TableSchema("dcm", "reply", (
 
 TICK = struct.Struct("<cq")
 QUIT = b"Q"
+DROP = b"X"
+DROPPED = b"K"
 
 
 def put_payload(writer, obj, limit: int, what: str) -> None:
