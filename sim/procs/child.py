@@ -37,10 +37,11 @@ import numpy as np
 
 from runtime.ports import Network
 from runtime.shm import Blackboard, attach, reclaim_stale
-from sim.procs.link import DROP, DROPPED, QUIT, REPLY_PAYLOAD_BYTES, TICK, get_payload, put_payload
+from sim.procs.link import (DROP, DROPPED, KINEMATICS, QUIT, REPLY_PAYLOAD_BYTES, TICK, WORLD_ROBOT, get_payload,
+                             put_payload)
 from sim.robot import SimRobot
 
-READS = ("dcm.sensor", "dcm.host", "vcm.camera")  # vcm.camera: the camera the cognition loop asks for next
+READS = ("dcm.sensor", "dcm.host", "dcm.world", "vcm.camera")  # vcm.camera: the camera the cognition loop asks for next
 WRITES = ("dcm.actuator", "dcm.reply")  # and the software's own tables (sim/software.py SOFTWARE_TABLES, ...)
 LINK_TABLES = ("dcm.actuator", "dcm.reply")
 LED_FIELDS = {"chest": "ledChest", "foot_left": "ledFootLeft", "foot_right": "ledFootRight",
@@ -159,6 +160,84 @@ class ChildPercepts:
         return tables
 
 
+class MirrorWorld:
+    """What sim.oracle.OracleSource reads of a World, in a robot process: a copy of the simulator's
+    model and an MjData whose kinematics (link.KINEMATICS) are the simulator's, bit for bit, copied
+    from dcm.world at the first oracle call of a tick (once for all robots of the process)."""
+
+    def __init__(self, info: dict, namespace: str):
+        import mujoco
+
+        self.model = info["model"]
+        self.data = mujoco.MjData(self.model)
+        self.field = info["field"]
+        self.scene = SimpleNamespace(scene=SimpleNamespace(seed=info["seed"]))
+        self.robot_ids = info["robot_ids"]
+        self.robot_geom_ids = info["robot_geom_ids"]
+        self.torso_ids = info["torso_ids"]
+        self.camera_ids = info["camera_ids"]
+        self.ball_body = info["ball_body"]
+        self.robots = {rid: SimpleNamespace(info=cams.__getitem__) for rid, cams in info["cameras"].items()}
+        self.namespace = namespace
+        self._reader = None
+        self.tick = -1
+        self._arrays = [getattr(self.data, name) for name in KINEMATICS]
+
+    def _robot_index(self, robot_id: str) -> int:
+        return self.robot_ids.index(robot_id)
+
+    def sync(self, tick: int | None) -> None:
+        """The kinematics of `tick` (the simulator wrote them before it released the tick; None:
+        whatever dcm.world holds now)."""
+        if self.tick == tick:
+            return
+        if self._reader is None:
+            self._reader = attach(WORLD_ROBOT, "dcm.world", self.namespace)
+        block = self._reader.read()
+        have = int(block["tick"])
+        if tick is None:
+            tick = have
+        elif have < tick:
+            raise RuntimeError(f"dcm.world holds tick {have}, not tick {tick}: the lockstep lost a frame")
+        state, at = block["state"], 0
+        for a in self._arrays:
+            n = a.size
+            a.reshape(-1)[...] = state[at:at + n]
+            at += n
+        self.tick = tick  # under slow_robot "skip" a late robot may get a later tick's kinematics
+
+    def close(self) -> None:
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
+
+
+class OwnPercepts:
+    """The robot's oracle computed in its own process (oracle_in = "robot"), on the MirrorWorld."""
+
+    def __init__(self, mirror: MirrorWorld, robot_id: str, clock):
+        from sim.oracle import OracleSource  # ray casts and ground truth: only robots on oracle percepts
+
+        self.mirror, self.clock = mirror, clock
+        self.source = OracleSource(mirror, robot_id)
+
+    def __call__(self, camera: str):
+        self.mirror.sync(self.clock.tick)
+        return self.source.percepts(camera)
+
+    def warm_up(self) -> None:
+        """Both cameras' percepts once, from a throw-away source (its own RNG: the robot's draws stay
+        untouched), so the first frame of the game costs what the others cost (it is ~10 ms more
+        when cold, which a slow_robot = "skip" deadline would count as missed ticks)."""
+        from sim.oracle import OracleSource
+
+        self.mirror.sync(None)
+        spare = OracleSource(self.mirror, self.source.robot_id, self.source.params, np.random.default_rng(0))
+        for camera in ("top", "bottom"):
+            spare.percepts(camera)
+        self.mirror.tick = -1
+
+
 def next_camera(cognition, board) -> int:
     """The camera Cognition._choose_camera will pick at the next frame (without its side effects)."""
     if cognition is None or cognition.percepts is None:
@@ -212,23 +291,23 @@ def _after_parent(spec: dict, boards) -> None:
         pass
 
 
-def robot_main(specs: list[dict], conn) -> None:
+def robot_main(specs: list[dict], conn, world: dict | None = None) -> None:
     """The robot process's entry point (multiprocessing target): the robots of `specs`, one after
     another each tick. With TOUCHLINE_PROCS_PROFILE=<dir> each robot process writes a cProfile of its
-    life to <dir>/<first robot>.prof (for finding its overheads)."""
+    life (CPU time) to <dir>/<first robot>.prof (for finding its overheads)."""
     where = os.environ.get("TOUCHLINE_PROCS_PROFILE")
     if not where:
-        return _robot_main(specs, conn)
+        return _robot_main(specs, conn, world)
     import cProfile
 
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)  # CPU time: the waits for the next tick cost none
     try:
-        prof.runcall(_robot_main, specs, conn)
+        prof.runcall(_robot_main, specs, conn, world)
     finally:
         prof.dump_stats(os.path.join(where, f"{specs[0]['robot_id']}.prof"))
 
 
-def _robot_main(specs: list[dict], conn) -> None:
+def _robot_main(specs: list[dict], conn, world: dict | None = None) -> None:
     from sim import inprocess  # after the spawn: heavy imports
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -245,7 +324,7 @@ def _robot_main(specs: list[dict], conn) -> None:
     threading.Thread(target=_watch_parent, args=(specs[0]["parent_pid"], specs[0]["namespace"], boards),
                      daemon=True, name="parent-watch").start()
     try:
-        _serve(specs, conn, boards, inprocess)
+        _serve(specs, conn, boards, inprocess, world)
     finally:
         for b in boards:
             b.close()
@@ -254,7 +333,7 @@ def _robot_main(specs: list[dict], conn) -> None:
 class _Robot:
     """One robot's software in this process, on its own blackboard, ticked from its DCM tables."""
 
-    def __init__(self, spec: dict, boards: list, inprocess):
+    def __init__(self, spec: dict, boards: list, inprocess, mirror: MirrorWorld | None):
         self.rid, ns = spec["robot_id"], spec["namespace"]
         tables = (inprocess.SOFTWARE_TABLES if spec["software_board"] else ()) + LINK_TABLES
         self.board = board = Blackboard(self.rid, ns, tables, reclaim=False)
@@ -264,8 +343,9 @@ class _Robot:
         self.robot = robot = DcmRobot(spec)
         self.net = net = (ChildNetwork(spec["ports"], spec["inbox_size"], spec["gc_port"] or 0)
                           if spec["network"] else None)
-        self.percepts = ChildPercepts()
         self.clock = SimpleNamespace(tick=spec["tick"])
+        own = spec["perception"] == "oracle" and spec.get("oracle_in") == "robot"
+        self.percepts = OwnPercepts(mirror, self.rid, self.clock) if own else ChildPercepts()
         robot.load(self.sensor.read(), self.host.read())
         software = inprocess.build_software(
             robot, board if spec["software_board"] else None, spec["walk_params"], spec["perception"],
@@ -278,6 +358,8 @@ class _Robot:
             self.controller = inprocess.Loops(self.clock, software.runtime.tick, software.cognition,
                                               software.gamecontrol)
         self.cognition = cognition = software.cognition
+        if isinstance(self.percepts, OwnPercepts):
+            self.percepts.warm_up()
         self.actuator, self.reply = board["dcm.actuator"], board["dcm.reply"]
         self.actuator.write_many(robot.actuator_block(spec["tick"]))
         self.hello = {"period": cognition.period_ticks if cognition is not None else 0,
@@ -312,11 +394,12 @@ class _Robot:
             boards.remove(self.board)
 
 
-def _serve(specs: list[dict], conn, boards: list, inprocess) -> None:
+def _serve(specs: list[dict], conn, boards: list, inprocess, world: dict | None) -> None:
     robots: list[_Robot | None] = []
+    mirror = MirrorWorld(world, specs[0]["namespace"]) if world is not None else None
     for spec in specs:
         try:
-            robots.append(_Robot(spec, boards, inprocess))
+            robots.append(_Robot(spec, boards, inprocess, mirror))
         except Exception as err:  # noqa: BLE001 - the simulator reports why the robot could not start
             conn.send_bytes(b"E" + pickle.dumps((spec["tick"], f"{type(err).__name__}: {err}",
                                                  traceback.format_exc(), spec["robot_id"])))

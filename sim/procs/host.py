@@ -41,13 +41,14 @@ import numpy as np
 from runtime.cognition import CAMERAS
 from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
-from sim.procs.link import DROP, DROPPED, HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
+from sim.procs.link import (DROP, DROPPED, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES, WORLD_ROBOT,
+                            get_payload, kinematics_doubles, put_payload)
 from sim.robot import motor_current_a
 from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
 
 READS = ("dcm.actuator", "dcm.reply")
-WRITES = ("dcm.sensor", "dcm.host")
+WRITES = ("dcm.sensor", "dcm.host", "dcm.world")
 HOST_TABLES = ("dcm.sensor", "dcm.host")
 ECHOES = 10
 
@@ -171,7 +172,7 @@ class ProcessSoftware(InstalledSoftware):
                  robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
                  behaviour_params: dict[str, object] | None = None, *, policy: str | None = None,
                  deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0,
-                 groups: int | None = None):
+                 groups: int | None = None, oracle_in: str | None = None):
         info = world.scene.scene
         seeing = [rid for rid in (robots or world.robot_ids) if world.scene.perception_of(rid) == "vision"]
         if seeing:
@@ -205,6 +206,10 @@ class ProcessSoftware(InstalledSoftware):
         self.team_params = load_team_params()
         self.team_ports: dict[str, int] = {}
         self._oracles: dict[str, object] = {}
+        self.oracle_in = oracle_in or info.oracle_in
+        if self.oracle_in not in ("robot", "simulator"):
+            raise ValueError(f"oracle_in must be robot or simulator, got {self.oracle_in!r}")
+        self._kinematics = None      # dcm.world's writer, when robots compute their own oracle percepts
         self._done_tick = -1
         self._order: list[RobotProcess] = []
         self._released: dict = {}
@@ -222,13 +227,17 @@ class ProcessSoftware(InstalledSoftware):
                 p = RobotProcess(rid, world.robot_ids.index(rid), perception, board, None)
                 p.controller = self._controller(rid)
                 self._robots[rid] = p
-                if perception == "oracle":
+                if perception == "oracle" and self.oracle_in == "simulator":
                     self._oracles[rid] = oracle_source(world, rid)
                 if network is not None:
                     network.port(rid)
                     p.pending = {port: deque(maxlen=network.inbox_size) for port in network._inboxes[rid]}
                 self._write_sensors(p)
                 self._write_host(p, None)
+            if self.oracle_in == "robot" and any(p.perception == "oracle" for p in self._robots.values()):
+                self._kinematics = Blackboard(WORLD_ROBOT, self.ns, ("dcm.world",), reclaim=False)
+                self._world_info = self._mirror_info()
+                self._write_kinematics()  # what the robots warm their oracles up on
             for group in _groups(list(self._robots.values()), self.groups):
                 self._spawn(Worker(group))
             for wk in list(self._workers):
@@ -260,14 +269,41 @@ class ProcessSoftware(InstalledSoftware):
             "team_port": self.team_ports.get(robot.team),
             "team_host": None if hub is None or hub.bind_host in ("0.0.0.0", "") else hub.bind_host,
             "team_params": self.team_params, "behaviour_params": self.behaviour_params.get(rid),
+            "oracle_in": self.oracle_in,
         }
+
+    def _mirror_info(self) -> dict:
+        """What a robot process needs to run OracleSource on its own copy of the model (child.MirrorWorld)."""
+        w = self.world
+        need = kinematics_doubles(w.model)
+        if need > WORLD_DOUBLES:
+            raise ValueError(f"oracle_in = \"robot\": the model's kinematics take {need} doubles, dcm.world holds "
+                             f"{WORLD_DOUBLES}; use oracle_in = \"simulator\"")
+        return {"model": w.model, "field": w.field, "seed": w.scene.scene.seed, "robot_ids": list(w.robot_ids),
+                "robot_geom_ids": w.robot_geom_ids, "torso_ids": w.torso_ids, "camera_ids": w.camera_ids,
+                "ball_body": w.ball_body,
+                "cameras": {rid: {c: w.robots[rid].info(c) for c in ("top", "bottom")} for rid in w.robot_ids}}
+
+    def _write_kinematics(self) -> None:
+        """The tick's poses for the robots' own oracles (once a tick, before the first robot that needs them)."""
+        w = self.world
+        table = self._kinematics["dcm.world"]
+        state = table.view("state")
+        d, at = w.data, 0
+        with table.section():
+            for name in KINEMATICS:
+                a = getattr(d, name).reshape(-1)
+                state[at:at + a.size] = a
+                at += a.size
+            table.write(tick=float(w.tick), doubles=float(at))
 
     def _spawn(self, wk: Worker) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
         for k, p in enumerate(wk.robots):
             p.worker, p.slot, p.fault, p.fresh = wk, k, None, False
         names = "+".join(p.robot_id for p in wk.robots)
-        proc = self._ctx.Process(target=robot_main, args=([self._spec(p) for p in wk.robots], child),
+        world = self._world_info if self._kinematics is not None else None
+        proc = self._ctx.Process(target=robot_main, args=([self._spec(p) for p in wk.robots], child, world),
                                  name=f"robot-{names}", daemon=True)
         proc.start()
         child.close()
@@ -411,6 +447,7 @@ class ProcessSoftware(InstalledSoftware):
         released = self._released = {}
         now = time.monotonic()
         batches: dict[Worker, list[RobotProcess]] = {}
+        poses_out = False
         for p in order:
             if p.fault is None and p.worker is not None:
                 batches.setdefault(p.worker, []).append(p)
@@ -434,7 +471,11 @@ class ProcessSoftware(InstalledSoftware):
                     payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
                     for box in p.pending.values():
                         box.clear()
-                if p.oracle and p.period and tick % p.period == 0:
+                if p.oracle and p.period and tick % p.period == 0 and self._kinematics is not None:
+                    if not poses_out:  # the robot computes its percepts itself
+                        self._write_kinematics()
+                        poses_out = True
+                elif p.oracle and p.period and tick % p.period == 0:
                     if p.next_camera not in (0, 1):
                         self._robot_failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its "
                                               f"frame at tick {tick}")
@@ -630,6 +671,8 @@ class ProcessSoftware(InstalledSoftware):
             p.board.close()
             p.blackboard.close()
         self._robots.clear()
+        if self._kinematics is not None:
+            self._kinematics.close()
         try:
             reclaim_stale(self.ns)
         except OSError:

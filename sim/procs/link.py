@@ -5,6 +5,9 @@ Tables (registered here, so both sides know them):
   tick (the commands and stiffnesses a placement or reset may have changed), joint velocities and
   torques, and a payload: the datagrams the simulated network delivered since the robot's last
   tick and, on its cognition ticks, the oracle percepts of the camera the robot asked for.
+- `dcm.world` (written by the simulator, one for all its robots, under the robot name "world"):
+  with `oracle_in = "robot"`, on cognition ticks, the kinematics of the tick (body, geom and camera
+  poses) that the robots' own oracles copy into their model copies and ray-cast in.
 - `dcm.reply` (written by the robot, read by the simulator): the tick it answered, the camera of
   its next cognition frame and a payload with the datagrams it sent (the simulator puts them on
   the real UDP hub in robot order, so the hub sees the same datagrams in the same order as in
@@ -51,6 +54,22 @@ DCM_REPLY = register(TableSchema("dcm", "reply", (
     scalar("payloadBytes", "bytes", "length of the pickled outbox (0: nothing sent)"),
     buffer("payload", REPLY_PAYLOAD_BYTES, "pickled [(data, (host, port))] the robot sent in the tick"),
 ), "process mode: a robot process's answer to a tick beside dcm.actuator (sim/procs)"))
+
+WORLD_ROBOT = "world"  # the segment's robot part: one dcm.world per simulator, not per robot
+KINEMATICS = ("xpos", "xmat", "geom_xpos", "geom_xmat", "cam_xpos", "cam_xmat")  # what OracleSource reads
+WORLD_DOUBLES = 1 << 14
+
+DCM_WORLD = register(TableSchema("dcm", "world", (
+    scalar("tick", "", "the tick whose kinematics these are (the world as sensed at the end of the tick before)"),
+    scalar("doubles", "", "how many doubles of `state` are used"),
+    array("state", WORLD_DOUBLES, "m | 1", "MjData " + ", ".join(KINEMATICS) + " one after another, flattened"),
+), "process mode, oracle_in = \"robot\": the simulator's kinematics for the robots' own oracles (sim/procs)"))
+
+
+def kinematics_doubles(model) -> int:
+    """How many doubles KINEMATICS take for `model` (bodies, geoms, cameras)."""
+    return 12 * (model.nbody + model.ngeom + model.ncam)
+
 
 TICK = struct.Struct("<cq")
 QUIT = b"Q"

@@ -72,8 +72,9 @@ def test_wait_policy_waits_for_a_stalled_robot_and_stays_deterministic():
 
 def test_skip_policy_counts_the_ticks_a_stalled_robot_misses():
     """Under "skip" a robot stopped for 0.2 s misses ticks (counted, in the game result), the others
-    go on, and it plays on after it resumes (no fault)."""
-    with Game(scene("game", ["blue1", "red2"], "process", slow_robot="skip", robot_deadline_ms=5.0),
+    go on, and it plays on after it resumes (no fault). The 30 ms deadline is slack for the healthy
+    robot (its own oracle percepts run in its tick) on a loaded two-core machine."""
+    with Game(scene("game", ["blue1", "red2"], "process", slow_robot="skip", robot_deadline_ms=30.0),
               seed=3, ready_s=30.0) as g:
         g.gc.set_state("ready")
         g.step(20)
@@ -130,8 +131,9 @@ def test_hang_is_detected_within_the_timeout_and_the_process_is_killed():
 
 def test_an_exception_in_the_robot_process_is_the_worlds_fault_with_its_traceback():
     """The simulator delivers the percepts of the wrong camera: the robot's cognition refuses them
-    (the lockstep lost a frame), and its error and traceback come back as the world's fault."""
-    with Game(scene("game", ["blue1"], "process"), seed=5, ready_s=30.0) as g:
+    (the lockstep lost a frame), and its error and traceback come back as the world's fault. (The
+    simulator computes the percepts here: oracle_in = "simulator".)"""
+    with Game(scene("game", ["blue1"], "process", oracle_in="simulator"), seed=5, ready_s=30.0) as g:
         g.step(3)  # ticks 0-2; the next cognition tick is tick 3
         p = g.software["blue1"]
         p.next_camera = 1 - p.next_camera
