@@ -621,6 +621,13 @@ class TableReader:
         data = self._data
         return self._consistent(lambda: bytes(data), timeout_s)
 
+    def read_with(self, copy, timeout_s: float = 0.5) -> Any:
+        """`copy(block)` on the data block (a read-only memoryview), retried until no write overlapped
+        it: for a hot path that copies only part of a large table (e.g. a length field, then that
+        many payload bytes). `copy` must copy what it keeps (the view changes under it)."""
+        data = self._data
+        return self._consistent(lambda: copy(data), timeout_s)
+
     # -- status ------------------------------------------------------------------------------------
 
     @property

@@ -36,14 +36,15 @@ from types import SimpleNamespace
 import numpy as np
 
 from runtime.ports import Network
-from runtime.shm import Blackboard, attach, reclaim_stale
-from sim.procs.link import (DROP, DROPPED, KINEMATICS, QUIT, REPLY_PAYLOAD_BYTES, TICK, WORLD_ROBOT, get_payload,
-                             put_payload)
+from runtime.shm import Blackboard, attach, get_table, reclaim_stale
+from sim.procs.link import (DROP, DROPPED, HOST_F8, KINEMATICS, QUIT, REPLY_PAYLOAD_BYTES, TICK, WORLD_ROBOT, f8_layout,
+                             read_host, read_numbers, write_block)
 from sim.robot import SimRobot
 
 READS = ("dcm.sensor", "dcm.host", "dcm.world", "vcm.camera")  # vcm.camera: the camera the cognition loop asks for next
 WRITES = ("dcm.actuator", "dcm.reply")  # and the software's own tables (sim/software.py SOFTWARE_TABLES, ...)
 LINK_TABLES = ("dcm.actuator", "dcm.reply")
+SENSOR_F8 = f8_layout(get_table("dcm.sensor"))
 LED_FIELDS = {"chest": "ledChest", "foot_left": "ledFootLeft", "foot_right": "ledFootRight",
               "face_left": "ledFaceLeft", "face_right": "ledFaceRight",
               "ears_left": "ledEarsLeft", "ears_right": "ledEarsRight"}
@@ -242,7 +243,7 @@ def next_camera(cognition, board) -> int:
     """The camera Cognition._choose_camera will pick at the next frame (without its side effects)."""
     if cognition is None or cognition.percepts is None:
         return -1
-    command = int(board["vcm.camera"].read()["command"])
+    command = int(board["vcm.camera"].view("command", writes=False))  # our own table: no copy needed
     if command in (0, 1):
         return command
     if cognition.frames_on_camera >= cognition.params.switchFreq:
@@ -367,9 +368,10 @@ class _Robot:
                       "next_camera": next_camera(cognition, board)}
 
     def tick(self, tick: int) -> None:
-        h = self.host.read()
-        self.robot.load(self.sensor.read(), h)
-        payload = get_payload(h)
+        numbers, payload = read_host(self.host)
+        sensed = read_numbers(self.sensor)
+        self.robot.load({name: sensed[at] for name, at in SENSOR_F8.items()},
+                        {name: numbers[at] for name, at in HOST_F8.items()})
         net = self.net
         if payload is not None:
             if net is not None and payload.get("inbox"):
@@ -382,8 +384,8 @@ class _Robot:
         out = None
         if net is not None and net.outbox:
             out, net.outbox = net.outbox, []
-        put_payload(self.reply, out, REPLY_PAYLOAD_BYTES, f"{self.rid}'s outbox")
-        self.reply.write(tick=float(tick), nextCamera=float(next_camera(self.cognition, self.board)))
+        answer = np.array((float(tick), float(next_camera(self.cognition, self.board)), 0.0))  # dcm.reply's numbers
+        write_block(self.reply, answer, out, REPLY_PAYLOAD_BYTES, f"{self.rid}'s outbox")
 
     def close(self, boards: list) -> None:
         """Our segments go now (a robot whose software raised, or one the simulator restarts elsewhere)."""

@@ -39,10 +39,10 @@ from multiprocessing.connection import wait
 import numpy as np
 
 from runtime.cognition import CAMERAS
-from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
+from runtime.shm import Blackboard, ShmError, attach, get_table, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
-from sim.procs.link import (DROP, DROPPED, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES, WORLD_ROBOT,
-                            get_payload, kinematics_doubles, put_payload)
+from sim.procs.link import (DROP, DROPPED, HOST_F8, HOST_HEAD, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES,
+                            WORLD_ROBOT, f8_layout, kinematics_doubles, read_numbers, read_reply, write_block)
 from sim.robot import motor_current_a
 from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
@@ -50,7 +50,8 @@ from sim.world import World
 READS = ("dcm.actuator", "dcm.reply")
 WRITES = ("dcm.sensor", "dcm.host", "dcm.world")
 HOST_TABLES = ("dcm.sensor", "dcm.host")
-ECHOES = 10
+SENSOR_F8 = f8_layout(get_table("dcm.sensor"))
+ACTUATOR_F8 = f8_layout(get_table("dcm.actuator"))
 
 
 class RobotProcessFault(RuntimeError):
@@ -211,6 +212,8 @@ class ProcessSoftware(InstalledSoftware):
             raise ValueError(f"oracle_in must be robot or simulator, got {self.oracle_in!r}")
         self._kinematics = None      # dcm.world's writer, when robots compute their own oracle percepts
         self._done_tick = -1
+        self._srows = np.zeros((len(world.robot_ids), get_table("dcm.sensor").data_size // 8))
+        self._hrow = np.zeros(HOST_HEAD // 8)
         self._order: list[RobotProcess] = []
         self._released: dict = {}
         self._ctx = mp.get_context("spawn")
@@ -400,33 +403,55 @@ class ProcessSoftware(InstalledSoftware):
         self._order = []
         return failed
 
-    def _write_sensors(self, p: RobotProcess) -> None:
-        w, k = self.world, p.index
+    def _sensor_rows(self) -> np.ndarray:
+        """Every robot's dcm.sensor block of this tick (float64 rows, SENSOR_F8 says where), as
+        sim/publish.py fills it, vectorised over the robots; the fields nobody writes keep their zeros."""
+        w, at = self.world, SENSOR_F8
         sensed = w.sensors
+        rows = self._srows
         applied_q, applied_s = w.servo.applied()
-        robot = w.robots[p.robot_id]
-        left_bumper, right_bumper = robot.bumpers()
-        charge, battery_current = robot.battery()
-        us = np.full((2, ECHOES), w.robot_config.sonar.max_range_m)
-        us[:, 0] = sensed.sonar[k]
-        p.board["dcm.sensor"].write_many({
-            "time": sensed.time_s, "count": sensed.tick,
-            "position": sensed.q[k], "command": applied_q[k],
-            "imuAngle": sensed.angle[k], "imuAcc": sensed.acc[k], "imuGyr": sensed.gyro[k],
-            "hardness": applied_s[k], "current": motor_current_a(sensed.torque[k]),
-            "button": float(robot.chest_button()),
-            "bumperLeft": left_bumper.astype(float), "bumperRight": right_bumper.astype(float),
-            "fsrLeft": sensed.fsr[k, 0], "fsrRight": sensed.fsr[k, 1],
-            "usLeft": us[0], "usRight": us[1],
-            "batteryCharge": charge, "batteryCurrent": -battery_current,
-        })
+        rows[:, at["time"]] = sensed.time_s
+        rows[:, at["count"]] = sensed.tick
+        rows[:, at["position"]] = sensed.q
+        rows[:, at["command"]] = applied_q
+        rows[:, at["imuAngle"]] = sensed.angle
+        rows[:, at["imuAcc"]] = sensed.acc
+        rows[:, at["imuGyr"]] = sensed.gyro
+        rows[:, at["hardness"]] = applied_s
+        rows[:, at["current"]] = motor_current_a(sensed.torque)
+        rows[:, at["fsrLeft"]] = sensed.fsr[:, 0]
+        rows[:, at["fsrRight"]] = sensed.fsr[:, 1]
+        rows[:, at["usLeft"]] = rows[:, at["usRight"]] = w.robot_config.sonar.max_range_m
+        rows[:, at["usLeft"].start] = sensed.sonar[:, 0]
+        rows[:, at["usRight"].start] = sensed.sonar[:, 1]
+        for k, rid in enumerate(w.robot_ids):
+            robot = w.robots[rid]
+            left_bumper, right_bumper = robot.bumpers()
+            charge, battery_current = robot.battery()
+            rows[k, at["button"]] = float(robot.chest_button())
+            rows[k, at["bumperLeft"]] = left_bumper.astype(float)
+            rows[k, at["bumperRight"]] = right_bumper.astype(float)
+            rows[k, at["batteryCharge"]] = charge
+            rows[k, at["batteryCurrent"]] = -battery_current
+        return rows
+
+    def _write_sensors(self, p: RobotProcess, rows: np.ndarray | None = None) -> None:
+        """The robot's dcm.sensor: one block copy of its row."""
+        row = (self._sensor_rows() if rows is None else rows)[p.index]
+        table = p.board["dcm.sensor"]
+        doubles = np.asarray(table.float64_block()[0])
+        with table.section():
+            doubles[:len(row)] = row
 
     def _write_host(self, p: RobotProcess, payload) -> None:
-        w, k = self.world, p.index
-        host = p.board["dcm.host"]
-        host.write_many({"tick": float(w.tick), "command": w.servo.command[k], "stiffness": w.servo.stiffness[k],
-                         "velocity": w.sensors.dq[k], "torque": w.sensors.torque[k]})
-        put_payload(host, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
+        w, k, at = self.world, p.index, HOST_F8
+        row = self._hrow
+        row[at["tick"]] = float(w.tick)
+        row[at["command"]] = w.servo.command[k]
+        row[at["stiffness"]] = w.servo.stiffness[k]
+        row[at["velocity"]] = w.sensors.dq[k]
+        row[at["torque"]] = w.sensors.torque[k]
+        write_block(p.board["dcm.host"], row, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
 
     def _gather(self, p: RobotProcess) -> None:
         """What the hub delivered to the robot since the last tick, kept until the robot takes a tick."""
@@ -448,6 +473,7 @@ class ProcessSoftware(InstalledSoftware):
         now = time.monotonic()
         batches: dict[Worker, list[RobotProcess]] = {}
         poses_out = False
+        rows = None
         for p in order:
             if p.fault is None and p.worker is not None:
                 batches.setdefault(p.worker, []).append(p)
@@ -482,7 +508,9 @@ class ProcessSoftware(InstalledSoftware):
                         continue
                     cam = CAMERAS[p.next_camera]
                     payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
-                self._write_sensors(p)
+                if rows is None:
+                    rows = self._sensor_rows()
+                self._write_sensors(p, rows)
                 self._write_host(p, payload or None)
                 slots.append(p.slot)
                 run.append(p)
@@ -549,8 +577,9 @@ class ProcessSoftware(InstalledSoftware):
                     self._robot_failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})", tb)
                     continue
                 # read its answer now: under "skip" it may be released for a new tick before it is applied
-                p.result = (p.readers["dcm.actuator"].read(), p.readers["dcm.reply"].read())
-                p.next_camera = int(p.result[1]["nextCamera"])
+                act = read_numbers(p.readers["dcm.actuator"])
+                p.next_camera, out = read_reply(p.readers["dcm.reply"])
+                p.result = (act, out)
                 p.fresh = True
                 p.ticks += 1
             wk.released = []
@@ -569,13 +598,13 @@ class ProcessSoftware(InstalledSoftware):
             return
         p.fresh = False
         w, k = self.world, p.index
-        act, reply = p.result
-        w.servo.command[k] = act["command"]
-        w.servo.stiffness[k] = act["hardness"]
+        act, out = p.result
+        at = ACTUATOR_F8
+        w.servo.command[k] = act[at["command"]]
+        w.servo.stiffness[k] = act[at["hardness"]]
         leds = w.robots[p.robot_id].leds
         for name, fld in LED_FIELDS.items():
-            leds[name] = act[fld].copy()
-        out = get_payload(reply)
+            leds[name] = act[at[fld]].copy()
         if out and self.network is not None:
             for data, addr in out:
                 self.network.send(data, addr)

@@ -26,6 +26,8 @@ from __future__ import annotations
 import pickle
 import struct
 
+import numpy as np
+
 from runtime.nao import JOINT_NAMES, NUM_JOINTS
 from runtime.shm import TableSchema, array, buffer, register, scalar
 
@@ -75,6 +77,67 @@ TICK = struct.Struct("<cq")
 QUIT = b"Q"
 DROP = b"X"
 DROPPED = b"K"
+
+
+def f8_layout(schema) -> dict[str, int | slice]:
+    """Where each float64 field of a table lies in its data block seen as float64s: an index for a
+    scalar, a slice for an array (the hot paths copy a table's numbers as one block)."""
+    out = {}
+    for f in schema.fields:
+        if f.dtype == "<f8":
+            i = schema.offsets[f.name] // 8
+            out[f.name] = slice(i, i + f.count) if f.shape else i
+    return out
+
+
+HOST_F8 = f8_layout(DCM_HOST)
+HOST_HEAD = DCM_HOST.offsets["payload"]   # bytes before the payload: the numbers
+REPLY_HEAD = DCM_REPLY.offsets["payload"]
+_PB_HOST, _PB_REPLY = DCM_HOST.offsets["payloadBytes"], DCM_REPLY.offsets["payloadBytes"]
+
+
+def _head_and_payload(head: int, at: int):
+    def copy(block):
+        numbers = bytearray(block[:head])  # writable copies, as a table read gives
+        n = int(struct.unpack_from("<d", numbers, at)[0])
+        return numbers, bytes(block[head:head + n]) if n else b""
+    return copy
+
+
+_COPY_HOST, _COPY_REPLY = _head_and_payload(HOST_HEAD, _PB_HOST), _head_and_payload(REPLY_HEAD, _PB_REPLY)
+
+
+def read_host(reader) -> tuple[np.ndarray, object]:
+    """dcm.host's numbers (float64s, HOST_F8 says where) and its unpickled payload (or None), copying
+    only the payload's bytes, not the whole 64 KB buffer."""
+    numbers, data = reader.read_with(_COPY_HOST)
+    return np.frombuffer(numbers, np.float64), (pickle.loads(data) if data else None)
+
+
+def read_numbers(reader) -> np.ndarray:
+    """A small all-float64 table (dcm.sensor, dcm.actuator) as one consistent block of float64s."""
+    return np.frombuffer(reader.read_with(bytearray), np.float64)
+
+
+def read_reply(reader) -> tuple[int, object]:
+    """dcm.reply's next camera and its unpickled outbox (or None), copying only the outbox's bytes."""
+    numbers, data = reader.read_with(_COPY_REPLY)
+    next_cam = struct.unpack_from("<d", numbers, DCM_REPLY.offsets["nextCamera"])[0]
+    return int(next_cam), (pickle.loads(data) if data else None)
+
+
+def write_block(writer, numbers: np.ndarray, obj, limit: int, what: str) -> None:
+    """A table's leading float64s (`numbers`, its payloadBytes included) and its payload (`obj`
+    pickled, or none) in one seqlock section: one block copy instead of a write per field."""
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL) if obj is not None else b""
+    if len(data) > limit:
+        raise ValueError(f"{what}: {len(data)} bytes do not fit the {limit}-byte payload of {writer.schema.key}")
+    doubles = np.asarray(writer.float64_block()[0])
+    numbers[int(writer.schema.offsets["payloadBytes"]) // 8] = float(len(data))
+    with writer.section():
+        doubles[:len(numbers)] = numbers
+        if data:
+            writer.view("payload")[:len(data)] = memoryview(data)
 
 
 def put_payload(writer, obj, limit: int, what: str) -> None:
