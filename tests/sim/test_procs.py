@@ -183,3 +183,43 @@ def test_touchline_run_with_robot_processes(tmp_path):
     bad = subprocess.run(cmd + ["--seconds", "0.1", "--robots", "threads"], capture_output=True, text=True,
                          env=env, cwd=root, timeout=120)
     assert bad.returncode == 2 and "--robots must be inprocess or process, got 'threads'" in bad.stderr
+
+
+def test_a_robot_process_oracle_sees_what_the_simulator_sees():
+    """oracle_in = "robot": OracleSource on a robot process's MirrorWorld (a model copy with only the
+    kinematics of dcm.world copied in) gives the simulator's percepts bit for bit, for every robot and
+    camera, through the ready phase of the 10-robot game (at tick 491 blue2's top camera once saw two
+    lines more when the bodies' xipos, which mj_ray culls by, were not copied)."""
+    import copy
+
+    from sim.oracle import OracleSource
+    from sim.procs.child import MirrorWorld
+    from sim.procs.link import KINEMATICS
+
+    with Game(load_scene("game"), seed=2013) as g:
+        w = g.world
+        mirror = MirrorWorld({"model": copy.deepcopy(w.model), "field": w.field, "seed": w.scene.scene.seed,
+                              "robot_ids": list(w.robot_ids), "robot_geom_ids": w.robot_geom_ids,
+                              "torso_ids": w.torso_ids, "camera_ids": w.camera_ids, "ball_body": w.ball_body,
+                              "cameras": {rid: {c: w.robots[rid].info(c) for c in ("top", "bottom")}
+                                          for rid in w.robot_ids}}, "unused")
+        g.step(10)
+        g.gc.set_state("ready")
+        g.step(470)
+        compared = seen = 0
+        for t in range(40):
+            g.step(1)
+            if w.tick % 3:
+                continue
+            for name in KINEMATICS:
+                getattr(mirror.data, name)[...] = getattr(w.data, name)
+            for rid in w.robot_ids:
+                for cam in ("top", "bottom"):
+                    a = OracleSource(w, rid, rng=np.random.default_rng(t)).percepts(cam)
+                    b = OracleSource(mirror, rid, rng=np.random.default_rng(t)).percepts(cam)
+                    for key in a:
+                        for f in a[key]:
+                            assert np.array_equal(np.asarray(a[key][f]), np.asarray(b[key][f])), (w.tick, rid, cam, key, f)
+                    compared += 1
+                    seen += int(a["vcm.line"]["detect"])
+        assert compared == 20 * 13 and seen > 0
