@@ -1,31 +1,49 @@
-"""Process mode, the simulator's side: every robot's software in its own OS process, in lockstep.
+"""Process mode, the simulator's side: the robots' software in robot processes, in lockstep.
 
     software = install_software(world)    # with [scene] robots = "process" (or ProcessSoftware(world))
     world.step(100)                       # each tick: sensors out, every robot runs, commands in
-    software.stats()                      # per robot: ticks, misses, pid, CPU seconds, fault
+    software.stats()                      # per robot: ticks, misses, pid, fault
     software.restart("blue2")             # a new process for a crashed or hung robot
     software.close()                      # no process and no segment stays behind
 
+Layout (`groups`, [scene] robot_groups): the robots are split into that many spawned processes
+(contiguous runs in the world's order; 0, the default: one per core the simulator may use, at most
+one per robot; as many as robots: one process per robot, the NAO's layout). A process runs its
+robots one after another each tick, each on its own blackboard with its own software objects.
+Measured on the 10-robot game (2 cores): the robot processes' CPU per tick was 8.4 ms in 10
+processes, 5.7 in 2 and 5.3 in 1 (the same software: fewer wake-ups, warmer caches).
+
 Each tick, when the world runs its first robot controller (after the network's poll), the host
-writes every robot's `dcm.sensor` (as sim/publish.py does) and `dcm.host` (servo state, network
-inbox, and on its cognition ticks the oracle percepts of the camera the robot announced), sends
-it `T<tick>` and waits for `D<tick>`; then each robot's controller applies what its process wrote
-in `dcm.actuator` (commands, stiffness, LEDs) and puts the datagrams of its `dcm.reply` on the
-UDP hub, in controller order. The oracle for robot i+1 is computed while robot i already runs,
-so the simulator's serial work overlaps the robots' on the second core.
+writes every robot's `dcm.sensor` (as sim/publish.py does, one block copy per robot) and
+`dcm.host` (servo state, network inbox and, with oracle_in = "simulator", on its cognition ticks
+the oracle percepts of the camera the robot announced), sends each process `T<tick><robots>`,
+runs the tick's physics while they compute, and waits for their `D<tick>`; then each robot's
+commands (its process wrote `dcm.actuator`: commands, stiffness, LEDs) are applied and the
+datagrams of its `dcm.reply` go on the UDP hub, in controller order.
+
+Oracle percepts (`oracle_in`): "robot" (default): each robot process computes its robots'
+percepts itself (sim.oracle.OracleSource on child.MirrorWorld: a copy of the model whose
+kinematics the host copies into `dcm.world` once a cognition tick), so the oracle (~3 ms a tick for
+ten robots) leaves the simulator's critical path and runs on the robots' cores; "simulator": the
+host computes them before it releases a robot and sends them in dcm.host. Both give the
+in-process percepts bit for bit.
 
 Slow robots (`policy`): "wait" (default) waits for every robot, so a seed gives the same game as
 in-process mode; "skip" waits at most `deadline_ms` per tick, then the tick goes on with the
 robot's last commands and the miss is counted (`stats()[rid]["misses"]`, `missed_ticks` in
-the fault text when it hangs); the robot's late answer is applied at the tick it arrives.
+the fault text when it hangs); the robot's late answer is applied at the tick it arrives. A
+process's robots are late together.
 
-Faults: an exception in the robot's software (its `E` message), the process dying (pipe EOF,
-exit code) or no answer within `hang_timeout_s` (1 s; the process is killed) make the robot's
-controller raise `RobotProcessFault`, so World records it in `world.faults` like any in-process
-fault (the referee penalises the robot as crashed) and the others play on. `restart(rid)` starts a
-new process. Segments of dead robot processes are reclaimed at once.
+Faults: an exception in a robot's software (reported in its process's `D`; the process drops that
+robot, whose segments go, and plays on with the others), a process dying (pipe EOF, exit code) or
+giving no answer within `hang_timeout_s` (1 s; the process is killed: all its robots fault) make
+the robot's controller raise `RobotProcessFault`, so World records it in `world.faults` like any
+in-process fault (the referee penalises the robot as crashed) and the others play on.
+`restart(rid)` starts a new process for that robot alone. Segments of dead robot processes are
+reclaimed at once.
 
-Writes: dcm.sensor, dcm.host (per robot, this process owns them). Reads: dcm.actuator, dcm.reply.
+Writes: dcm.sensor, dcm.host (per robot), dcm.world (one, robot name "world"; this process owns
+them). Reads: dcm.actuator, dcm.reply.
 """
 from __future__ import annotations
 

@@ -110,7 +110,7 @@ _COPY_HOST, _COPY_REPLY = _head_and_payload(HOST_HEAD, _PB_HOST), _head_and_payl
 
 
 def read_host(reader) -> tuple[np.ndarray, object]:
-    """dcm.host's numbers (float64s, HOST_F8 says where) and its unpickled payload (or None), copying
+    """The numbers of a dcm.host block (float64s, HOST_F8 says where) and its unpickled payload (or None), copying
     only the payload's bytes, not the whole 64 KB buffer."""
     numbers, data = reader.read_with(_COPY_HOST)
     return np.frombuffer(numbers, np.float64), (pickle.loads(data) if data else None)
@@ -122,7 +122,7 @@ def read_numbers(reader) -> np.ndarray:
 
 
 def read_reply(reader) -> tuple[int, object]:
-    """dcm.reply's next camera and its unpickled outbox (or None), copying only the outbox's bytes."""
+    """The next camera and the unpickled outbox of a dcm.reply block (or None), copying only the outbox's bytes."""
     numbers, data = reader.read_with(_COPY_REPLY)
     next_cam = struct.unpack_from("<d", numbers, DCM_REPLY.offsets["nextCamera"])[0]
     return int(next_cam), (pickle.loads(data) if data else None)

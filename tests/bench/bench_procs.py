@@ -14,8 +14,8 @@ Both modes must end in the same state (the same seed, `slow_robot = "wait"`): `s
 final qpos and the events were identical.
 
 Summary: `procs rtf_oracle_inproc= rtf_oracle_proc= speedup= rtf_vision_inproc=nan
-rtf_vision_proc=nan stream_drop_8_max=nan cpu_host_ms= cpu_robots_ms= handshake_us= start_s=
-same= load=` (vision in process mode and render workers are not built yet: nan).
+rtf_vision_proc=nan stream_drop_8_max=nan cpu_host_inproc_ms= cpu_host_proc_ms= cpu_robots_ms=
+cpu_total_proc_ms= robot_procs= handshake_us= start_s= same= load=` (vision in process mode and render workers are not built yet: nan).
 """
 import multiprocessing as mp
 import os
@@ -59,7 +59,7 @@ def handshake_us(n: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def one(mode: str, seconds: float, ready_s: float, seed: int) -> dict:
+def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "robot") -> dict:
     spent = {"physics": 0.0, "oracle": 0.0}
     step, percepts = mujoco.mj_step, OracleSource.percepts
 
@@ -73,7 +73,8 @@ def one(mode: str, seconds: float, ready_s: float, seed: int) -> dict:
         return wrapper
 
     cfg = load_scene("game")
-    cfg = cfg.model_copy(update={"scene": cfg.scene.model_copy(update={"robots": mode})})
+    cfg = cfg.model_copy(update={"scene": cfg.scene.model_copy(update={"robots": mode, "robot_groups": groups,
+                                                                       "oracle_in": oracle_in})})
     ticks = max(1, round(seconds / TICK_S))
     mujoco.mj_step, OracleSource.percepts = timed("physics", step), timed("oracle", percepts)
     try:
@@ -94,6 +95,7 @@ def one(mode: str, seconds: float, ready_s: float, seed: int) -> dict:
                 final = (g.world.data.qpos.copy(), [(e.time_s, e.kind, e.message) for e in g.events],
                          g.result()["score"])
                 misses = sum(s["misses"] for s in g.software.stats().values()) if mode == "process" else 0
+                procs = len({s["pid"] for s in g.software.stats().values()}) if mode == "process" else 0
             finally:
                 LOG.collect(g.world)
     finally:
@@ -101,7 +103,7 @@ def one(mode: str, seconds: float, ready_s: float, seed: int) -> dict:
     ms = lambda s: 1e3 * s / ticks  # noqa: E731
     return {"rtf": ticks * TICK_S / wall, "wall_ms": ms(wall), "cpu_ms": ms(cpu), "physics_ms": ms(spent["physics"]),
             "oracle_ms": ms(spent["oracle"]), "robots_ms": ms(robots), "start_s": start, "final": final,
-            "load": load, "misses": misses, "ticks": ticks}
+            "load": load, "misses": misses, "ticks": ticks, "procs": procs}
 
 
 def _robot_cpu(g: Game) -> float:
@@ -112,23 +114,28 @@ def _robot_cpu(g: Game) -> float:
     return float(sum(cpu_times(g.software).values()))
 
 
-def run(seconds: float = 10.0, ready_s: float = 10.0, seed: int = 2013, round_trips: int = 2000) -> str:
-    """Time `seconds` of playing in each mode (after `ready_s` of ready), then the handshake alone."""
+def run(seconds: float = 10.0, ready_s: float = 10.0, seed: int = 2013, round_trips: int = 2000, groups: int = 0,
+        oracle_in: str = "robot") -> str:
+    """Time `seconds` of playing in each mode (after `ready_s` of ready), then the handshake alone.
+    Process mode with `groups` robot processes (0: one per core; 10: one per robot) and the oracle
+    percepts computed in the robot processes or the simulator (`oracle_in`)."""
     inproc = one("inprocess", seconds, ready_s, seed)
-    proc = one("process", seconds, ready_s, seed)
+    proc = one("process", seconds, ready_s, seed, groups, oracle_in)
     hs = handshake_us(round_trips)
     same = (np.array_equal(inproc["final"][0], proc["final"][0]) and inproc["final"][1] == proc["final"][1])
     for name, r in (("in-process", inproc), ("process", proc)):
         print(f"{name:>10}: rtf {r['rtf']:.2f} (wall {r['wall_ms']:.1f} ms/tick, load average {r['load']:.1f}); "
               f"simulator CPU {r['cpu_ms']:.1f} ms/tick (physics {r['physics_ms']:.1f}, oracle {r['oracle_ms']:.1f}, "
               f"rest {r['cpu_ms'] - r['physics_ms'] - r['oracle_ms']:.1f}), robot processes {r['robots_ms']:.1f} "
-              f"ms/tick, start {r['start_s']:.1f} s, missed ticks {r['misses']}")
+              f"ms/tick, start {r['start_s']:.1f} s, missed ticks {r['misses']}"
+              + (f", {r['procs']} robot processes, oracle in the {oracle_in}" if r["procs"] else ""))
     print(f"handshake round trip (spawned echo process, pipe): {hs:.0f} us median of {round_trips}; "
           f"same final state and events in both modes: {same}; score {proc['final'][2]}")
     return (f"procs rtf_oracle_inproc={inproc['rtf']:.2f} rtf_oracle_proc={proc['rtf']:.2f} "
             f"speedup={proc['rtf'] / inproc['rtf']:.2f} rtf_vision_inproc=nan rtf_vision_proc=nan "
             f"stream_drop_8_max=nan cpu_host_inproc_ms={inproc['cpu_ms']:.2f} cpu_host_proc_ms={proc['cpu_ms']:.2f} "
-            f"cpu_robots_ms={proc['robots_ms']:.2f} handshake_us={hs:.0f} start_s={proc['start_s']:.1f} "
+            f"cpu_robots_ms={proc['robots_ms']:.2f} cpu_total_proc_ms={proc['cpu_ms'] + proc['robots_ms']:.2f} "
+            f"robot_procs={proc['procs']} handshake_us={hs:.0f} start_s={proc['start_s']:.1f} "
             f"same={int(same)} load={(inproc['load'] + proc['load']) / 2:.1f}")
 
 
