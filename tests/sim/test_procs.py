@@ -23,8 +23,8 @@ from sim.world import World
 PLAYERS = ["blue1", "blue2", "red2"]  # two team-mates (team messages) and an opponent, all on oracle percepts
 
 
-def _game_run(mode: str, ticks: int, ns: str | None = None, stall=None):
-    with Game(scene("game", PLAYERS, mode), ns, seed=11, ready_s=30.0) as g:
+def _game_run(mode: str, ticks: int, ns: str | None = None, stall=None, **info):
+    with Game(scene("game", PLAYERS, mode, **info), ns, seed=11, ready_s=30.0) as g:
         g.step(5)
         g.gc.set_state("ready")
         for t in range(ticks):
@@ -39,11 +39,14 @@ def _game_run(mode: str, ticks: int, ns: str | None = None, stall=None):
                 {rid: float(g.software[rid].blackboard["gcm.team"].view("role")) for rid in PLAYERS})
 
 
-def test_game_in_process_mode_is_the_same_game_bit_for_bit():
-    """Oracle percepts, behaviour, team messages over the hub and the GameController: the same seed
-    gives the same poses, sensor readings, commands, events and messages in both modes."""
+@pytest.mark.parametrize("groups, processes", [(2, 2), (3, 3)])
+def test_game_in_process_mode_is_the_same_game_bit_for_bit(groups, processes):
+    """Oracle percepts (computed in the robot processes), behaviour, team messages over the hub and
+    the GameController: the same seed gives the same poses, sensor readings, commands, events and
+    messages in both modes, with two robots in one process and with one process per robot."""
     a = _game_run("inprocess", 150)
-    b = _game_run("process", 150)
+    b = _game_run("process", 150, robot_groups=groups)
+    assert len({s["pid"] for s in b[7].values()}) == processes
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
     assert a[3] == b[3] and a[4] == b[4]
     assert a[5] == b[5] and a[5]["blue"] > 0, "the team-mates sent team messages, the same number in both modes"
@@ -223,3 +226,53 @@ def test_a_robot_process_oracle_sees_what_the_simulator_sees():
                     compared += 1
                     seen += int(a["vcm.line"]["detect"])
         assert compared == 20 * 13 and seen > 0
+
+
+def test_in_a_shared_process_one_robots_exception_stops_only_that_robot():
+    """All three robots in one process (robot_groups = 1): blue1's software raises (the simulator,
+    computing the percepts here, delivers the wrong camera's); blue1 is the world's fault with its
+    traceback, its segments go, the two others play on in the same process; restart gives blue1 a
+    process of its own; nothing is left behind."""
+    ns = f"tprocs{os.getpid()}g"
+    with Game(scene("game", PLAYERS, "process", robot_groups=1, oracle_in="simulator"), ns, seed=5,
+              ready_s=30.0) as g:
+        g.step(3)
+        shared = g.software["blue1"].pid
+        assert {g.software[rid].pid for rid in PLAYERS} == {shared}
+        p = g.software["blue1"]
+        p.next_camera = 1 - p.next_camera
+        g.step(2)
+        (t, rid, err, trace), = g.world.faults
+        assert rid == "blue1" and err.startswith("RuntimeError: percepts for the") and "cognition.py" in trace
+        assert alive(shared) and g.software.running("blue2") and g.software.running("red2")
+        names = {n.split(".", 3)[3] for n in leftovers(ns, [])[0] if ".blue1." in n}
+        assert names == {"dcm.sensor", "dcm.host"}, names
+        before = g.software.stats()["blue2"]["ticks"]
+        new = g.software.restart("blue1")
+        assert new.pid not in (0, shared) and g.software["red2"].pid == shared
+        g.step(10)
+        stats = g.software.stats()
+        assert stats["blue2"]["ticks"] == before + 10 and stats["blue1"]["ticks"] >= 10 and stats["blue1"]["fault"] is None
+        assert attach("blue1", "dcm.actuator", ns).owner_pid == new.pid
+        pids = [new.pid, shared]
+    assert leftovers(ns, pids) == ([], [])
+
+
+def test_killing_a_shared_process_faults_all_its_robots_and_each_restarts_alone():
+    ns = f"tprocs{os.getpid()}k"
+    with Game(scene("game", ["blue1", "blue2", "red2"], "process", robot_groups=2), ns, seed=5, ready_s=30.0) as g:
+        g.gc.set_state("ready")
+        g.step(5)
+        shared = g.software["blue1"].pid
+        assert g.software["blue2"].pid == shared != g.software["red2"].pid
+        os.kill(shared, signal.SIGKILL)
+        g.step(3)
+        assert sorted((rid, "killed by signal 9" in err) for _, rid, err, _ in g.world.faults) == [
+            ("blue1", True), ("blue2", True)]
+        assert g.software.running("red2")
+        pids = [g.software.restart(rid).pid for rid in ("blue1", "blue2")]
+        assert len(set(pids)) == 2 and shared not in pids
+        g.step(10)
+        assert all(s["fault"] is None and s["alive"] for s in g.software.stats().values())
+        pids.append(g.software["red2"].pid)
+    assert leftovers(ns, pids + [shared]) == ([], [])
