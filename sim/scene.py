@@ -48,7 +48,8 @@ class SceneInfo(Strict):
     robot_groups: int = Field(0, ge=0, le=MAX_ROBOTS, description=(
         "process mode: how many robot processes share the robots (each runs its robots' loops one after "
         "another; fewer, busier processes mean fewer wake-ups and warmer caches); 0: as many as the simulator "
-        "may use cores (at most one per robot); the number of robots or more: one process per robot, as on the NAO"))
+        "may use cores (at most one per robot); the number of robots or more: one process per robot, as on the NAO"),
+        json_schema_extra={"unit": "processes"})
     oracle_in: Literal["robot", "simulator"] = Field("robot", description=(
         'process mode, perception "oracle": where a robot\'s percepts are computed: "robot" (in its robot '
         'process, on its own copy of the model, from the tick\'s kinematics the simulator copies to shared '
