@@ -142,26 +142,6 @@ def write_block(writer, numbers: np.ndarray, obj, limit: int, what: str) -> None
             writer.view("payload")[:len(data)] = memoryview(data)
 
 
-def put_payload(writer, obj, limit: int, what: str) -> None:
-    """Pickle `obj` into a table's payload buffer (None: an empty payload), in one seqlock section."""
-    if obj is None:
-        writer.write(payloadBytes=0.0)
-        return
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    if len(data) > limit:
-        raise ValueError(f"{what}: {len(data)} bytes do not fit the {limit}-byte payload of {writer.schema.key}")
-    view = writer.view("payload")
-    with writer.section():
-        view[:len(data)] = memoryview(data)
-        writer.write(payloadBytes=float(len(data)))
-
-
-def get_payload(block: dict):
-    """The unpickled payload of a table's read() block, or None."""
-    n = int(block["payloadBytes"])
-    return pickle.loads(block["payload"][:n].tobytes()) if n else None
-
-
 def echo(conn) -> None:
     """A process that answers every message with itself until `Q`: the handshake alone, for
     timing it (tests/bench/bench_procs.py)."""
