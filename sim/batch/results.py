@@ -18,6 +18,7 @@ This is sim code, not robot software: it writes no blackboard table.
 """
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -37,6 +38,16 @@ DIRECTION: dict[str, int] = {
     "loc_error_m": -1, "still_max_s": -1, "faults": -1, "stuck": -1, "falls_per_min": -1, "cpu_s": -1,
     "wall_s": -1, "sim_s": 0,
 }
+# time and speed figures follow the machine's load (other jobs, turbo, the other workers), not the
+# change: compare shows their difference but gives no verdict
+LOAD_DEPENDENT = frozenset({"cpu_s", "wall_s", "rtf", "rtf_oracle", "rtf_vision", "speedup", "speedup_cpu",
+                            "speedup_with_init", "serial_s", "ray_s", "init_s", "serial_cpu_s", "ray_task_cpu_s",
+                            "driver_cpu_s", "overhead_s_per_task", "overhead_warm_s", "dispatch_s", "queue_s"})
+COMPARE_FORMAT = "touchline-compare/1"
+
+
+def load_dependent(name: str) -> bool:
+    return name in LOAD_DEPENDENT or name.startswith("rtf") or name.endswith("cpu_s") or name.endswith("wall_s")
 
 
 # ------------------------------------------------------------------------------- distributions
@@ -226,7 +237,8 @@ def verdict(name: str, low: float, high: float) -> str:
 
 def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
     """Per metric both batches have: B relative to A (A the baseline). Rows of
-    {metric, n_a, mean_a, n_b, mean_b, diff, ci95_low, ci95_high, method, direction, verdict}."""
+    {metric, n_a, mean_a, n_b, mean_b, diff, ci95_low, ci95_high, method, direction, verdict, note}.
+    A mean needs n >= 2 on both sides: else the verdict is "too few runs" and no interval (None)."""
     va, vb = _values(a), _values(b)
     rows = []
     for name in sorted(set(va) & set(vb)):
@@ -235,18 +247,87 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]]:
             ka, kb = int(sum(xa)), int(sum(xb))
             d, lo, hi = newcombe(ka, len(xa), kb, len(xb))
             method = "newcombe"
-        elif len(xa) < 2 and len(xb) < 2:
+        elif len(xa) < 2 or len(xb) < 2:
+            # one run has no spread to go by: Welch would treat it as exact and call any gap a change
             d = sum(xb) / len(xb) - sum(xa) / len(xa)
-            lo, hi, method = -math.inf, math.inf, "n<2"
+            lo, hi, method = None, None, "n<2"
         else:
             d, lo, hi, _ = welch(xa, xb)
             method = "welch"
         sign = DIRECTION.get(name, 0)
+        note = ""
+        if load_dependent(name):
+            said = "(machine load)"  # a time or speed: it follows the load, not the change
+        elif lo is None:
+            said, note = "too few runs", f"n={len(xa)}/{len(xb)}, a mean needs 2 runs on each side"
+        else:
+            said = verdict(name, lo, hi)
+            if method == "newcombe" and min(len(xa), len(xb)) < 10:
+                note = f"n={len(xa)}/{len(xb)}"  # Newcombe holds for small n, but say how small
         rows.append({"metric": name, "n_a": len(xa), "mean_a": sum(xa) / len(xa), "n_b": len(xb),
                      "mean_b": sum(xb) / len(xb), "diff": d, "ci95_low": lo, "ci95_high": hi, "method": method,
                      "direction": {1: "higher is better", -1: "lower is better"}.get(sign, "—"),
-                     "verdict": verdict(name, lo, hi)})
+                     "verdict": said, "note": note})
+    # the tasks that gave no result: a change that crashes games must not look better by losing them
+    fa, fb = _failures(a), _failures(b)
+    if fa[1] and fb[1]:
+        d, lo, hi = newcombe(fa[0], fa[1], fb[0], fb[1])
+        rows.append({"metric": "failed_tasks", "n_a": fa[1], "mean_a": fa[0] / fa[1], "n_b": fb[1],
+                     "mean_b": fb[0] / fb[1], "diff": d, "ci95_low": lo, "ci95_high": hi, "method": "newcombe",
+                     "direction": "lower is better", "verdict": verdict("faults", lo, hi),
+                     "note": f"{fa[0]}/{fa[1]} vs {fb[0]}/{fb[1]}"})
     return rows
+
+
+def _failures(data: dict[str, Any]) -> tuple[int, int]:
+    """(tasks failed or timed out, tasks with a result)."""
+    results = data.get("results", [])
+    return sum(1 for r in results if r.get("status") != "ok"), len(results)
+
+
+def side(data: dict[str, Any], path: str) -> dict[str, Any]:
+    results = data.get("results", [])
+    return {"path": str(path), "id": data.get("id"), "kind": data.get("kind"), "tasks": len(data.get("tasks", [])),
+            "ok": sum(1 for r in results if r.get("status") == "ok"),
+            "failed": sum(1 for r in results if r.get("status") == "failed"),
+            "timeouts": sum(1 for r in results if r.get("status") == "timeout")}
+
+
+def task_setups(data: dict[str, Any]) -> set[str]:
+    """The tasks without their seeds: what must be the same in A and B for a fair comparison."""
+    return {json.dumps({"kind": t.get("kind"), "name": t.get("name"), "params": t.get("params")}, sort_keys=True,
+                       default=str) for t in data.get("tasks", [])}
+
+
+def comparability(a: dict[str, Any], b: dict[str, Any]) -> tuple[str | None, list[str]]:
+    """(a reason to refuse, warnings). Different kinds cannot be compared; different task
+    parameters (other than the seeds) can, but the difference may be theirs, not the change's."""
+    if a.get("kind") != b.get("kind"):
+        return f"A is a {a.get('kind')} batch and B a {b.get('kind')} batch: only batches of one kind compare", []
+    sa, sb = task_setups(a), task_setups(b)
+    if sa != sb:
+        only_a = sorted(sa - sb)[:1]
+        only_b = sorted(sb - sa)[:1]
+        return None, [f"A and B differ in their tasks' parameters (not only seeds): A has {len(sa - sb)} setup(s) "
+                      f"B lacks{' e.g. ' + only_a[0] if only_a else ''}, B has {len(sb - sa)} A lacks"
+                      f"{' e.g. ' + only_b[0] if only_b else ''}"]
+    return None, []
+
+
+# ------------------------------------------------------------------------------- progress
+def eta_s(walls: list[float], queued: int, running_elapsed: list[float], workers: int) -> float | None:
+    """Seconds left: the mean wall time of the finished tasks times the work still to do (each
+    queued task a whole one, each running one what it has left of the mean, at least 0), shared by
+    the workers that will be busy. None before any task finished (nothing to go by). Ours, not
+    rich's: its speed estimate looks back 30 s only and says nothing of tasks longer than that."""
+    if queued == 0 and not running_elapsed:
+        return 0.0
+    if not walls:
+        return None
+    mean = sum(walls) / len(walls)
+    work = mean * queued + sum(max(0.0, mean - e) for e in running_elapsed)
+    busy = max(1, min(int(workers), queued + len(running_elapsed)))
+    return work / busy
 
 
 # ------------------------------------------------------------------------------- tables
@@ -261,10 +342,11 @@ def _f(v: Any, digits: int = 3) -> str:
 
 
 def summary_table(data: dict[str, Any], title: str | None = None):
+    from rich.markup import escape
     from rich.table import Table
 
     s = data["summary"]
-    t = Table(title=title or f"{data['id']}: {s['done']}/{s['total']} ok, {s['failed']} failed "
+    t = Table(title=escape(title) if title else f"{escape(str(data['id']))}: {s['done']}/{s['total']} ok, {s['failed']} failed "
               f"({s.get('timeouts', 0)} timeouts), state {data['state']}")
     for col in ("metric", "mean", "95 % CI", "n", "kind"):
         t.add_column(col, justify="left" if col in ("metric", "kind") else "right")
@@ -273,11 +355,14 @@ def summary_table(data: dict[str, Any], title: str | None = None):
         for name, m in metrics.items():
             label = f"{group}.{name}" if group else name
             kind = "rate (Wilson)" if m.get("rate") else "mean (t)"
-            t.add_row(label, _f(m["mean"]), f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}", str(m["n"]), kind)
+            ci = ("n=1, no interval" if m["n"] == 1 and not m.get("rate")  # a point, not a zero-width interval
+                  else f"{_f(m['ci95_low'])} .. {_f(m['ci95_high'])}")
+            t.add_row(escape(label), _f(m["mean"]), ci, str(m["n"]), kind)
     return t
 
 
 def failures_table(data: dict[str, Any]):
+    from rich.markup import escape
     from rich.table import Table
 
     bad = [r for r in data["results"] if r.get("status") != "ok"]
@@ -287,20 +372,24 @@ def failures_table(data: dict[str, Any]):
     for col in ("task", "status", "attempts", "error"):
         t.add_column(col)
     for r in bad:
-        t.add_row(r["task"], r["status"], str(r.get("attempts", "")), r.get("error") or "")
+        t.add_row(escape(str(r["task"])), escape(str(r["status"])), str(r.get("attempts", "")),
+                  escape(str(r.get("error") or "")))
     return t
 
 
 def compare_table(rows: list[dict[str, Any]], a_name: str, b_name: str):
+    from rich.markup import escape
     from rich.table import Table
 
-    t = Table(title=f"{b_name} (B) against {a_name} (A): B − A with its 95 % CI")
+    t = Table(title=f"{escape(str(b_name))} (B) against {escape(str(a_name))} (A): B − A with its 95 % CI")
     for col in ("metric", "A", "B", "B − A", "95 % CI", "n A/B", "better", "verdict"):
-        t.add_column(col, justify="left" if col in ("metric", "better", "verdict") else "right")
-    colour = {"better": "green", "worse": "red"}
+        t.add_column(col, justify="left" if col in ("metric", "better", "verdict") else "right",
+                     no_wrap=col == "metric")
+    colour = {"better": "green", "worse": "red", "(machine load)": "dim"}
     for r in rows:
         v = r["verdict"]
-        t.add_row(r["metric"], _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]),
-                  f"{_f(r['ci95_low'])} .. {_f(r['ci95_high'])}", f"{r['n_a']}/{r['n_b']}", r["direction"],
-                  f"[{colour[v]}]{v}[/{colour[v]}]" if v in colour else v)
+        said = escape(v + (f" ({r['note']})" if r.get("note") else ""))
+        ci = "no interval" if r["ci95_low"] is None else f"{_f(r['ci95_low'])} .. {_f(r['ci95_high'])}"
+        t.add_row(escape(r["metric"]), _f(r["mean_a"]), _f(r["mean_b"]), _f(r["diff"]), ci, f"{r['n_a']}/{r['n_b']}", r["direction"],
+                  f"[{colour[v]}]{said}[/{colour[v]}]" if v in colour else said)
     return t

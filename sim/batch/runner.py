@@ -44,8 +44,11 @@ import csv
 import io
 import itertools
 import json
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -125,6 +128,8 @@ class Batch:
     state: str = "running"
     results: dict[str, dict[str, Any]] = field(default_factory=dict)   # task id -> result entry
     running: set[str] = field(default_factory=set)
+    running_since: dict[str, float] = field(default_factory=dict)  # task id -> its start (monotonic; for the ETA)
+    code: dict[str, Any] = field(default_factory=dict)  # the code version that ran it (code_version())
 
     @property
     def csv_path(self) -> Path:
@@ -140,7 +145,7 @@ class Batch:
         results = [self.results[t.id] for t in self.tasks if t.id in self.results]
         return {"format": FORMAT, "id": self.id, "kind": self.kind, "created": self.created,
                 "updated": self.updated, "argv": list(self.argv), "address": self.address,
-                "workers": self.workers, "state": self.state, "tasks": [t.to_dict() for t in self.tasks],
+                "workers": self.workers, "state": self.state, "code": dict(self.code), "tasks": [t.to_dict() for t in self.tasks],
                 "results": results,
                 "summary": summarize(self.tasks, results, running=len(self.running & ids))}
 
@@ -169,6 +174,37 @@ def results_csv(data: dict[str, Any]) -> str:
     return buf.getvalue()
 
 
+def code_version(repo: str | Path | None = None) -> dict[str, Any]:
+    """{"commit": git HEAD or None, "dirty": uncommitted changes to tracked files (None: unknown)}:
+    which code a batch's results came from (a resume with other code mixes two versions)."""
+    import subprocess
+
+    cwd = Path(repo) if repo else Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return {"commit": None, "dirty": None}
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                                capture_output=True, text=True, timeout=10)
+        dirty = bool(status.stdout.strip()) if status.returncode == 0 else None
+        return {"commit": head.stdout.strip(), "dirty": dirty}
+    except (OSError, subprocess.SubprocessError):  # no git here (a copied tree)
+        return {"commit": None, "dirty": None}
+
+
+def code_differs(recorded: dict[str, Any], now: dict[str, Any]) -> str | None:
+    """A one-line warning when a batch resumed with other code than it started with, else None."""
+    if not recorded or not recorded.get("commit") or not now.get("commit"):
+        return None
+    if recorded["commit"] != now["commit"]:
+        return (f"the batch was run at commit {recorded['commit'][:12]}, the code is now at {now['commit'][:12]}: "
+                f"its results will mix two code versions")
+    if recorded.get("dirty") or now.get("dirty"):
+        return (f"commit {now['commit'][:12]} with uncommitted changes (then or now): the results may mix two code "
+                f"versions")
+    return None
+
+
 def batch_id(kind: str, name: str | None = None) -> str:
     if name:
         bad = set(name) - set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
@@ -188,7 +224,7 @@ def new_batch(kind: str, tasks: list[Task], *, out_dir: str | Path, name: str | 
     path = Path(out_dir) / f"{bid}.json"
     if path.exists():
         raise ValueError(f"{path} exists already: give another --name, or --resume {path}")
-    return Batch(bid, kind, path, list(tasks), argv=list(argv or []))
+    return Batch(bid, kind, path, list(tasks), argv=list(argv or []), code=code_version())
 
 
 def load_batch(path: str | Path) -> Batch:
@@ -206,7 +242,8 @@ def load_batch(path: str | Path) -> Batch:
     tasks = [Task.from_dict(t) for t in data["tasks"]]
     return Batch(data["id"], data["kind"], p, tasks, argv=data.get("argv", []), created=data["created"],
                  updated=data["updated"], address=data.get("address", "local"), workers=data.get("workers", 1),
-                 state=data.get("state", "running"), results={r["task"]: r for r in data.get("results", [])})
+                 state=data.get("state", "running"), results={r["task"]: r for r in data.get("results", [])},
+                 code=dict(data.get("code") or {}))
 
 
 def extend(batch: Batch, tasks: list[Task]) -> int:
@@ -282,6 +319,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                     f.started = f.since  # no start mark: the limit counts from the hand-out
                 flights[key] = f
                 batch.running.add(task.id)
+                batch.running_since[task.id] = f.since
                 notify(batch, None)
             if finished:  # one write per round, after the freed workers got their next tasks ("running" is right)
                 batch.save()
@@ -300,6 +338,7 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                     item = ray.get(next(gen) if streaming else gen, timeout=30)
                     if streaming and isinstance(item, dict) and item.get("start_mark"):
                         f.started, f.worker = time.monotonic(), item.get("worker")
+                        batch.running_since[f.task.id] = f.started
                         continue
                     entry = item
                 except (RayError, GetTimeoutError, StopIteration) as err:  # the worker died (crash, OOM, node lost)
@@ -325,13 +364,17 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
                                  f"(cancelled)")
                     finish(f.task, entry, f.attempt, f.errors)
     except KeyboardInterrupt:
-        finished.clear()  # their results are in batch.results: the save below keeps them
-        for f in flights.values():
-            ray.cancel(f.ref, force=True)
-        batch.running.clear()
-        _reclaim(info, [*cancelled, *(f.ref for f in flights.values())])
-        batch.state = "interrupted"
-        batch.save()
+        # a second Ctrl-C (people press it twice) must not cut this short: the file has to end
+        # "interrupted", so further SIGINTs wait until it is written
+        with _sigint_held():
+            finished.clear()  # their results are in batch.results: the save below keeps them
+            batch.running.clear()
+            batch.state = "interrupted"
+            batch.save()  # first, before the slow part
+            for f in flights.values():
+                ray.cancel(f.ref, force=True)
+            _reclaim(info, [*cancelled, *(f.ref for f in flights.values())])
+            batch.save()
         notify(batch, None)
         raise
     except Exception:
@@ -346,6 +389,20 @@ def run_batch(batch: Batch, info, *, workers: int | None = None,
     batch.save()
     notify(batch, None)
     return batch
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT ignored for the block (in the main thread; elsewhere there is no handler to change)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def _reclaim(info, cancelled: list[Any]) -> None:
