@@ -1,31 +1,49 @@
-"""Process mode, the simulator's side: every robot's software in its own OS process, in lockstep.
+"""Process mode, the simulator's side: the robots' software in robot processes, in lockstep.
 
     software = install_software(world)    # with [scene] robots = "process" (or ProcessSoftware(world))
     world.step(100)                       # each tick: sensors out, every robot runs, commands in
-    software.stats()                      # per robot: ticks, misses, pid, CPU seconds, fault
+    software.stats()                      # per robot: ticks, misses, pid, fault
     software.restart("blue2")             # a new process for a crashed or hung robot
     software.close()                      # no process and no segment stays behind
 
+Layout (`groups`, [scene] robot_groups): the robots are split into that many spawned processes
+(contiguous runs in the world's order; 0, the default: one per core the simulator may use, at most
+one per robot; as many as robots: one process per robot, the NAO's layout). A process runs its
+robots one after another each tick, each on its own blackboard with its own software objects.
+Measured on the 10-robot game (2 cores): the robot processes' CPU per tick was 8.4 ms in 10
+processes, 5.7 in 2 and 5.3 in 1 (the same software: fewer wake-ups, warmer caches).
+
 Each tick, when the world runs its first robot controller (after the network's poll), the host
-writes every robot's `dcm.sensor` (as sim/publish.py does) and `dcm.host` (servo state, network
-inbox, and on its cognition ticks the oracle percepts of the camera the robot announced), sends
-it `T<tick>` and waits for `D<tick>`; then each robot's controller applies what its process wrote
-in `dcm.actuator` (commands, stiffness, LEDs) and puts the datagrams of its `dcm.reply` on the
-UDP hub, in controller order. The oracle for robot i+1 is computed while robot i already runs,
-so the simulator's serial work overlaps the robots' on the second core.
+writes every robot's `dcm.sensor` (as sim/publish.py does, one block copy per robot) and
+`dcm.host` (servo state, network inbox and, with oracle_in = "simulator", on its cognition ticks
+the oracle percepts of the camera the robot announced), sends each process `T<tick><robots>`,
+runs the tick's physics while they compute, and waits for their `D<tick>`; then each robot's
+commands (its process wrote `dcm.actuator`: commands, stiffness, LEDs) are applied and the
+datagrams of its `dcm.reply` go on the UDP hub, in controller order.
+
+Oracle percepts (`oracle_in`): "robot" (default): each robot process computes its robots'
+percepts itself (sim.oracle.OracleSource on child.MirrorWorld: a copy of the model whose
+kinematics the host copies into `dcm.world` once a cognition tick), so the oracle (~3 ms a tick for
+ten robots) leaves the simulator's critical path and runs on the robots' cores; "simulator": the
+host computes them before it releases a robot and sends them in dcm.host. Both give the
+in-process percepts bit for bit.
 
 Slow robots (`policy`): "wait" (default) waits for every robot, so a seed gives the same game as
 in-process mode; "skip" waits at most `deadline_ms` per tick, then the tick goes on with the
 robot's last commands and the miss is counted (`stats()[rid]["misses"]`, `missed_ticks` in
-the fault text when it hangs); the robot's late answer is applied at the tick it arrives.
+the fault text when it hangs); the robot's late answer is applied at the tick it arrives. A
+process's robots are late together.
 
-Faults: an exception in the robot's software (its `E` message), the process dying (pipe EOF,
-exit code) or no answer within `hang_timeout_s` (1 s; the process is killed) make the robot's
-controller raise `RobotProcessFault`, so World records it in `world.faults` like any in-process
-fault (the referee penalises the robot as crashed) and the others play on. `restart(rid)` starts a
-new process. Segments of dead robot processes are reclaimed at once.
+Faults: an exception in a robot's software (reported in its process's `D`; the process drops that
+robot, whose segments go, and plays on with the others), a process dying (pipe EOF, exit code) or
+giving no answer within `hang_timeout_s` (1 s; the process is killed: all its robots fault) make
+the robot's controller raise `RobotProcessFault`, so World records it in `world.faults` like any
+in-process fault (the referee penalises the robot as crashed) and the others play on.
+`restart(rid)` starts a new process for that robot alone. Segments of dead robot processes are
+reclaimed at once.
 
-Writes: dcm.sensor, dcm.host (per robot, this process owns them). Reads: dcm.actuator, dcm.reply.
+Writes: dcm.sensor, dcm.host (per robot), dcm.world (one, robot name "world"; this process owns
+them). Reads: dcm.actuator, dcm.reply.
 """
 from __future__ import annotations
 
@@ -39,17 +57,19 @@ from multiprocessing.connection import wait
 import numpy as np
 
 from runtime.cognition import CAMERAS
-from runtime.shm import Blackboard, ShmError, attach, reclaim_stale
+from runtime.shm import Blackboard, ShmError, attach, get_table, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
-from sim.procs.link import HOST_PAYLOAD_BYTES, QUIT, TICK, get_payload, put_payload
+from sim.procs.link import (DROP, DROPPED, HOST_F8, HOST_HEAD, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES,
+                            WORLD_ROBOT, f8_layout, kinematics_doubles, read_numbers, read_reply, write_block)
 from sim.robot import motor_current_a
 from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
 
 READS = ("dcm.actuator", "dcm.reply")
-WRITES = ("dcm.sensor", "dcm.host")
+WRITES = ("dcm.sensor", "dcm.host", "dcm.world")
 HOST_TABLES = ("dcm.sensor", "dcm.host")
-ECHOES = 10
+SENSOR_F8 = f8_layout(get_table("dcm.sensor"))
+ACTUATOR_F8 = f8_layout(get_table("dcm.actuator"))
 
 
 class RobotProcessFault(RuntimeError):
@@ -109,7 +129,7 @@ class ReaderBoard:
 
 
 class RobotProcess:
-    """The simulator's handle of one robot process (what `software[rid]` gives in process mode)."""
+    """The simulator's handle of one robot in a robot process (what `software[rid]` gives in process mode)."""
 
     behaviour = cognition = gamecontrol = team = None
 
@@ -120,14 +140,11 @@ class RobotProcess:
         self.board = board          # the host's dcm.sensor / dcm.host of this robot
         self.blackboard = ReaderBoard(rid, board.namespace)  # the robot's own tables, read-only
         self.controller = controller
-        self.proc: mp.Process | None = None
-        self.conn = None
-        self.pid = 0
+        self.worker: Worker | None = None   # the process it runs in
+        self.slot = 0                       # its position in that process's list
         self.period = 0
         self.oracle = False
         self.next_camera = -1
-        self.busy: int | None = None   # the tick it is working on
-        self.released_at = 0.0
         self.fresh = False             # a reply not applied yet
         self.result = None             # (dcm.actuator, dcm.reply) blocks of its last answer
         self.fault: str | None = None
@@ -138,8 +155,33 @@ class RobotProcess:
         self.pending: dict[int, deque] = {}   # port -> datagrams not yet handed to the process
 
     @property
+    def pid(self) -> int:
+        return self.worker.pid if self.worker is not None else 0
+
+    @property
+    def alive(self) -> bool:
+        return self.worker is not None and self.worker.alive
+
+
+class Worker:
+    """One robot process: the robots it runs (in its slot order) and its lockstep state."""
+
+    def __init__(self, robots: list[RobotProcess]):
+        self.robots = robots
+        self.proc: mp.Process | None = None
+        self.conn = None
+        self.pid = 0
+        self.busy: int | None = None   # the tick it is working on
+        self.released_at = 0.0
+        self.released: list[RobotProcess] = []  # the robots of that tick, in the order they run
+
+    @property
     def alive(self) -> bool:
         return self.proc is not None and self.proc.is_alive()
+
+    @property
+    def live(self) -> list[RobotProcess]:
+        return [p for p in self.robots if p.fault is None and p.worker is self]
 
 
 class ProcessSoftware(InstalledSoftware):
@@ -148,7 +190,8 @@ class ProcessSoftware(InstalledSoftware):
     def __init__(self, world: World, namespace: str | None = None, walk_params=None,
                  robots: list[str] | None = None, network=None, teams: dict[str, int] | None = None,
                  behaviour_params: dict[str, object] | None = None, *, policy: str | None = None,
-                 deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0):
+                 deadline_ms: float | None = None, hang_timeout_s: float = 1.0, start_timeout_s: float = 120.0,
+                 groups: int | None = None, oracle_in: str | None = None):
         info = world.scene.scene
         seeing = [rid for rid in (robots or world.robot_ids) if world.scene.perception_of(rid) == "vision"]
         if seeing:
@@ -160,6 +203,10 @@ class ProcessSoftware(InstalledSoftware):
             raise ValueError(f"slow-robot policy must be wait or skip, got {self.policy!r}")
         self.deadline_s = (deadline_ms if deadline_ms is not None else info.robot_deadline_ms) / 1000.0
         self.hang_timeout_s = hang_timeout_s
+        self.groups = groups if groups is not None else info.robot_groups
+        if not self.groups:
+            self.groups = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        self._workers: list[Worker] = []
         self.start_timeout_s = start_timeout_s
         self.world = world
         self.behaviour_params = dict(behaviour_params or {})
@@ -178,7 +225,13 @@ class ProcessSoftware(InstalledSoftware):
         self.team_params = load_team_params()
         self.team_ports: dict[str, int] = {}
         self._oracles: dict[str, object] = {}
+        self.oracle_in = oracle_in or info.oracle_in
+        if self.oracle_in not in ("robot", "simulator"):
+            raise ValueError(f"oracle_in must be robot or simulator, got {self.oracle_in!r}")
+        self._kinematics = None      # dcm.world's writer, when robots compute their own oracle percepts
         self._done_tick = -1
+        self._srows = np.zeros((len(world.robot_ids), get_table("dcm.sensor").data_size // 8))
+        self._hrow = np.zeros(HOST_HEAD // 8)
         self._order: list[RobotProcess] = []
         self._released: dict = {}
         self._ctx = mp.get_context("spawn")
@@ -195,17 +248,22 @@ class ProcessSoftware(InstalledSoftware):
                 p = RobotProcess(rid, world.robot_ids.index(rid), perception, board, None)
                 p.controller = self._controller(rid)
                 self._robots[rid] = p
-                if perception == "oracle":
+                if perception == "oracle" and self.oracle_in == "simulator":
                     self._oracles[rid] = oracle_source(world, rid)
                 if network is not None:
                     network.port(rid)
                     p.pending = {port: deque(maxlen=network.inbox_size) for port in network._inboxes[rid]}
                 self._write_sensors(p)
                 self._write_host(p, None)
+            if self.oracle_in == "robot" and any(p.perception == "oracle" for p in self._robots.values()):
+                self._kinematics = Blackboard(WORLD_ROBOT, self.ns, ("dcm.world",), reclaim=False)
+                self._world_info = self._mirror_info()
+                self._write_kinematics()  # what the robots warm their oracles up on
+            for group in _groups(list(self._robots.values()), self.groups):
+                self._spawn(Worker(group))
+            for wk in list(self._workers):
+                self._hello(wk)
             for p in self._robots.values():
-                self._spawn(p)
-            for p in self._robots.values():
-                self._hello(p)
                 world.controllers[p.robot_id] = p.controller
             world.overlap = self
         except BaseException:
@@ -232,58 +290,110 @@ class ProcessSoftware(InstalledSoftware):
             "team_port": self.team_ports.get(robot.team),
             "team_host": None if hub is None or hub.bind_host in ("0.0.0.0", "") else hub.bind_host,
             "team_params": self.team_params, "behaviour_params": self.behaviour_params.get(rid),
+            "oracle_in": self.oracle_in,
         }
 
-    def _spawn(self, p: RobotProcess) -> None:
+    def _mirror_info(self) -> dict:
+        """What a robot process needs to run OracleSource on its own copy of the model (child.MirrorWorld)."""
+        w = self.world
+        need = kinematics_doubles(w.model)
+        if need > WORLD_DOUBLES:
+            raise ValueError(f"oracle_in = \"robot\": the model's kinematics take {need} doubles, dcm.world holds "
+                             f"{WORLD_DOUBLES}; use oracle_in = \"simulator\"")
+        return {"model": w.model, "field": w.field, "seed": w.scene.scene.seed, "robot_ids": list(w.robot_ids),
+                "robot_geom_ids": w.robot_geom_ids, "torso_ids": w.torso_ids, "camera_ids": w.camera_ids,
+                "ball_body": w.ball_body,
+                "cameras": {rid: {c: w.robots[rid].info(c) for c in ("top", "bottom")} for rid in w.robot_ids}}
+
+    def _write_kinematics(self) -> None:
+        """The tick's poses for the robots' own oracles (once a tick, before the first robot that needs them)."""
+        w = self.world
+        table = self._kinematics["dcm.world"]
+        state = table.view("state")
+        d, at = w.data, 0
+        with table.section():
+            for name in KINEMATICS:
+                a = getattr(d, name).reshape(-1)
+                state[at:at + a.size] = a
+                at += a.size
+            table.write(tick=float(w.tick), doubles=float(at))
+
+    def _spawn(self, wk: Worker) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=robot_main, args=(self._spec(p), child), name=f"robot-{p.robot_id}",
-                                 daemon=True)
+        for k, p in enumerate(wk.robots):
+            p.worker, p.slot, p.fault, p.fresh = wk, k, None, False
+        names = "+".join(p.robot_id for p in wk.robots)
+        world = self._world_info if self._kinematics is not None else None
+        proc = self._ctx.Process(target=robot_main, args=([self._spec(p) for p in wk.robots], child, world),
+                                 name=f"robot-{names}", daemon=True)
         proc.start()
         child.close()
-        p.proc, p.conn = proc, parent
-        p.busy, p.fault, p.fresh = None, None, False
+        wk.proc, wk.conn = proc, parent
+        self._workers.append(wk)
 
-    def _hello(self, p: RobotProcess) -> None:
-        if not p.conn.poll(self.start_timeout_s):
-            self._kill(p)
-            raise RobotProcessFault(f"{p.robot_id}'s process did not start within {self.start_timeout_s} s")
+    def _hello(self, wk: Worker) -> None:
+        first = wk.robots[0].robot_id
+        if not wk.conn.poll(self.start_timeout_s):
+            self._kill(wk)
+            raise RobotProcessFault(f"{first}'s process did not start within {self.start_timeout_s} s")
         try:
-            msg = p.conn.recv_bytes()
+            msg = wk.conn.recv_bytes()
         except (EOFError, OSError):
-            p.proc.join(5)
-            raise RobotProcessFault(f"{p.robot_id}'s process exited while starting (exit code "
-                                    f"{p.proc.exitcode})") from None
+            wk.proc.join(5)
+            raise RobotProcessFault(f"{first}'s process exited while starting (exit code "
+                                    f"{wk.proc.exitcode})") from None
         if msg[:1] != b"H":
-            tick, err, tb = pickle.loads(msg[1:]) if msg[:1] == b"E" else (0, repr(msg[:20]), "")
-            raise RobotProcessFault(f"{p.robot_id}'s process failed to start: {err}\n{tb}")
+            tick, err, tb, rid = pickle.loads(msg[1:]) if msg[:1] == b"E" else (0, repr(msg[:20]), "", first)
+            raise RobotProcessFault(f"{rid}'s process failed to start: {err}\n{tb}")
         hello = pickle.loads(msg[1:])
-        p.pid, p.period, p.oracle, p.next_camera = hello["pid"], hello["period"], hello["oracle"], hello["next_camera"]
-        p.readers = {t: attach(p.robot_id, t, self.ns) for t in ("dcm.actuator", "dcm.reply")}
+        wk.pid = hello["pid"]
+        for p, h in zip(wk.robots, hello["robots"]):
+            p.period, p.oracle, p.next_camera = h["period"], h["oracle"], h["next_camera"]
+            p.readers = {t: attach(p.robot_id, t, self.ns) for t in ("dcm.actuator", "dcm.reply")}
 
-    def _kill(self, p: RobotProcess) -> None:
-        if p.proc is not None and p.proc.is_alive():
-            p.proc.kill()
-        if p.proc is not None:
-            p.proc.join(5)
-        self._drop_link(p)
+    def _kill(self, wk: Worker) -> None:
+        if wk.proc is not None and wk.proc.is_alive():
+            wk.proc.kill()
+        if wk.proc is not None:
+            wk.proc.join(5)
+        self._drop_link(wk)
 
-    def _drop_link(self, p: RobotProcess) -> None:
-        for r in p.readers.values():
-            r.close()
-        p.readers = {}
-        if p.conn is not None:
-            p.conn.close()
-            p.conn = None
+    def _drop_link(self, wk: Worker) -> None:
+        for p in wk.robots:
+            if p.worker is wk:
+                self._close_readers(p)
+        if wk.conn is not None:
+            wk.conn.close()
+            wk.conn = None
+        if wk in self._workers:
+            self._workers.remove(wk)
         try:
             reclaim_stale(self.ns)  # the dead process's segments
         except OSError:
             pass
 
-    def _failed(self, p: RobotProcess, why: str) -> None:
-        p.fault = why
-        p.busy = None
-        p.fresh = False
-        self._kill(p)
+    @staticmethod
+    def _close_readers(p: RobotProcess) -> None:
+        for r in p.readers.values():
+            r.close()
+        p.readers = {}
+
+    def _failed(self, wk: Worker, why: str) -> None:
+        """The process is gone or hung: every robot it still ran has the fault `why` ({rid}: the robot's id)."""
+        for p in wk.live:
+            p.fault = why.format(rid=p.robot_id)
+            p.fresh = False
+        wk.busy = None
+        self._kill(wk)
+
+    def _robot_failed(self, p: RobotProcess, why: str, tb: str = "") -> None:
+        """One robot's software raised (its process dropped it) or it broke the lockstep; the
+        process's other robots play on; a process left with none is ended."""
+        p.fault, p.traceback, p.fresh = why, tb or why, False
+        self._close_readers(p)
+        wk = p.worker
+        if wk is not None and not wk.live:
+            self._stop(wk)
 
     # ---- the tick -------------------------------------------------------------------------------------
 
@@ -311,33 +421,55 @@ class ProcessSoftware(InstalledSoftware):
         self._order = []
         return failed
 
-    def _write_sensors(self, p: RobotProcess) -> None:
-        w, k = self.world, p.index
+    def _sensor_rows(self) -> np.ndarray:
+        """Every robot's dcm.sensor block of this tick (float64 rows, SENSOR_F8 says where), as
+        sim/publish.py fills it, vectorised over the robots; the fields nobody writes keep their zeros."""
+        w, at = self.world, SENSOR_F8
         sensed = w.sensors
+        rows = self._srows
         applied_q, applied_s = w.servo.applied()
-        robot = w.robots[p.robot_id]
-        left_bumper, right_bumper = robot.bumpers()
-        charge, battery_current = robot.battery()
-        us = np.full((2, ECHOES), w.robot_config.sonar.max_range_m)
-        us[:, 0] = sensed.sonar[k]
-        p.board["dcm.sensor"].write_many({
-            "time": sensed.time_s, "count": sensed.tick,
-            "position": sensed.q[k], "command": applied_q[k],
-            "imuAngle": sensed.angle[k], "imuAcc": sensed.acc[k], "imuGyr": sensed.gyro[k],
-            "hardness": applied_s[k], "current": motor_current_a(sensed.torque[k]),
-            "button": float(robot.chest_button()),
-            "bumperLeft": left_bumper.astype(float), "bumperRight": right_bumper.astype(float),
-            "fsrLeft": sensed.fsr[k, 0], "fsrRight": sensed.fsr[k, 1],
-            "usLeft": us[0], "usRight": us[1],
-            "batteryCharge": charge, "batteryCurrent": -battery_current,
-        })
+        rows[:, at["time"]] = sensed.time_s
+        rows[:, at["count"]] = sensed.tick
+        rows[:, at["position"]] = sensed.q
+        rows[:, at["command"]] = applied_q
+        rows[:, at["imuAngle"]] = sensed.angle
+        rows[:, at["imuAcc"]] = sensed.acc
+        rows[:, at["imuGyr"]] = sensed.gyro
+        rows[:, at["hardness"]] = applied_s
+        rows[:, at["current"]] = motor_current_a(sensed.torque)
+        rows[:, at["fsrLeft"]] = sensed.fsr[:, 0]
+        rows[:, at["fsrRight"]] = sensed.fsr[:, 1]
+        rows[:, at["usLeft"]] = rows[:, at["usRight"]] = w.robot_config.sonar.max_range_m
+        rows[:, at["usLeft"].start] = sensed.sonar[:, 0]
+        rows[:, at["usRight"].start] = sensed.sonar[:, 1]
+        for k, rid in enumerate(w.robot_ids):
+            robot = w.robots[rid]
+            left_bumper, right_bumper = robot.bumpers()
+            charge, battery_current = robot.battery()
+            rows[k, at["button"]] = float(robot.chest_button())
+            rows[k, at["bumperLeft"]] = left_bumper.astype(float)
+            rows[k, at["bumperRight"]] = right_bumper.astype(float)
+            rows[k, at["batteryCharge"]] = charge
+            rows[k, at["batteryCurrent"]] = -battery_current
+        return rows
+
+    def _write_sensors(self, p: RobotProcess, rows: np.ndarray | None = None) -> None:
+        """The robot's dcm.sensor: one block copy of its row."""
+        row = (self._sensor_rows() if rows is None else rows)[p.index]
+        table = p.board["dcm.sensor"]
+        doubles = np.asarray(table.float64_block()[0])
+        with table.section():
+            doubles[:len(row)] = row
 
     def _write_host(self, p: RobotProcess, payload) -> None:
-        w, k = self.world, p.index
-        host = p.board["dcm.host"]
-        host.write_many({"tick": float(w.tick), "command": w.servo.command[k], "stiffness": w.servo.stiffness[k],
-                         "velocity": w.sensors.dq[k], "torque": w.sensors.torque[k]})
-        put_payload(host, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
+        w, k, at = self.world, p.index, HOST_F8
+        row = self._hrow
+        row[at["tick"]] = float(w.tick)
+        row[at["command"]] = w.servo.command[k]
+        row[at["stiffness"]] = w.servo.stiffness[k]
+        row[at["velocity"]] = w.sensors.dq[k]
+        row[at["torque"]] = w.sensors.torque[k]
+        write_block(p.board["dcm.host"], row, payload, HOST_PAYLOAD_BYTES, f"{p.robot_id}'s tick block")
 
     def _gather(self, p: RobotProcess) -> None:
         """What the hub delivered to the robot since the last tick, kept until the robot takes a tick."""
@@ -345,51 +477,75 @@ class ProcessSoftware(InstalledSoftware):
             box.extend(self.network._take(p.robot_id, port))
 
     def _release(self) -> None:
-        """Start this tick in every running robot process (the simulator's per-tick blocks first)."""
+        """Start this tick in every running robot process (the simulator's per-tick blocks first),
+        process by process in the order of their first robot among the world's controllers."""
         w = self.world
         tick = w.tick
         self._done_tick = tick
         self._order = order = [self._robots[rid] for rid, c in w.controllers.items()
                                if rid in self._robots and c is self._robots[rid].controller]
+        if self.network is not None:
+            for p in order:
+                self._gather(p)
         released = self._released = {}
         now = time.monotonic()
+        batches: dict[Worker, list[RobotProcess]] = {}
+        poses_out = False
+        rows = None
         for p in order:
-            if self.network is not None:
-                self._gather(p)
-            if p.fault is not None:
+            if p.fault is None and p.worker is not None:
+                batches.setdefault(p.worker, []).append(p)
+        for wk, robots in batches.items():
+            if wk.busy is not None:
+                self._collect(wk, block=False)
+            if wk.busy is not None:
+                for p in robots:
+                    p.misses += 1
+                if now - wk.released_at > self.hang_timeout_s:
+                    self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick {wk.busy} "
+                                     f"within {self.hang_timeout_s:g} s ({robots[0].misses} missed ticks)")
                 continue
-            if p.busy is not None:
-                self._collect(p, block=False)
-            if p.busy is not None:
-                p.misses += 1
-                if now - p.released_at > self.hang_timeout_s:
-                    self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick {p.busy} "
-                                    f"within {self.hang_timeout_s:g} s ({p.misses} missed ticks)")
-                continue
-            payload = {}
-            if self.network is not None and any(p.pending.values()):
-                payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
-                for box in p.pending.values():
-                    box.clear()
-            if p.oracle and p.period and tick % p.period == 0:
-                if p.next_camera not in (0, 1):
-                    self._failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its frame at tick {tick}")
+            slots = bytearray()
+            run = []
+            for p in robots:
+                if p.fault is not None:
                     continue
-                cam = CAMERAS[p.next_camera]
-                payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
-            self._write_sensors(p)
-            self._write_host(p, payload or None)
-            try:
-                p.conn.send_bytes(TICK.pack(b"T", tick))
-            except OSError:
-                self._failed(p, self._death(p))
+                payload = {}
+                if self.network is not None and any(p.pending.values()):
+                    payload["inbox"] = [(port, data, addr) for port, box in p.pending.items() for data, addr in box]
+                    for box in p.pending.values():
+                        box.clear()
+                if p.oracle and p.period and tick % p.period == 0 and self._kinematics is not None:
+                    if not poses_out:  # the robot computes its percepts itself
+                        self._write_kinematics()
+                        poses_out = True
+                elif p.oracle and p.period and tick % p.period == 0:
+                    if p.next_camera not in (0, 1):
+                        self._robot_failed(p, f"RobotProcessFault: {p.robot_id} announced no camera for its "
+                                              f"frame at tick {tick}")
+                        continue
+                    cam = CAMERAS[p.next_camera]
+                    payload["percepts"] = (cam, self._oracles[p.robot_id](cam))
+                if rows is None:
+                    rows = self._sensor_rows()
+                self._write_sensors(p, rows)
+                self._write_host(p, payload or None)
+                slots.append(p.slot)
+                run.append(p)
+            if not run or wk.conn is None:
                 continue
-            p.busy = tick
-            p.released_at = time.monotonic()
-            released[p.conn] = p
+            try:
+                wk.conn.send_bytes(TICK.pack(b"T", tick) + bytes(slots))
+            except OSError:
+                self._failed(wk, self._death(wk))
+                continue
+            wk.busy = tick
+            wk.released = run
+            wk.released_at = time.monotonic()
+            released[wk.conn] = wk
 
     def _wait(self) -> None:
-        """Wait for the released robots' answers: all of them ("wait", up to the hang timeout), or
+        """Wait for the released processes' answers: all of them ("wait", up to the hang timeout), or
         until the deadline ("skip": the late ones answer in a later tick)."""
         released = self._released
         start = time.monotonic()
@@ -397,49 +553,61 @@ class ProcessSoftware(InstalledSoftware):
             if self.policy == "skip":
                 left = start + self.deadline_s - time.monotonic()
             else:
-                left = min(p.released_at for p in released.values()) + self.hang_timeout_s - time.monotonic()
+                left = min(wk.released_at for wk in released.values()) + self.hang_timeout_s - time.monotonic()
             ready = wait(list(released), timeout=max(0.0, left)) if left > 0 else []
             for conn in ready:
                 self._collect(released.pop(conn), block=True)
             if not ready and left <= 0:
-                for p in list(released.values()):
+                for wk in list(released.values()):
                     if self.policy != "skip":  # skip: it answers later (applied then); ticks it misses count
-                        self._failed(p, f"RobotProcessFault: {p.robot_id}'s process hung: no answer to tick "
-                                        f"{p.busy} within {self.hang_timeout_s:g} s")
+                        self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick "
+                                         f"{wk.busy} within {self.hang_timeout_s:g} s")
                 released.clear()
 
-    def _death(self, p: RobotProcess) -> str:
-        if p.proc is not None:
-            p.proc.join(1.0)
-        code = p.proc.exitcode if p.proc is not None else None
+    def _death(self, wk: Worker) -> str:
+        if wk.proc is not None:
+            wk.proc.join(1.0)
+        code = wk.proc.exitcode if wk.proc is not None else None
         how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-        return f"RobotProcessFault: {p.robot_id}'s process died ({how})"
+        return f"RobotProcessFault: {{rid}}'s process died ({how})"
 
-    def _collect(self, p: RobotProcess, block: bool) -> None:
-        """Read the robot's answer if there is one (or, blocking, the one that is ready)."""
-        if p.conn is None:
+    def _collect(self, wk: Worker, block: bool) -> None:
+        """Read the process's answer if there is one (or, blocking, the one that is ready)."""
+        if wk.conn is None:
             return
         try:
-            if not block and not p.conn.poll(0):
+            if not block and not wk.conn.poll(0):
                 return
-            msg = p.conn.recv_bytes()
+            msg = wk.conn.recv_bytes()
         except (EOFError, OSError):
-            self._failed(p, self._death(p))
+            self._failed(wk, self._death(wk))
             return
         kind = msg[:1]
         if kind == b"D":
-            # read its answer now: under "skip" it may be released for a new tick before it is applied
-            p.result = (p.readers["dcm.actuator"].read(), p.readers["dcm.reply"].read())
-            p.next_camera = int(p.result[1]["nextCamera"])
-            p.busy = None
-            p.fresh = True
-            p.ticks += 1
+            wk.busy = None
+            failures = {slot: (err, tb) for slot, err, tb in pickle.loads(msg[TICK.size:])} if len(msg) > TICK.size else {}
+            _, tick = TICK.unpack_from(msg)
+            for p in wk.released:
+                if p.fault is not None or p.worker is not wk:
+                    continue
+                if p.slot in failures:
+                    err, tb = failures[p.slot]
+                    self._robot_failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})", tb)
+                    continue
+                # read its answer now: under "skip" it may be released for a new tick before it is applied
+                act = read_numbers(p.readers["dcm.actuator"])
+                p.next_camera, out = read_reply(p.readers["dcm.reply"])
+                p.result = (act, out)
+                p.fresh = True
+                p.ticks += 1
+            wk.released = []
         elif kind == b"E":
-            tick, err, tb = pickle.loads(msg[1:])
-            p.traceback = tb
-            self._failed(p, f"{err} (in {p.robot_id}'s process, tick {tick})")
+            tick, err, tb, rid = pickle.loads(msg[1:])
+            for p in wk.live:
+                p.traceback = tb
+            self._failed(wk, f"{err} (in {rid}'s process, tick {tick})")
         else:
-            self._failed(p, f"RobotProcessFault: {p.robot_id}'s process sent {msg[:16]!r}")
+            self._failed(wk, f"RobotProcessFault: {{rid}}'s process sent {msg[:16]!r}")
 
     def _apply(self, p: RobotProcess) -> None:
         if p.fault is not None:
@@ -448,13 +616,13 @@ class ProcessSoftware(InstalledSoftware):
             return
         p.fresh = False
         w, k = self.world, p.index
-        act, reply = p.result
-        w.servo.command[k] = act["command"]
-        w.servo.stiffness[k] = act["hardness"]
+        act, out = p.result
+        at = ACTUATOR_F8
+        w.servo.command[k] = act[at["command"]]
+        w.servo.stiffness[k] = act[at["hardness"]]
         leds = w.robots[p.robot_id].leds
         for name, fld in LED_FIELDS.items():
-            leds[name] = act[fld].copy()
-        out = get_payload(reply)
+            leds[name] = act[at[fld]].copy()
         if out and self.network is not None:
             for data, addr in out:
                 self.network.send(data, addr)
@@ -465,9 +633,12 @@ class ProcessSoftware(InstalledSoftware):
         return rid in self._robots and self.world.controllers.get(rid) == self._robots[rid].controller
 
     def restart(self, rid: str, walk_params=None) -> RobotProcess:
-        """A new process for the robot (its software starts fresh), as its controller again."""
+        """A new process for the robot alone (its software starts fresh), as its controller again;
+        the other robots of its old process play on there."""
         p = self._robots[rid]
-        self._stop(p)
+        old = p.worker
+        if old is not None and old.conn is not None:
+            self._drop(old, p)  # or the whole process, when it runs no other robot
         if walk_params is not None:
             self.walk_params = walk_params
         if self.network is not None:
@@ -475,25 +646,51 @@ class ProcessSoftware(InstalledSoftware):
                 box.clear()
         self._write_sensors(p)
         self._write_host(p, None)
-        self._spawn(p)
-        self._hello(p)
+        wk = Worker([p])
+        self._spawn(wk)
+        self._hello(wk)
         self._taken.discard(rid)
         self.world.controllers[rid] = p.controller
         return p
 
+    def _drop(self, wk: Worker, p: RobotProcess) -> None:
+        """Take `p` out of a process that goes on running others (its segments go with it)."""
+        if wk.busy is not None:
+            self._wait_idle(wk)
+        others = [q for q in wk.live if q is not p]
+        if wk.conn is None or not others:
+            self._stop(wk)
+            return
+        try:
+            wk.conn.send_bytes(DROP + bytes([p.slot]))
+            if not wk.conn.poll(self.hang_timeout_s) or wk.conn.recv_bytes() != DROPPED:
+                raise OSError("no answer")
+        except (EOFError, OSError):
+            self._failed(wk, self._death(wk))
+            return
+        self._close_readers(p)
+        p.worker = None
+
+    def _wait_idle(self, wk: Worker) -> None:
+        if wk.conn is not None and wk.conn.poll(self.hang_timeout_s):
+            self._collect(wk, block=True)
+        if wk.busy is not None:
+            self._failed(wk, f"RobotProcessFault: {{rid}}'s process hung: no answer to tick {wk.busy} "
+                             f"within {self.hang_timeout_s:g} s")
+
     def stats(self) -> dict[str, dict]:
         """Per robot: pid, alive, ticks answered, ticks missed, fault (None while healthy)."""
-        return {rid: {"pid": p.pid, "alive": p.alive, "ticks": p.ticks, "misses": p.misses, "fault": p.fault}
-                for rid, p in self._robots.items()}
+        return {rid: {"pid": p.pid, "alive": p.alive and p.fault is None, "ticks": p.ticks, "misses": p.misses,
+                      "fault": p.fault} for rid, p in self._robots.items()}
 
-    def _stop(self, p: RobotProcess) -> None:
-        if p.conn is not None and p.alive:
+    def _stop(self, wk: Worker) -> None:
+        if wk.conn is not None and wk.alive:
             try:
-                p.conn.send_bytes(QUIT)
+                wk.conn.send_bytes(QUIT)
             except OSError:
                 pass
-            p.proc.join(2.0)
-        self._kill(p)
+            wk.proc.join(2.0)
+        self._kill(wk)
 
     def close(self) -> None:
         if getattr(self, "closed", True) and not self._robots:
@@ -503,34 +700,54 @@ class ProcessSoftware(InstalledSoftware):
             self.world.overlap = None
         if self._poll_network in self.world.before_tick:
             self.world.before_tick.remove(self._poll_network)
-        for p in self._robots.values():   # ask all at once, then wait: they quit in parallel
-            if p.conn is not None and p.alive:
+        for wk in self._workers:   # ask all at once, then wait: they quit in parallel
+            if wk.conn is not None and wk.alive:
                 try:
-                    p.conn.send_bytes(QUIT)
+                    wk.conn.send_bytes(QUIT)
                 except OSError:
                     pass
         deadline = time.monotonic() + 3.0
-        for p in self._robots.values():
-            if p.proc is not None:
-                p.proc.join(max(0.0, deadline - time.monotonic()))
+        for wk in self._workers:
+            if wk.proc is not None:
+                wk.proc.join(max(0.0, deadline - time.monotonic()))
+        for wk in list(self._workers):
+            self._kill(wk)
         for rid, p in self._robots.items():
-            self._kill(p)
             if self.world.controllers.get(rid) == p.controller:
                 del self.world.controllers[rid]
             p.board.close()
             p.blackboard.close()
         self._robots.clear()
+        if self._kinematics is not None:
+            self._kinematics.close()
         try:
             reclaim_stale(self.ns)
         except OSError:
             pass
 
 
+def _groups(robots: list, n: int) -> list[list]:
+    """`robots` in `n` processes (at most one per robot), contiguous runs of nearly equal size."""
+    n = max(1, min(n, len(robots)))
+    size, extra = divmod(len(robots), n)
+    out, at = [], 0
+    for k in range(n):
+        m = size + (k < extra)
+        out.append(robots[at:at + m])
+        at += m
+    return out
+
+
 def cpu_times(software: ProcessSoftware) -> dict[str, float]:
-    """CPU seconds (user + system) each robot process has used so far (Linux /proc)."""
+    """CPU seconds (user + system) each robot process has used so far (Linux /proc), under the id of
+    its first robot."""
     tick_hz = os.sysconf("SC_CLK_TCK")
     out = {}
-    for rid, p in software._robots.items():
+    seen = set()
+    for rid, p in software._robots.items():   # a process with several robots is counted once, by its first
+        if p.pid in seen:
+            continue
+        seen.add(p.pid)
         try:
             with open(f"/proc/{p.pid}/stat", "rb") as f:
                 rest = f.read().rsplit(b")", 1)[1].split()
