@@ -59,7 +59,7 @@ def handshake_us(n: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "robot") -> dict:
+def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "simulator") -> dict:
     spent = {"physics": 0.0, "oracle": 0.0}
     step, percepts = mujoco.mj_step, OracleSource.percepts
 
@@ -115,7 +115,7 @@ def _robot_cpu(g: Game) -> float:
 
 
 def run(seconds: float = 10.0, ready_s: float = 10.0, seed: int = 2013, round_trips: int = 2000, groups: int = 0,
-        oracle_in: str = "robot") -> str:
+        oracle_in: str = "simulator") -> str:
     """Time `seconds` of playing in each mode (after `ready_s` of ready), then the handshake alone.
     Process mode with `groups` robot processes (0: one per core; 10: one per robot) and the oracle
     percepts computed in the robot processes or the simulator (`oracle_in`)."""
@@ -131,6 +131,8 @@ def run(seconds: float = 10.0, ready_s: float = 10.0, seed: int = 2013, round_tr
               + (f", {r['procs']} robot processes, oracle in the {oracle_in}" if r["procs"] else ""))
     print(f"handshake round trip (spawned echo process, pipe): {hs:.0f} us median of {round_trips}; "
           f"same final state and events in both modes: {same}; score {proc['final'][2]}")
+    if not same:  # process mode must play the in-process game: a difference fails the benchmark
+        LOG.add(seconds, "procs", f"process mode (oracle in the {oracle_in}) ended in another state than in-process")
     return (f"procs rtf_oracle_inproc={inproc['rtf']:.2f} rtf_oracle_proc={proc['rtf']:.2f} "
             f"speedup={proc['rtf'] / inproc['rtf']:.2f} rtf_vision_inproc=nan rtf_vision_proc=nan "
             f"stream_drop_8_max=nan cpu_host_inproc_ms={inproc['cpu_ms']:.2f} cpu_host_proc_ms={proc['cpu_ms']:.2f} "
