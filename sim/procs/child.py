@@ -239,6 +239,20 @@ class OwnPercepts:
         self.mirror.tick = -1
 
 
+class _Recorded:
+    """Debug hook (TOUCHLINE_PROCS_PERCEPTS=<dir>): every frame's percepts, pickled (tick, camera,
+    tables) one after another into <dir>/<robot>, to find where oracle_in = "robot" and "simulator" part."""
+
+    def __init__(self, percepts, clock, path: str):
+        self.percepts, self.clock, self.file = percepts, clock, open(path, "ab")
+
+    def __call__(self, camera: str):
+        tables = self.percepts(camera)
+        pickle.dump((self.clock.tick, camera, tables), self.file)
+        self.file.flush()
+        return tables
+
+
 def next_camera(cognition, board) -> int:
     """The camera Cognition._choose_camera will pick at the next frame (without its side effects)."""
     if cognition is None or cognition.percepts is None:
@@ -347,10 +361,12 @@ class _Robot:
         self.clock = SimpleNamespace(tick=spec["tick"])
         own = spec["perception"] == "oracle" and spec.get("oracle_in") == "robot"
         self.percepts = OwnPercepts(mirror, self.rid, self.clock) if own else ChildPercepts()
+        where = os.environ.get("TOUCHLINE_PROCS_PERCEPTS")
+        percepts = _Recorded(self.percepts, self.clock, os.path.join(where, self.rid)) if where else self.percepts
         robot.load(self.sensor.read(), self.host.read())
         software = inprocess.build_software(
             robot, board if spec["software_board"] else None, spec["walk_params"], spec["perception"],
-            self.percepts if spec["perception"] == "oracle" else None, field=spec["field"], seed=spec["seed"],
+            percepts if spec["perception"] == "oracle" else None, field=spec["field"], seed=spec["seed"],
             behaviour=spec["behaviour"], network=net, team_number=spec["team_number"], gc_port=spec["gc_port"],
             return_port=spec["return_port"], team_port=spec["team_port"], team_host=spec["team_host"],
             team_params=spec["team_params"], behaviour_params=spec["behaviour_params"])

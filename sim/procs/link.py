@@ -58,9 +58,10 @@ DCM_REPLY = register(TableSchema("dcm", "reply", (
 ), "process mode: a robot process's answer to a tick beside dcm.actuator (sim/procs)"))
 
 WORLD_ROBOT = "world"  # the segment's robot part: one dcm.world per simulator, not per robot
-# what OracleSource and its ray casts read of MjData (mj_ray/mj_multiRay also cull by the bodies' xipos:
-# without it a robot's own oracle saw lines the simulator's did not)
-KINEMATICS = ("xpos", "xmat", "xipos", "geom_xpos", "geom_xmat", "cam_xpos", "cam_xmat")
+# what OracleSource and its ray casts read of MjData (mj_ray/mj_multiRay also cull by the bodies' inertial
+# frames, xipos and ximat: without either a robot's own oracle saw lines the simulator's did not; without
+# ximat blue1's top camera at tick 1911 of the 10-robot bench game, and the games parted)
+KINEMATICS = ("xpos", "xmat", "xipos", "ximat", "geom_xpos", "geom_xmat", "cam_xpos", "cam_xmat")
 WORLD_DOUBLES = 1 << 14
 
 DCM_WORLD = register(TableSchema("dcm", "world", (
@@ -72,7 +73,7 @@ DCM_WORLD = register(TableSchema("dcm", "world", (
 
 def kinematics_doubles(model) -> int:
     """How many doubles KINEMATICS take for `model` (bodies, geoms, cameras)."""
-    return 15 * model.nbody + 12 * (model.ngeom + model.ncam)
+    return 24 * model.nbody + 12 * (model.ngeom + model.ncam)
 
 
 TICK = struct.Struct("<cq")
