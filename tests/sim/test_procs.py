@@ -276,3 +276,39 @@ def test_killing_a_shared_process_faults_all_its_robots_and_each_restarts_alone(
         assert all(s["fault"] is None and s["alive"] for s in g.software.stats().values())
         pids.append(g.software["red2"].pid)
     assert leftovers(ns, pids + [shared]) == ([], [])
+
+
+def test_a_robot_process_oracle_sees_the_simulators_lines_at_tick_1911_of_the_bench_game():
+    """The poses of tick 1911 of the 10-robot bench game (seed 2013; qpos and mocap recorded just
+    before that tick's step, so mj_forward gives its kinematics): blue1's top camera saw other lines
+    on the MirrorWorld than in the simulator while the bodies' ximat (which mj_ray's culling reads
+    with xipos) was not copied into dcm.world, and the bench's two games parted there."""
+    import copy
+
+    import mujoco
+
+    from sim.oracle import OracleSource
+    from sim.procs.child import MirrorWorld
+    from sim.procs.link import KINEMATICS
+
+    rec = np.load(os.path.join(os.path.dirname(__file__), "data", "procs_bench_tick1911.npz"))
+    with Game(load_scene("game"), seed=2013) as g:
+        w = g.world
+        w.data.qpos[:], w.data.mocap_pos[:], w.data.mocap_quat[:] = rec["qpos"], rec["mocap_pos"], rec["mocap_quat"]
+        mujoco.mj_forward(w.model, w.data)
+        mirror = MirrorWorld({"model": copy.deepcopy(w.model), "field": w.field, "seed": w.scene.scene.seed,
+                              "robot_ids": list(w.robot_ids), "robot_geom_ids": w.robot_geom_ids,
+                              "torso_ids": w.torso_ids, "camera_ids": w.camera_ids, "ball_body": w.ball_body,
+                              "cameras": {rid: {c: w.robots[rid].info(c) for c in ("top", "bottom")}
+                                          for rid in w.robot_ids}}, "unused")
+        for name in KINEMATICS:
+            getattr(mirror.data, name)[...] = getattr(w.data, name)
+        lines = 0
+        for seed in range(8):  # the noise draws decide which lines are kept; the ray casts do not depend on them
+            a = OracleSource(w, "blue1", rng=np.random.default_rng(seed)).percepts("top")
+            b = OracleSource(mirror, "blue1", rng=np.random.default_rng(seed)).percepts("top")
+            for key in a:
+                for f in a[key]:
+                    assert np.array_equal(np.asarray(a[key][f]), np.asarray(b[key][f])), (seed, key, f)
+            lines += int(a["vcm.line"]["detect"])
+        assert lines > 0
