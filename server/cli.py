@@ -22,6 +22,7 @@ def _register(argv: list[str]) -> None:
     from server.cli_log import app as log_app, record
     from server.cli_run import run
     from server.cli_serve import serve
+    from server.cli_top import top
     from server.cli_tune import app as tune_app
 
     if argv[1:2] == ["bench"]:
@@ -40,6 +41,8 @@ def _register(argv: list[str]) -> None:
     app.command("run", help="Run a scene headless and print what happens.")(run)
     app.command("serve", help="Start the dashboard server (simulation, REST API, streams, web app).")(serve)
     app.command("game", help="Play a refereed 5 v 5 game headless; score and statistics at the end.")(game)
+    app.command("top", help="Live view of the running simulators' robot processes (CPU, tick rate, lag, "
+                "missed ticks, frame rate, state); --once prints one table.")(top)
     app.command("scenario", help="Run placed game situations (sim/scenarios) with a pass/fail verdict.")(scenario)
 
 

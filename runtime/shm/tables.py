@@ -550,3 +550,25 @@ WCM_TEAM = register(TableSchema("wcm", "team", (
 ), "team play: roles by ETA, the team-mates' last messages and their ages, confusion and flips"))
 
 ROBOT_TABLES = ROBOT_TABLES + (WCM_TEAM.key,)
+
+# ---- pcm: the simulator's process status (for `touchline top`) ----------------------------------------
+
+PCM_MAX_ROBOTS = 16  # rows of pcm.procs: a 5 v 5 game has 10 robots
+PCM_PROCS = register(TableSchema("pcm", "procs", (
+    scalar("time", "s", "wall-clock time (Unix) of this status"),
+    scalar("tick", "", "the simulator's tick count"),
+    scalar("tickRate", "Hz", "simulator ticks per wall second over the last interval"),
+    scalar("rtf", "", "real-time factor over the last interval (simulated s per wall s)"),
+    scalar("cpu", "%", "the simulator process's CPU use over the last interval (100 = one core)"),
+    scalar("nRobots", "", "rows in use"),
+    text("robots", 192, "the rows' robot ids, comma separated"),
+    array("pid", PCM_MAX_ROBOTS, "", "pid of the process running the robot (0 none)"),
+    array("ticks", PCM_MAX_ROBOTS, "", "ticks the robot answered"),
+    array("misses", PCM_MAX_ROBOTS, "", "ticks the robot missed (slow-robot policy skip)"),
+    array("lag", PCM_MAX_ROBOTS, "s", "time from releasing the robot's last tick to its answer"),
+    array("frames", PCM_MAX_ROBOTS, "", "cognition frames the robot was given"),
+    array("fps", PCM_MAX_ROBOTS, "Hz", "cognition frames per wall second over the last interval"),
+    array("tps", PCM_MAX_ROBOTS, "Hz", "ticks answered per wall second over the last interval"),
+    array("cpuPct", PCM_MAX_ROBOTS, "%", "its process's CPU use over the last interval (100 = one core)"),
+    array("state", PCM_MAX_ROBOTS, "", "0 ok, 1 late (no answer for over 0.5 s), 2 hung, 3 crashed"),
+), "process mode: the simulator's view of every robot process, about once a second (robot name sim)"))

@@ -59,6 +59,7 @@ import numpy as np
 from runtime.cognition import CAMERAS
 from runtime.shm import Blackboard, ShmError, attach, get_table, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
+from sim.procs.status import StatusWriter
 from sim.procs.link import (DROP, DROPPED, HOST_F8, HOST_HEAD, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES,
                             WORLD_ROBOT, f8_layout, kinematics_doubles, read_numbers, read_reply, write_block)
 from sim.robot import motor_current_a
@@ -66,7 +67,7 @@ from sim.inprocess import InstalledSoftware, oracle_source
 from sim.world import World
 
 READS = ("dcm.actuator", "dcm.reply")
-WRITES = ("dcm.sensor", "dcm.host", "dcm.world")
+WRITES = ("dcm.sensor", "dcm.host", "dcm.world")  # and pcm.procs, through sim/procs/status.py
 HOST_TABLES = ("dcm.sensor", "dcm.host")
 SENSOR_F8 = f8_layout(get_table("dcm.sensor"))
 ACTUATOR_F8 = f8_layout(get_table("dcm.actuator"))
@@ -151,6 +152,8 @@ class RobotProcess:
         self.traceback = ""
         self.ticks = 0
         self.misses = 0
+        self.frames = 0                # cognition ticks it was released for (pcm.procs)
+        self.lag = 0.0                 # s from releasing its last answered tick to the answer
         self.readers = {}
         self.pending: dict[int, deque] = {}   # port -> datagrams not yet handed to the process
 
@@ -235,6 +238,7 @@ class ProcessSoftware(InstalledSoftware):
         self._order: list[RobotProcess] = []
         self._released: dict = {}
         self._ctx = mp.get_context("spawn")
+        self._status = None
         self.closed = False
         if network is not None:
             world.before_tick.append(self._poll_network)
@@ -266,6 +270,7 @@ class ProcessSoftware(InstalledSoftware):
             for p in self._robots.values():
                 world.controllers[p.robot_id] = p.controller
             world.overlap = self
+            self._status = StatusWriter(self)   # pcm.procs, for `touchline top`
         except BaseException:
             self.close()
             raise
@@ -482,6 +487,8 @@ class ProcessSoftware(InstalledSoftware):
         w = self.world
         tick = w.tick
         self._done_tick = tick
+        if self._status is not None:
+            self._status.update()
         self._order = order = [self._robots[rid] for rid, c in w.controllers.items()
                                if rid in self._robots and c is self._robots[rid].controller]
         if self.network is not None:
@@ -532,6 +539,8 @@ class ProcessSoftware(InstalledSoftware):
                 self._write_host(p, payload or None)
                 slots.append(p.slot)
                 run.append(p)
+                if p.period and tick % p.period == 0:
+                    p.frames += 1
             if not run or wk.conn is None:
                 continue
             try:
@@ -587,6 +596,7 @@ class ProcessSoftware(InstalledSoftware):
             wk.busy = None
             failures = {slot: (err, tb) for slot, err, tb in pickle.loads(msg[TICK.size:])} if len(msg) > TICK.size else {}
             _, tick = TICK.unpack_from(msg)
+            lag = time.monotonic() - wk.released_at
             for p in wk.released:
                 if p.fault is not None or p.worker is not wk:
                     continue
@@ -600,6 +610,7 @@ class ProcessSoftware(InstalledSoftware):
                 p.result = (act, out)
                 p.fresh = True
                 p.ticks += 1
+                p.lag = lag
             wk.released = []
         elif kind == b"E":
             tick, err, tb, rid = pickle.loads(msg[1:])
@@ -720,6 +731,9 @@ class ProcessSoftware(InstalledSoftware):
         self._robots.clear()
         if self._kinematics is not None:
             self._kinematics.close()
+        if self._status is not None:
+            self._status.close()
+            self._status = None
         try:
             reclaim_stale(self.ns)
         except OSError:
