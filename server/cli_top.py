@@ -3,12 +3,13 @@
 Finds simulators by their pcm.procs segments (sim/procs/status.py writes one per process-mode
 simulator, about once a second), reads them read-only (TableReader: never slows the simulator) and
 shows per robot process: pid, robots, state (ok / late / hung / crashed), CPU %, ticks answered
-per second, the last answer's lag, missed ticks and cognition frames per second; per simulator:
+per second, the last answer's lag, missed ticks and cognition frames per second (per robot); per simulator:
 pid, tick, tick rate, real-time factor and CPU %. `--once` prints one table and exits.
 No simulator running: one line, exit 1.
 """
 from __future__ import annotations
 
+import math
 import time
 
 import typer
@@ -58,7 +59,13 @@ def _processes(v: dict) -> list[dict]:
         p["lag"] = max(p["lag"], float(v["lag"][k]))
         p["misses"] += int(v["misses"][k])
         p["ticks"] = max(p["ticks"], int(v["ticks"][k]))
+    for p in procs.values():
+        p["fps"] /= len(p["robots"])   # per robot: comparable with the cameras' 30 Hz
     return list(procs.values())
+
+
+def _num(x: float, fmt: str) -> str:
+    return fmt.format(x) if math.isfinite(x) else "-"   # nan: the process is gone
 
 
 def render(sims: list[dict]):
@@ -76,12 +83,12 @@ def render(sims: list[dict]):
                         f"cpu {float(v['cpu']):.0f}%{stalled}", title_justify="left")
         for col, justify in (("PID", "right"), ("ROBOTS", "left"), ("STATE", "left"), ("CPU%", "right"),
                              ("TICKS/S", "right"), ("LAG ms", "right"), ("MISSED", "right"),
-                             ("FPS", "right"), ("TICKS", "right")):
+                             ("FPS/ROBOT", "right"), ("TICKS", "right")):
             t.add_column(col, justify=justify)
         for p in sim["procs"]:
             state = STATES.get(p["state"], "?")
             style = {"ok": "green", "late": "yellow"}.get(state, "bold red")
-            t.add_row(str(p["pid"]), ",".join(p["robots"]), f"[{style}]{state}[/]", f"{p['cpu']:.0f}",
+            t.add_row(str(p["pid"]), ",".join(p["robots"]), f"[{style}]{state}[/]", _num(p["cpu"], "{:.0f}"),
                       f"{p['tps']:.0f}", f"{1000 * p['lag']:.1f}", str(p["misses"]), f"{p['fps']:.1f}",
                       str(p["ticks"]))
         tables.append(t)

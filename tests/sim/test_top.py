@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -15,7 +16,7 @@ from sim.game import Game
 
 ROOT = Path(__file__).resolve().parents[2]
 PLAYERS = ["blue1", "blue2", "red2"]
-ROW = re.compile(r"^\s*[│|]?\s*(\d+)\s*[│|]\s*([a-z0-9,]+)\s*[│|]\s*(\w+)\s*[│|]\s*([\d.]+)\s*[│|]\s*([\d.]+)\s*[│|]"
+ROW = re.compile(r"^\s*[│|]?\s*(\d+)\s*[│|]\s*([a-z0-9,]+)\s*[│|]\s*(\w+)\s*[│|]\s*([\d.]+|-)\s*[│|]\s*([\d.]+)\s*[│|]"
                  r"\s*([\d.]+)\s*[│|]\s*(\d+)\s*[│|]\s*([\d.]+)\s*[│|]\s*(\d+)", re.M)
 
 
@@ -28,7 +29,7 @@ def _top(*args: str) -> subprocess.CompletedProcess:
 
 def _rows(out: str) -> dict[str, tuple]:
     """ROBOTS -> (pid, state, cpu, ticks/s, lag ms, missed, fps, ticks) from the printed table."""
-    return {m[1]: (int(m[0]), m[2], float(m[3]), float(m[4]), float(m[5]), int(m[6]), float(m[7]), int(m[8]))
+    return {m[1]: (int(m[0]), m[2], float(m[3].replace("-", "nan")), float(m[4]), float(m[5]), int(m[6]), float(m[7]), int(m[8]))
             for m in ROW.findall(out)}
 
 
@@ -48,6 +49,7 @@ def test_top_lists_the_robot_processes_of_a_running_game():
     with Game(scene("game", PLAYERS, "process", robot_groups=2), ns, seed=3, ready_s=30.0) as g:
         g.step(5)
         g.gc.set_state("ready")
+        _step_until_published(g, ns)   # the first may come at once (starting the processes took a second)
         _step_until_published(g, ns)
         first = _top("--ns", ns)
         assert first.returncode == 0, first.stderr
@@ -67,8 +69,15 @@ def test_top_lists_the_robot_processes_of_a_running_game():
         for robots in rows:
             assert second[robots][0] == rows[robots][0], "the same processes"
             assert second[robots][7] > rows[robots][7], (robots, rows[robots], second[robots])
-        # the other namespaces' simulators are left out, and without --ns this one is listed too
+        # without --ns every simulator is listed, this one too
         assert f"ns {ns}" in _top().stdout
+        # a robot process killed: the simulator records the fault, top shows it crashed, the others ok
+        os.kill(pids["red2"], signal.SIGKILL)
+        _step_until_published(g, ns)   # due at once (top took a second): written before the death was seen
+        _step_until_published(g, ns)
+        third = _rows(_top("--ns", ns).stdout)
+        assert third["red2"][1] == "crashed" and third["blue1,blue2"][1] == "ok", third
+        assert third["blue1,blue2"][7] > second["blue1,blue2"][7] and third["red2"][3] == 0
     segs, running = leftovers(ns, pids.values())
     assert segs == [] and running == [], (segs, running)
 
