@@ -11,33 +11,18 @@ Summary: `game_speed rtf_cpu= rtf_wall= ms_per_tick= physics_ms= oracle_ms= othe
 """
 import time
 
-import mujoco
 
-from harness import LOG, to_playing
+from harness import LOG, physics_and_oracle_cpu, to_playing
 from sim.game import Game
-from sim.oracle import OracleSource
 from sim.world import TICK_S
 
 QUICK = {"seconds": 0.5, "ready_s": 0.5}  # tests/server/test_bench_faults.py
 
 def run(seconds: float = 10.0, ready_s: float = 10.0) -> str:
     """Time `seconds` of playing of the 10-robot oracle game (after `ready_s` of ready)."""
-    spent = {"physics": 0.0, "oracle": 0.0}
-    step, percepts = mujoco.mj_step, OracleSource.percepts
-
-    def timed(key, fn):
-        def wrapper(*args, **kw):
-            t = time.process_time()
-            try:
-                return fn(*args, **kw)
-            finally:
-                spent[key] += time.process_time() - t
-        return wrapper
-
     ticks = max(1, round(seconds / TICK_S))
     # the robots' software binds its percept source when it is installed: time it from the start
-    mujoco.mj_step, OracleSource.percepts = timed("physics", step), timed("oracle", percepts)
-    try:
+    with physics_and_oracle_cpu() as spent:
         with Game("game") as g:
             LOG.watch(g.world)
             try:
@@ -48,8 +33,6 @@ def run(seconds: float = 10.0, ready_s: float = 10.0) -> str:
                 cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
             finally:
                 LOG.collect(g.world)
-    finally:
-        mujoco.mj_step, OracleSource.percepts = step, percepts
     sim_s = ticks * TICK_S
     per_tick = lambda s: 1e3 * s / ticks  # noqa: E731
     print(f"game speed: {ticks} ticks of playing, 10 robots on oracle percepts: {sim_s / cpu:.2f}x real time "

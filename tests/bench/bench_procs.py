@@ -21,12 +21,10 @@ import multiprocessing as mp
 import os
 import time
 
-import mujoco
 import numpy as np
 
-from harness import LOG, to_playing
+from harness import LOG, physics_and_oracle_cpu, to_playing
 from sim.game import Game
-from sim.oracle import OracleSource
 from sim.procs.link import echo
 from sim.scene import load_scene
 from sim.world import TICK_S
@@ -60,24 +58,11 @@ def handshake_us(n: int) -> float:
 
 
 def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "simulator") -> dict:
-    spent = {"physics": 0.0, "oracle": 0.0}
-    step, percepts = mujoco.mj_step, OracleSource.percepts
-
-    def timed(key, fn):
-        def wrapper(*args, **kw):
-            t = time.process_time()
-            try:
-                return fn(*args, **kw)
-            finally:
-                spent[key] += time.process_time() - t
-        return wrapper
-
     cfg = load_scene("game")
     cfg = cfg.model_copy(update={"scene": cfg.scene.model_copy(update={"robots": mode, "robot_groups": groups,
                                                                        "oracle_in": oracle_in})})
     ticks = max(1, round(seconds / TICK_S))
-    mujoco.mj_step, OracleSource.percepts = timed("physics", step), timed("oracle", percepts)
-    try:
+    with physics_and_oracle_cpu() as spent:
         t0 = time.perf_counter()
         with Game(cfg, seed=seed) as g:
             start = time.perf_counter() - t0
@@ -98,8 +83,6 @@ def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, o
                 procs = len({s["pid"] for s in g.software.stats().values()}) if mode == "process" else 0
             finally:
                 LOG.collect(g.world)
-    finally:
-        mujoco.mj_step, OracleSource.percepts = step, percepts
     ms = lambda s: 1e3 * s / ticks  # noqa: E731
     return {"rtf": ticks * TICK_S / wall, "wall_ms": ms(wall), "cpu_ms": ms(cpu), "physics_ms": ms(spent["physics"]),
             "oracle_ms": ms(spent["oracle"]), "robots_ms": ms(robots), "start_s": start, "final": final,

@@ -110,3 +110,32 @@ def to_playing(game, ready_s: float) -> None:
     game.gc.set_state("set")
     game.step(10)
     game.gc.set_state("playing")
+
+
+@contextlib.contextmanager
+def physics_and_oracle_cpu() -> Iterator[dict[str, float]]:
+    """CPU seconds spent in `mujoco.mj_step` and in the oracle's percepts while the block runs
+    ({"physics": s, "oracle": s}; set them to 0 to count anew). Enter before making the game: the
+    robots' software binds its percept source when it is installed."""
+    import time
+
+    import mujoco
+    from sim.oracle import OracleSource
+
+    spent = {"physics": 0.0, "oracle": 0.0}
+    step, percepts = mujoco.mj_step, OracleSource.percepts
+
+    def timed(key, fn):
+        def wrapper(*args, **kw):
+            t = time.process_time()
+            try:
+                return fn(*args, **kw)
+            finally:
+                spent[key] += time.process_time() - t
+        return wrapper
+
+    mujoco.mj_step, OracleSource.percepts = timed("physics", step), timed("oracle", percepts)
+    try:
+        yield spent
+    finally:
+        mujoco.mj_step, OracleSource.percepts = step, percepts
