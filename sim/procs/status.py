@@ -13,6 +13,7 @@ import time
 
 from runtime.shm import Blackboard
 from runtime.shm.tables import PCM_MAX_ROBOTS
+from sim.world import TICK_S
 
 READS = ()
 WRITES = ("pcm.procs",)
@@ -75,7 +76,7 @@ class StatusWriter:
                     row["cpuPct"][k] = 100.0 * (cpus[p.pid] - c0) / dt
         tick_rate = (tick - last[1]) / dt if dt > 0 else 0.0
         values = dict(row, time=time.time(), tick=float(tick), tickRate=tick_rate,
-                      rtf=tick_rate * 0.01,  # sim.world.TICK_S: one tick is 10 ms of game time
+                      rtf=tick_rate * TICK_S,
                       cpu=100.0 * (own - last[2]) / dt if dt > 0 else 0.0, nRobots=float(len(robots)),
                       robots=",".join(p.robot_id for p in robots))
         self.table.write(**values)
