@@ -50,13 +50,11 @@ class SceneInfo(Strict):
         "another; fewer, busier processes mean fewer wake-ups and warmer caches); 0: as many as the simulator "
         "may use cores (at most one per robot); the number of robots or more: one process per robot, as on the NAO"),
         json_schema_extra={"unit": "processes"})
-    oracle_in: Literal["robot", "simulator"] = Field("simulator", description=(
+    oracle_in: Literal["robot", "simulator"] = Field("robot", description=(
         'process mode, perception "oracle": where a robot\'s percepts are computed: "robot" (in its robot '
-        'process, on its own copy of the model, from the tick\'s kinematics the simulator copies to shared '
-        'memory: the simulator\'s tick does not wait for them) or "simulator" (in the simulator\'s process, '
-        'delivered in dcm.host, the default). "robot" is ~8 % faster on two cores but not yet the same game: '
-        'the 10-robot game of `touchline bench procs` ends in another state (same=0); "simulator" gives the '
-        'in-process game bit for bit'))
+        'process, on its own copy of the model, from the tick\'s kinematics the simulator copies to dcm.world: '
+        'the simulator\'s tick does not wait for them) or "simulator" (in the simulator\'s process, delivered '
+        'in dcm.host); the same percepts, bit for bit (bench procs checks the whole game: same=1)'))
     robot_deadline_ms: float = Field(10.0, ge=0.5, le=1000.0, description="process mode, slow_robot = \"skip\": "
                                      "how long the simulator waits for a robot's answer to a tick",
                                      json_schema_extra={"unit": "ms"})

@@ -21,10 +21,10 @@ runs the tick's physics while they compute, and waits for their `D<tick>`; then 
 commands (its process wrote `dcm.actuator`: commands, stiffness, LEDs) are applied and the
 datagrams of its `dcm.reply` go on the UDP hub, in controller order.
 
-Oracle percepts (`oracle_in`): "robot": each robot process computes its robots'
+Oracle percepts (`oracle_in`): "robot" (default): each robot process computes its robots'
 percepts itself (sim.oracle.OracleSource on child.MirrorWorld: a copy of the model whose
 kinematics the host copies into `dcm.world` once a cognition tick), so the oracle (~3 ms a tick for
-ten robots) leaves the simulator's critical path and runs on the robots' cores; "simulator" (default): the
+ten robots) leaves the simulator's critical path and runs on the robots' cores; "simulator": the
 host computes them before it releases a robot and sends them in dcm.host. Both give the
 in-process percepts bit for bit.
 

@@ -57,7 +57,7 @@ def handshake_us(n: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "simulator") -> dict:
+def one(mode: str, seconds: float, ready_s: float, seed: int, groups: int = 0, oracle_in: str = "robot") -> dict:
     cfg = load_scene("game")
     cfg = cfg.model_copy(update={"scene": cfg.scene.model_copy(update={"robots": mode, "robot_groups": groups,
                                                                        "oracle_in": oracle_in})})
@@ -98,7 +98,7 @@ def _robot_cpu(g: Game) -> float:
 
 
 def run(seconds: float = 10.0, ready_s: float = 10.0, seed: int = 2013, round_trips: int = 2000, groups: int = 0,
-        oracle_in: str = "simulator") -> str:
+        oracle_in: str = "robot") -> str:
     """Time `seconds` of playing in each mode (after `ready_s` of ready), then the handshake alone.
     Process mode with `groups` robot processes (0: one per core; 10: one per robot) and the oracle
     percepts computed in the robot processes or the simulator (`oracle_in`)."""
