@@ -109,15 +109,21 @@ def test_batch_on_a_real_cluster_by_address_interrupted_and_resumed(cluster, tmp
 def test_batch_on_a_real_cluster_by_ray_client(cluster, tmp_path):
     """Ray Client (ray://). Its per-connection server is forked by the head's client proxy, and on
     this loaded machine that fork now and then dies at birth ("Initialization failure from server
-    ... ZombieProcess"; Ray's doing, before any of ours runs): that one failure gets one more try."""
+    ... ZombieProcess", "Starting Ray client server failed"; Ray's doing, before any of ours runs;
+    twice in a row in one clean-clone run): that one failure gets two more tries, and if Ray's client
+    server never starts the test skips saying so (any other failure fails it). The GCS-address test
+    above is the cluster test that must pass."""
     env = {"RAY_TMPDIR": str(cluster.temp_dir)}
-    for attempt in (1, 2):
+    for attempt in (1, 2, 3):
         p = _cli("games", "--seeds", "1-2", "--max-s", "1", *QUICK, "--address", cluster.client_address,
                  "--out", str(tmp_path), "--name", f"client{attempt}", env=env)
         out, _ = p.communicate(timeout=240)
-        if p.returncode == 2 and "Initialization failure from server" in out and attempt == 1:
-            continue
-        break
+        ray_side = p.returncode == 2 and "Initialization failure from server" in out
+        if not ray_side:
+            break
+        time.sleep(2.0)
+    else:
+        pytest.skip(f"Ray Client's per-connection server failed to start 3 times (Ray's own failure): {out[-300:]}")
     assert p.returncode == 0, out
     data = json.loads((tmp_path / f"client{attempt}.json").read_text())
     assert data["state"] == "done" and data["address"] == cluster.client_address
