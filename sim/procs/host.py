@@ -59,7 +59,7 @@ import numpy as np
 from runtime.cognition import CAMERAS
 from runtime.shm import Blackboard, ShmError, attach, get_table, reclaim_stale
 from sim.procs.child import LED_FIELDS, robot_main
-from sim.procs.status import StatusWriter
+from sim.procs.status import StatusWriter, cpu_seconds
 from sim.procs.link import (DROP, DROPPED, HOST_F8, HOST_HEAD, HOST_PAYLOAD_BYTES, KINEMATICS, QUIT, TICK, WORLD_DOUBLES,
                             WORLD_ROBOT, f8_layout, kinematics_doubles, read_numbers, read_reply, write_block)
 from sim.robot import motor_current_a
@@ -755,17 +755,10 @@ def _groups(robots: list, n: int) -> list[list]:
 def cpu_times(software: ProcessSoftware) -> dict[str, float]:
     """CPU seconds (user + system) each robot process has used so far (Linux /proc), under the id of
     its first robot."""
-    tick_hz = os.sysconf("SC_CLK_TCK")
-    out = {}
+    out: dict[str, float] = {}
     seen = set()
     for rid, p in software._robots.items():   # a process with several robots is counted once, by its first
-        if p.pid in seen:
-            continue
-        seen.add(p.pid)
-        try:
-            with open(f"/proc/{p.pid}/stat", "rb") as f:
-                rest = f.read().rsplit(b")", 1)[1].split()
-            out[rid] = (int(rest[11]) + int(rest[12])) / tick_hz
-        except (OSError, IndexError, ValueError):
-            out[rid] = float("nan")
+        if p.pid not in seen:
+            seen.add(p.pid)
+            out[rid] = cpu_seconds(p.pid)
     return out
